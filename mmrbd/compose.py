@@ -1,0 +1,483 @@
+"""URDF(s) → one validated, composed Pinocchio model of a mobile manipulator.
+
+Composition (all at the URDF level, then one Pinocchio build)::
+
+    mmrbd_world ─x (prismatic, world x)─ ─y (prismatic, world y)─ ─θ (revolute, world z)─
+        └─ fixed, offset −O ─ base root link ─ … base links …
+                                 ├─ (car-like: φ steering body at (L, 0))
+                                 └─ mount link ─ fixed (mount_pose) ─ arm root ─ … arm …
+
+* q = [x, y, θ, (φ,) other joints in Pinocchio's depth-first order]; nq == nv always.
+* Wheel joints recognised as a differential drive's wheels are **locked** (made fixed): their mass
+  merges into the base and their spin inertia is not modelled; the rolling constraint is imposed
+  on (x, y, θ) instead. Other ``continuous`` joints become unbounded revolute joints (one angle
+  coordinate, not Pinocchio's (cos, sin) pair), so q and ν index the same joints.
+* Arm link/joint names that clash with the base's are prefixed with ``arm_``.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from .bases import BaseModel, CarLike, DifferentialDrive
+from .errors import ModelError, UnknownNameError, URDFError
+from .urdf_io import UrdfSource, read_urdf, root_link
+
+__all__ = ["BASE_JOINTS", "ComposedUrdf", "compose", "recognise_base"]
+
+#: Names of the joints mmrbd adds for the planar base pose, in q order.
+BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
+STEERING_JOINT = "mmrbd_base_phi"
+_WORLD = "mmrbd_world"
+_UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
+
+
+class ComposedUrdf:
+    """The composed URDF (yourdfpy model), the base model and bookkeeping for the Robot."""
+
+    def __init__(
+        self,
+        robot: yourdfpy.Robot,
+        base_model: BaseModel,
+        unbounded_joints: tuple[str, ...],
+        locked_wheels: tuple[str, ...],
+        renamed: dict[str, str],
+        sources: tuple[str, ...],
+    ) -> None:
+        self.robot = robot
+        self.base_model = base_model
+        self.unbounded_joints = unbounded_joints
+        self.locked_wheels = locked_wheels
+        self.renamed = renamed
+        self.sources = sources
+
+    def xml(self) -> str:
+        urdf = yourdfpy.URDF(robot=self.robot, build_scene_graph=False, load_meshes=False)
+        out = urdf.write_xml_string()
+        return out.decode("utf-8") if isinstance(out, bytes) else str(out)
+
+
+# --------------------------------------------------------------------------------------------
+# helpers on yourdfpy models
+
+
+def _origin(joint: yourdfpy.Joint) -> np.ndarray:
+    return np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+
+
+def _axis(joint: yourdfpy.Joint) -> np.ndarray:
+    a = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
+    return a / np.linalg.norm(a)
+
+
+def _rigid_group(robot: yourdfpy.Robot, link: str) -> dict[str, np.ndarray]:
+    """Links rigidly attached (by fixed joints) to ``link``, with their pose in its frame."""
+    out = {link: np.eye(4)}
+    stack = [link]
+    while stack:
+        parent = stack.pop()
+        for j in robot.joints:
+            if j.parent == parent and j.type == "fixed":
+                out[j.child] = out[parent] @ _origin(j)
+                stack.append(j.child)
+    return out
+
+
+def _subtree_links(robot: yourdfpy.Robot, link: str) -> set[str]:
+    out, stack = set(), [link]
+    while stack:
+        n = stack.pop()
+        out.add(n)
+        stack.extend(j.child for j in robot.joints if j.parent == n)
+    return out
+
+
+def _link_mass(link: yourdfpy.Link) -> float:
+    if link.inertial is None or link.inertial.mass is None:
+        return 0.0
+    return float(link.inertial.mass)
+
+
+def _wheel_radius(link: yourdfpy.Link) -> float | None:
+    for geom_list in (link.collisions, link.visuals):
+        for item in geom_list:
+            g = item.geometry
+            if g is None:
+                continue
+            if g.cylinder is not None:
+                return float(g.cylinder.radius)
+            if g.sphere is not None:
+                return float(g.sphere.radius)
+    return None
+
+
+# --------------------------------------------------------------------------------------------
+# base recognition
+
+
+def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive, tuple[str, str]]:
+    """Find two coaxial ``continuous`` wheel joints on the base's root body.
+
+    Returns the :class:`DifferentialDrive` (R from the wheel links' cylinder or sphere geometry,
+    b from the joint origins, O their midpoint) and the names of the (right, left) wheel joints.
+
+    Raises:
+        ModelError: no unique pair of coaxial wheels, an axle not along the base's y axis, or
+            no primitive geometry to read the wheel radius from. The message says to pass
+            ``base_model=``.
+    """
+    root = root_link(robot)
+    group = _rigid_group(robot, root)
+    links = {link.name: link for link in robot.links}
+    cands = []
+    for j in robot.joints:
+        if j.type == "continuous" and j.parent in group:
+            T = group[j.parent] @ _origin(j)
+            cands.append((j, T[:3, 3].copy(), T[:3, :3] @ _axis(j)))
+    hint = (
+        "pass base_model=mmrbd.DifferentialDrive(wheel_radius=..., half_track=...), "
+        "mmrbd.CarLike(...) or mmrbd.Holonomic()"
+    )
+    pairs = []
+    for i in range(len(cands)):
+        for k in range(i + 1, len(cands)):
+            (_, p1, a1), (_, p2, a2) = cands[i], cands[k]
+            d = p2 - p1
+            if abs(abs(a1 @ a2) - 1.0) < 1e-6 and np.linalg.norm(np.cross(d, a1)) < 1e-6 * max(
+                1.0, np.linalg.norm(d)
+            ):
+                pairs.append((cands[i], cands[k]))
+    if len(pairs) != 1:
+        names = [c[0].name for c in cands]
+        raise ModelError(
+            f"{label}: cannot recognise the base: found {len(pairs)} pairs of coaxial continuous "
+            f"joints on the root body {root!r} (continuous joints there: {names}); {hint}"
+        )
+    (j1, p1, a1), (j2, p2, _a2) = pairs[0]
+    if abs(a1[1]) < 0.99:
+        raise ModelError(
+            f"{label}: wheel joints {j1.name!r}, {j2.name!r} have axle direction {a1.round(3)} in "
+            f"the frame of {root!r}; a differential drive's axle must be its y axis "
+            f"(x forward); {hint}"
+        )
+    if p1[1] > p2[1]:
+        (j1, p1), (j2, p2) = (j2, p2), (j1, p1)
+    r1, r2 = _wheel_radius(links[j1.child]), _wheel_radius(links[j2.child])
+    if r1 is None or r2 is None:
+        raise ModelError(
+            f"{label}: wheel links {j1.child!r}/{j2.child!r} have no cylinder or sphere geometry "
+            f"to read the wheel radius from; {hint}"
+        )
+    if abs(r1 - r2) > 1e-6 * max(r1, r2):
+        raise ModelError(f"{label}: the two wheels have different radii {r1} and {r2}; {hint}")
+    mid = 0.5 * (p1 + p2)
+    dd = DifferentialDrive(
+        wheel_radius=r1,
+        half_track=0.5 * float(np.linalg.norm(p2 - p1)),
+        axle_midpoint=(float(mid[0]), float(mid[1])),
+        wheel_names=(j1.name, j2.name),
+    )
+    return dd, (j1.name, j2.name)
+
+
+# --------------------------------------------------------------------------------------------
+# mesh paths
+
+
+def _resolve_mesh(
+    filename: str, src: UrdfSource, package_dirs: Sequence[Path]
+) -> str:
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        pkg, _, rel = rest.partition("/")
+        searched: list[str] = []
+        roots = list(package_dirs)
+        if src.path is not None:
+            roots += [p for p in src.path.parents if p.name == pkg]
+        for d in roots:
+            for cand in (d / pkg / rel, d / rel if d.name == pkg else None):
+                if cand is None:
+                    continue
+                searched.append(str(cand))
+                if cand.is_file():
+                    return str(cand.resolve())
+        raise URDFError(
+            f"mesh {filename!r} not found (searched {searched or 'nothing'}); "
+            "pass package_dirs=[folder containing the package]",
+            src.label,
+        )
+    if filename.startswith("file://"):
+        filename = filename[len("file://"):]
+    p = Path(filename)
+    if not p.is_absolute():
+        if src.directory is None:
+            raise URDFError(
+                f"relative mesh path {filename!r} in a URDF given as a string; "
+                "use absolute or package:// paths",
+                src.label,
+            )
+        p = src.directory / p
+    if not p.is_file():
+        raise URDFError(f"mesh file {str(p)!r} not found", src.label)
+    return str(p.resolve())
+
+
+def _absolutise_meshes(robot: yourdfpy.Robot, src: UrdfSource, package_dirs: Sequence[Path]):
+    for link in robot.links:
+        for item in (*link.visuals, *link.collisions):
+            if item.geometry is not None and item.geometry.mesh is not None:
+                item.geometry.mesh.filename = _resolve_mesh(
+                    item.geometry.mesh.filename, src, package_dirs
+                )
+
+
+def package_search_dirs(package_dirs: str | os.PathLike[str] | Iterable[Any] | None) -> list[Path]:
+    """The folders searched for ``package://`` URIs: the given ones, then $ROS_PACKAGE_PATH."""
+    if package_dirs is None:
+        dirs: list[Any] = []
+    elif isinstance(package_dirs, (str, os.PathLike)):
+        dirs = [package_dirs]
+    else:
+        dirs = list(package_dirs)
+    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    return [Path(d).expanduser() for d in dirs]
+
+
+# --------------------------------------------------------------------------------------------
+# composition
+
+
+def _limit(lower: float, upper: float) -> yourdfpy.Limit:
+    return yourdfpy.Limit(effort=0.0, velocity=0.0, lower=lower, upper=upper)
+
+
+def _tf(xyz: Sequence[float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    return T
+
+
+def _mount_pose_matrix(mount_pose: Any) -> np.ndarray:
+    if mount_pose is None:
+        return np.eye(4)
+    if isinstance(mount_pose, pin.SE3):
+        return np.asarray(mount_pose.homogeneous, dtype=float)
+    T = np.asarray(mount_pose, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ModelError(f"mount_pose must be a finite 4×4 matrix or pin.SE3, got shape {T.shape}")
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+        raise ModelError("mount_pose's rotation block is not a rotation matrix")
+    return T
+
+
+def _prefix_clashes(
+    arm: yourdfpy.Robot, taken_links: set[str], taken_joints: set[str], prefix: str = "arm_"
+) -> dict[str, str]:
+    renamed: dict[str, str] = {}
+    link_map: dict[str, str] = {}
+    for link in arm.links:
+        if link.name in taken_links:
+            new = prefix + link.name
+            while new in taken_links:
+                new = prefix + new
+            link_map[link.name] = new
+            renamed[link.name] = new
+            link.name = new
+    for j in arm.joints:
+        j.parent = link_map.get(j.parent, j.parent)
+        j.child = link_map.get(j.child, j.child)
+        if j.name in taken_joints:
+            new = prefix + j.name
+            while new in taken_joints:
+                new = prefix + new
+            renamed[j.name] = new
+            j.name = new
+    return renamed
+
+
+def compose(
+    urdf: Any = None,
+    *,
+    base: Any = None,
+    arm: Any = None,
+    mount: str | None = None,
+    mount_pose: Any = None,
+    base_model: BaseModel | None = None,
+    package_dirs: Sequence[Path] = (),
+    geometry: bool = True,
+) -> ComposedUrdf:
+    """Read, validate and compose the URDF(s); see the module docstring for the layout."""
+    if (urdf is None) == (base is None):
+        raise ModelError("give either urdf= (one combined URDF) or base= (plus optionally arm=)")
+    if urdf is not None and arm is not None:
+        raise ModelError("arm= goes with base=, not with a combined urdf=")
+    main = read_urdf(urdf if urdf is not None else base, "urdf" if urdf is not None else "base")
+    base_robot = copy.deepcopy(main.robot)
+    sources = [main.label]
+    if geometry:
+        _absolutise_meshes(base_robot, main, package_dirs)
+
+    locked: tuple[str, ...] = ()
+    if base_model is None:
+        base_model, locked = recognise_base(base_robot, main.label)
+    elif isinstance(base_model, DifferentialDrive):
+        # lock any wheel joints the user's base model stands for, when they can be found
+        try:
+            _, locked = recognise_base(base_robot, main.label)
+        except ModelError:
+            locked = ()
+    elif not isinstance(base_model, BaseModel):
+        raise ModelError(
+            f"base_model must be a DifferentialDrive, CarLike or Holonomic, "
+            f"got {type(base_model).__name__}"
+        )
+
+    root = root_link(base_robot)
+    links = list(base_robot.links)
+    joints = list(base_robot.joints)
+    renamed: dict[str, str] = {}
+
+    if arm is not None:
+        arm_src = read_urdf(arm, "arm")
+        sources.append(arm_src.label)
+        arm_robot = copy.deepcopy(arm_src.robot)
+        if geometry:
+            _absolutise_meshes(arm_robot, arm_src, package_dirs)
+        base_links = {link.name for link in links}
+        mount_link = root if mount is None else mount
+        if mount_link not in base_links:
+            raise UnknownNameError("mount frame", mount_link, base_links)
+        reserved_links = base_links | {_WORLD, "mmrbd_x_link", "mmrbd_y_link", "mmrbd_theta_link"}
+        reserved_joints = {j.name for j in joints} | set(BASE_JOINTS) | {"mmrbd_mount"}
+        renamed = _prefix_clashes(arm_robot, reserved_links, reserved_joints)
+        arm_root = root_link(arm_robot)
+        links += arm_robot.links
+        joints += arm_robot.joints
+        joints.append(
+            yourdfpy.Joint(
+                name="mmrbd_mount", type="fixed", parent=mount_link, child=arm_root,
+                origin=_mount_pose_matrix(mount_pose),
+            )
+        )
+    elif mount is not None or mount_pose is not None:
+        raise ModelError("mount= and mount_pose= need an arm= URDF")
+
+    unbounded: list[str] = []
+    for j in joints:
+        if j.name in locked:
+            j.type = "fixed"
+        elif j.type == "continuous":
+            j.type = "revolute"
+            lim = j.limit or yourdfpy.Limit()
+            j.limit = yourdfpy.Limit(
+                effort=lim.effort, velocity=lim.velocity, lower=-_UNBOUNDED, upper=_UNBOUNDED
+            )
+            unbounded.append(j.name)
+
+    ox, oy = base_model.axle_midpoint if hasattr(base_model, "axle_midpoint") else (0.0, 0.0)
+    new_links = [
+        yourdfpy.Link(name=_WORLD),
+        yourdfpy.Link(name="mmrbd_x_link"),
+        yourdfpy.Link(name="mmrbd_y_link"),
+        yourdfpy.Link(name="mmrbd_theta_link"),
+    ]
+    new_joints = [
+        yourdfpy.Joint(name=BASE_JOINTS[0], type="prismatic", parent=_WORLD, child="mmrbd_x_link",
+                       axis=np.array([1.0, 0.0, 0.0]), limit=_limit(-_UNBOUNDED, _UNBOUNDED)),
+        yourdfpy.Joint(name=BASE_JOINTS[1], type="prismatic", parent="mmrbd_x_link",
+                       child="mmrbd_y_link", axis=np.array([0.0, 1.0, 0.0]),
+                       limit=_limit(-_UNBOUNDED, _UNBOUNDED)),
+        yourdfpy.Joint(name=BASE_JOINTS[2], type="revolute", parent="mmrbd_y_link",
+                       child="mmrbd_theta_link", axis=np.array([0.0, 0.0, 1.0]),
+                       limit=_limit(-_UNBOUNDED, _UNBOUNDED)),
+        yourdfpy.Joint(name="mmrbd_base_root", type="fixed", parent="mmrbd_theta_link",
+                       child=root, origin=_tf((-ox, -oy, 0.0))),
+    ]
+    unbounded += list(BASE_JOINTS)
+    if isinstance(base_model, CarLike):
+        inertia = base_model.steering_inertia
+        new_links.append(
+            yourdfpy.Link(
+                name="mmrbd_steering_link",
+                inertial=yourdfpy.Inertial(
+                    origin=np.eye(4), mass=0.0,
+                    inertia=np.diag([0.5 * inertia, 0.5 * inertia, inertia]),
+                ),
+            )
+        )
+        # named so that it sorts before mmrbd_base_root: Pinocchio visits children in name
+        # order, which puts φ right after θ in q
+        new_joints.append(
+            yourdfpy.Joint(name=STEERING_JOINT, type="revolute", parent="mmrbd_theta_link",
+                           child="mmrbd_steering_link", axis=np.array([0.0, 0.0, 1.0]),
+                           origin=_tf((base_model.wheelbase, 0.0, 0.0)),
+                           limit=_limit(-np.pi / 2, np.pi / 2))
+        )
+    materials = {m.name: m for m in base_robot.materials if m.name}
+    if arm is not None:
+        for m in arm_robot.materials:
+            if m.name and m.name not in materials:
+                materials[m.name] = m
+    robot = yourdfpy.Robot(
+        name=base_robot.name or "mmrbd_robot",
+        links=new_links + links,
+        joints=new_joints + joints,
+        materials=list(materials.values()),
+    )
+    _check_moving_links(robot, sources[0], exclude=BASE_JOINTS)
+    return ComposedUrdf(robot, base_model, tuple(unbounded), tuple(locked), renamed,
+                        tuple(sources))
+
+
+def _check_moving_links(robot: yourdfpy.Robot, label: str, exclude: Iterable[str]) -> None:
+    """A joint that moves nothing (no mass in its child's subtree) makes M(q) singular."""
+    links = {link.name: link for link in robot.links}
+    skip = set(exclude)
+    for j in robot.joints:
+        if j.type == "fixed" or j.name in skip:
+            continue
+        sub = _subtree_links(robot, j.child)
+        mass = sum(_link_mass(links[n]) for n in sub)
+        has_inertia = any(
+            links[n].inertial is not None and links[n].inertial.inertia is not None
+            and np.any(np.asarray(links[n].inertial.inertia) != 0.0)
+            for n in sub
+        )
+        if mass <= 0.0 and not has_inertia:
+            raise URDFError(
+                f"moving link {j.child!r} (child of {j.type} joint {j.name!r}) has no inertia, "
+                "and nothing with mass is attached to it: the mass matrix would be singular. "
+                "Give the link an <inertial> or make the joint fixed",
+                label,
+            )
+
+
+def build_pinocchio(composed: ComposedUrdf, geometry: bool = True):
+    """Build the Pinocchio model (and visual/collision geometry) from the composed URDF."""
+    xml = composed.xml()
+    try:
+        model = pin.buildModelFromXML(xml)
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(f"Pinocchio cannot build the model: {exc}", composed.sources[0]) from None
+    for name in composed.unbounded_joints:
+        jid = model.getJointId(name)
+        iq = model.joints[jid].idx_q
+        model.lowerPositionLimit[iq] = -np.inf
+        model.upperPositionLimit[iq] = np.inf
+    visual = collision = None
+    if geometry:
+        try:
+            visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION)
+        except (RuntimeError, ValueError) as exc:
+            raise URDFError(f"cannot load the geometry: {exc}", composed.sources[0]) from None
+    return model, visual, collision, xml

@@ -1,0 +1,73 @@
+"""Public entry point: :func:`load_robot`."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from .bases import BaseModel
+from .compose import build_pinocchio, compose, package_search_dirs
+from .robot import PassiveJoint, Robot
+
+__all__ = ["load_robot"]
+
+PathLike = str | os.PathLike[str]
+
+
+def load_robot(
+    urdf: PathLike | None = None,
+    *,
+    base: PathLike | None = None,
+    arm: PathLike | None = None,
+    mount: str | None = None,
+    mount_pose: Any = None,
+    base_model: BaseModel | None = None,
+    package_dirs: PathLike | Iterable[PathLike] | None = None,
+    passive: Mapping[str, PassiveJoint | Mapping[str, float]] | None = None,
+    geometry: bool = True,
+    name: str | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> Robot:
+    """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
+
+    mmrbd adds the planar base pose (x, y, θ) in front of the URDF's joints, so
+    ``q = [x, y, θ, joints…]`` (see :class:`mmrbd.Robot` for the conventions).
+
+    Args:
+        urdf: one URDF holding base and arm (path or XML string). Exclusive with ``base``.
+        base: the base's URDF (path or XML string).
+        arm: the arm's URDF, mounted on the base at ``mount`` (default: the base's root link).
+        mount: name of a link of the base URDF to mount the arm on.
+        mount_pose: fixed pose of the arm's root in the mount frame, 4×4 matrix or ``pin.SE3``.
+        base_model: the base's kinematics; ``None`` recognises a differential drive from two
+            coaxial ``continuous`` wheel joints on the base's root body (R from the wheel
+            geometry, b and the axle midpoint from the joint origins). Those wheel joints are
+            locked (see :mod:`mmrbd.compose`).
+        package_dirs: folders to resolve ``package://`` mesh URIs in (also searched:
+            ``$ROS_PACKAGE_PATH`` and the URDF file's ancestors named like the package).
+        passive: ``{joint name: PassiveJoint(stiffness, rest, damping)}`` for unactuated joints.
+        geometry: load visual/collision geometry (needed for Meshcat, not for dynamics).
+        name: a name for the robot (default: the URDF's robot name).
+        params: physical parameters to keep with the robot (``robot.params``).
+
+    Raises:
+        URDFError: missing/malformed file, invalid inertia, a moving link without inertia, ...
+        UnknownNameError: ``mount`` is not a link of the base (the message lists them).
+        ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
+    """
+    composed = compose(
+        urdf, base=base, arm=arm, mount=mount, mount_pose=mount_pose, base_model=base_model,
+        package_dirs=package_search_dirs(package_dirs), geometry=geometry,
+    )
+    model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
+    return Robot(
+        model=model,
+        base_model=composed.base_model,
+        composed=composed,
+        visual_model=visual,
+        collision_model=collision,
+        passive=dict(passive or {}),
+        params=dict(params or {}),
+        name=name or composed.robot.name,
+    )

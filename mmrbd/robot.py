@@ -1,0 +1,454 @@
+"""The immutable :class:`Robot`: a Pinocchio model of a wheeled mobile manipulator plus its base
+model, passive joints and actuation.
+
+Conventions (SI units, angles in rad, world frame z up, gravity (0, 0, −9.81) m/s²):
+
+* ``q  = [x, y, θ, (φ,) q_arm…]``  (nq,)  base pose of the reference point (differential drive:
+  the axle midpoint O) in the world frame, heading θ from the world x axis (counter-clockwise),
+  then the remaining joints in Pinocchio's depth-first order (``velocity_names``). nq == nv.
+* ``v = q̇``                        (nv,)  generalized velocity, same layout.
+* ``ν (nu)``                       (m,)   reduced velocity, ``q̇ = S(q) ν``; for a differential
+  drive ``ν = [v, ω, q̇_arm…]`` (``reduced_names``).
+* ``τ (tau)``                      (n_inputs,)  inputs in ``input_names`` order: the base's inputs
+  (wheel torques [N m] or F_X, F_Y, T_Z), then the actuated (non-passive) arm joints.
+
+Equations of motion of the unconstrained system (Pinocchio):
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) + K (q − q_rest) = B(q) τ − D q̇ + f + J(q)ᵀ λ,   J(q) q̇ = 0
+
+with C the Christoffel-symbol Coriolis matrix (so Ṁ − 2C is skew), K, D the passive joints'
+stiffness and damping, and f any extra generalized force (friction, disturbance).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ._checks import FloatArray, as_array
+from .bases import BaseModel
+from .errors import ConfigurationError, ModelError, UnknownNameError
+from .compose import BASE_JOINTS, STEERING_JOINT, ComposedUrdf, build_pinocchio
+
+if TYPE_CHECKING:
+    from .reduced import ReducedDynamics
+
+__all__ = ["PassiveJoint", "Robot", "Workspace"]
+
+
+@dataclass(frozen=True)
+class PassiveJoint:
+    """An unactuated joint with a linear spring and viscous damper.
+
+    Generalized force on the joint: ``−stiffness (q − rest) − damping q̇``.
+
+    Args:
+        stiffness: [N m/rad] (revolute) or [N/m] (prismatic), ≥ 0.
+        rest: spring rest position [rad] or [m].
+        damping: [N m s/rad] or [N s/m], ≥ 0.
+    """
+
+    stiffness: float = 0.0
+    rest: float = 0.0
+    damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness", "rest", "damping"):
+            val = float(getattr(self, name))
+            if not np.isfinite(val):
+                raise ModelError(f"PassiveJoint.{name} must be finite, got {val}")
+            if name != "rest" and val < 0:
+                raise ModelError(f"PassiveJoint.{name} must be ≥ 0, got {val}")
+            object.__setattr__(self, name, val)
+
+
+class Workspace:
+    """Per-call scratch space (a ``pin.Data``) for one :class:`Robot`; not shared across threads.
+
+    Robot methods accept ``ws=`` to reuse one; without it they allocate a fresh one per call.
+    """
+
+    __slots__ = ("data", "model")
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        self.data = model.createData()
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A mobile manipulator: Pinocchio model + base model + passive joints + actuation.
+
+    Build one with :func:`mmrbd.load_robot` or :func:`mmrbd.load_paper_robot`; treat it (and its
+    ``model``) as read-only. Changes return new robots: :meth:`with_parameters`,
+    :meth:`with_passive`. See the module docstring for the q / ν / τ layout and units.
+    """
+
+    model: pin.Model
+    base_model: BaseModel
+    composed: ComposedUrdf = field(repr=False)
+    visual_model: pin.GeometryModel | None = field(default=None, repr=False)
+    collision_model: pin.GeometryModel | None = field(default=None, repr=False)
+    passive: Mapping[str, PassiveJoint] = field(default_factory=dict)
+    params: Mapping[str, Any] = field(default_factory=dict)
+    name: str = "robot"
+
+    velocity_names: tuple[str, ...] = field(init=False)
+    joint_names: tuple[str, ...] = field(init=False, repr=False)
+    reduced_names: tuple[str, ...] = field(init=False, repr=False)
+    input_names: tuple[str, ...] = field(init=False)
+    input_limits: FloatArray = field(init=False, repr=False)
+    _nb: int = field(init=False, repr=False)
+    _K: FloatArray = field(init=False, repr=False)
+    _rest: FloatArray = field(init=False, repr=False)
+    _D: FloatArray = field(init=False, repr=False)
+    _B_arm: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        model, base = self.model, self.base_model
+        if model.nq != model.nv:
+            raise ModelError(f"internal: nq ({model.nq}) != nv ({model.nv}) after composition")
+        nb = base.nq
+        expected = [*BASE_JOINTS, STEERING_JOINT][:nb]
+        names = [""] * model.nv
+        for jid in range(1, model.njoints):
+            names[model.joints[jid].idx_v] = model.names[jid]
+        if names[:nb] != expected:
+            raise ModelError(f"internal: base joints are not first in q: {names[: nb + 1]}")
+        joint_names = tuple(names)
+        vel_names = (*base.coordinate_names, *joint_names[nb:])
+        arm = joint_names[nb:]
+        unknown = [n for n in self.passive if n not in arm]
+        if unknown:
+            raise UnknownNameError("passive joint", unknown[0], arm)
+        passive = {n: (p if isinstance(p, PassiveJoint) else PassiveJoint(**p))
+                   for n, p in self.passive.items()}
+        K = np.zeros(model.nv)
+        rest = np.zeros(model.nv)
+        D = np.zeros(model.nv)
+        for n, p in passive.items():
+            i = joint_names.index(n)
+            K[i], rest[i], D[i] = p.stiffness, p.rest, p.damping
+        actuated = [n for n in arm if n not in passive]
+        B_arm = np.zeros((len(arm), len(actuated)))
+        for col, n in enumerate(actuated):
+            B_arm[arm.index(n), col] = 1.0
+        limits = self._base_limits()
+        for n in actuated:
+            e = float(model.effortLimit[joint_names.index(n)])
+            limits.append(e if e > 0 else np.inf)
+        s = object.__setattr__
+        s(self, "passive", passive)
+        s(self, "params", dict(self.params))
+        s(self, "joint_names", joint_names)
+        s(self, "velocity_names", vel_names)
+        s(self, "reduced_names", (*base.reduced_names, *arm))
+        s(self, "input_names", (*base.input_names, *actuated))
+        s(self, "input_limits", np.array(limits, dtype=float))
+        s(self, "_nb", nb)
+        s(self, "_K", K)
+        s(self, "_rest", rest)
+        s(self, "_D", D)
+        s(self, "_B_arm", B_arm)
+
+    def _base_limits(self) -> list[float]:
+        by_name = {j.name: j for j in self.composed.robot.joints}
+        out = []
+        for n in self.base_model.input_names:
+            j = by_name.get(n)
+            e = j.limit.effort if j is not None and j.limit is not None else None
+            out.append(float(e) if e else np.inf)
+        return out
+
+    # ---------------------------------------------------------------- sizes and names
+    @property
+    def nq(self) -> int:
+        """Size of q."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Size of q̇ (== nq)."""
+        return int(self.model.nv)
+
+    @property
+    def n_reduced(self) -> int:
+        """m, the size of ν (nv minus the number of constraints)."""
+        return self.nv - self.base_model.n_constraints
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs τ."""
+        return len(self.input_names)
+
+    @property
+    def n_base(self) -> int:
+        """Number of base coordinates at the front of q (3, or 4 for a car-like base)."""
+        return self._nb
+
+    @property
+    def arm_joint_names(self) -> tuple[str, ...]:
+        """The URDF joints after the base coordinates, in q order."""
+        return self.joint_names[self._nb:]
+
+    @property
+    def stiffness(self) -> FloatArray:
+        """Diagonal of K, (nv,) [N m/rad or N/m]."""
+        return self._K.copy()
+
+    @property
+    def damping(self) -> FloatArray:
+        """Diagonal of D, (nv,) [N m s/rad or N s/m]."""
+        return self._D.copy()
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """Pinocchio frame names (URDF links and joints, plus mmrbd's base frames)."""
+        return tuple(f.name for f in self.model.frames)
+
+    def workspace(self) -> Workspace:
+        """A fresh :class:`Workspace` for repeated calls (the simulator keeps one)."""
+        return Workspace(self.model)
+
+    def _ws(self, ws: Workspace | None) -> Workspace:
+        return Workspace(self.model) if ws is None else ws
+
+    def check_q(self, q: Any, name: str = "q") -> FloatArray:
+        """q as a finite float array of shape (nq,), or a clear error."""
+        return as_array(name, q, (self.nq,))
+
+    def check_v(self, v: Any, name: str = "v") -> FloatArray:
+        """q̇ as a finite float array of shape (nv,)."""
+        return as_array(name, v, (self.nv,))
+
+    def check_nu(self, nu: Any, name: str = "nu") -> FloatArray:
+        """ν as a finite float array of shape (m,)."""
+        return as_array(name, nu, (self.n_reduced,))
+
+    def check_tau(self, tau: Any, name: str = "tau") -> FloatArray:
+        """τ as a finite float array of shape (n_inputs,)."""
+        return as_array(name, tau, (self.n_inputs,))
+
+    def neutral(self) -> FloatArray:
+        """The zero configuration, (nq,)."""
+        return np.asarray(pin.neutral(self.model), dtype=float).copy()
+
+    # ---------------------------------------------------------------- dynamics of the free system
+    def mass_matrix(self, q: Any, ws: Workspace | None = None) -> FloatArray:
+        """M(q), (nv, nv), symmetric positive definite [kg, kg m, kg m²] (CRBA)."""
+        q = self.check_q(q)
+        w = self._ws(ws)
+        M = pin.crba(self.model, w.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
+        """C(q, q̇), (nv, nv): Christoffel form, so C q̇ are the Coriolis/centrifugal forces and
+        Ṁ − 2C is skew-symmetric."""
+        q, v = self.check_q(q), self.check_v(v)
+        w = self._ws(ws)
+        return np.array(pin.computeCoriolisMatrix(self.model, w.data, q, v))
+
+    def gravity(self, q: Any, ws: Workspace | None = None) -> FloatArray:
+        """G(q) = ∂V_gravity/∂q, (nv,) [N or N m]. Springs are separate: :meth:`potential_forces`."""
+        q = self.check_q(q)
+        w = self._ws(ws)
+        return np.array(pin.computeGeneralizedGravity(self.model, w.data, q))
+
+    def spring_forces(self, q: Any) -> FloatArray:
+        """K (q − q_rest), (nv,): the springs' contribution to the potential-force term."""
+        q = self.check_q(q)
+        return self._K * (q - self._rest)
+
+    def potential_forces(self, q: Any, ws: Workspace | None = None) -> FloatArray:
+        """G(q) + K (q − q_rest), (nv,): gradient of the total potential energy."""
+        return self.gravity(q, ws) + self.spring_forces(q)
+
+    def damping_forces(self, v: Any) -> FloatArray:
+        """−D q̇, (nv,): the passive joints' damping, as an applied generalized force."""
+        return -self._D * self.check_v(v)
+
+    def nonlinear_effects(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
+        """C(q, q̇) q̇ + G(q), (nv,) (RNEA with zero acceleration; springs not included)."""
+        q, v = self.check_q(q), self.check_v(v)
+        w = self._ws(ws)
+        return np.array(pin.nonLinearEffects(self.model, w.data, q, v))
+
+    def kinetic_energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
+        """½ q̇ᵀ M q̇ [J]."""
+        q, v = self.check_q(q), self.check_v(v)
+        return float(pin.computeKineticEnergy(self.model, self._ws(ws).data, q, v))
+
+    def potential_energy(self, q: Any, ws: Workspace | None = None) -> float:
+        """Gravity plus spring potential energy [J] (gravity's zero at z = 0)."""
+        q = self.check_q(q)
+        grav = float(pin.computePotentialEnergy(self.model, self._ws(ws).data, q))
+        dq = q - self._rest
+        return grav + 0.5 * float(dq @ (self._K * dq))
+
+    def energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
+        """Total mechanical energy [J]."""
+        return self.kinetic_energy(q, v, ws) + self.potential_energy(q, ws)
+
+    # ---------------------------------------------------------------- constraint and projection
+    def constraint_jacobian(self, q: Any) -> FloatArray:
+        """J(q), (k, nv): the nonholonomic constraint J(q) q̇ = 0."""
+        q = self.check_q(q)
+        J = np.zeros((self.base_model.n_constraints, self.nv))
+        J[:, : self._nb] = self.base_model.constraint_jacobian(q[: self._nb])
+        return J
+
+    def null_space(self, q: Any) -> FloatArray:
+        """S(q), (nv, m): q̇ = S(q) ν, with J S = 0 and rank m."""
+        q = self.check_q(q)
+        nb, mb = self._nb, self.base_model.nu
+        S = np.zeros((self.nv, self.n_reduced))
+        S[:nb, :mb] = self.base_model.null_space(q[:nb])
+        S[nb:, mb:] = np.eye(self.nv - nb)
+        return S
+
+    def null_space_dot(self, q: Any, nu: Any) -> FloatArray:
+        """Ṡ(q, ν), (nv, m): time derivative of S along q̇ = S ν."""
+        q, nu = self.check_q(q), self.check_nu(nu)
+        nb, mb = self._nb, self.base_model.nu
+        Sd = np.zeros((self.nv, self.n_reduced))
+        Sd[:nb, :mb] = self.base_model.null_space_dot(q[:nb], nu[:mb])
+        return Sd
+
+    def velocity(self, q: Any, nu: Any) -> FloatArray:
+        """q̇ = S(q) ν, (nv,)."""
+        return self.null_space(q) @ self.check_nu(nu)
+
+    def input_matrix(self, q: Any) -> FloatArray:
+        """B(q), (nv, n_inputs): generalized forces per unit input (wheel and joint torques)."""
+        q = self.check_q(q)
+        nb = self._nb
+        nbi = len(self.base_model.input_names)
+        B = np.zeros((self.nv, self.n_inputs))
+        B[:nb, :nbi] = self.base_model.input_matrix(q[:nb])
+        B[nb:, nbi:] = self._B_arm
+        return B
+
+    def reduced(self, q: Any, nu: Any, ws: Workspace | None = None) -> ReducedDynamics:
+        """Reduced dynamics terms at (q, ν): see :func:`mmrbd.reduced_dynamics`."""
+        from .reduced import reduced_dynamics
+
+        return reduced_dynamics(self, q, nu, ws)
+
+    # ---------------------------------------------------------------- kinematics
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio frame index of ``frame``; UnknownNameError lists the frames that exist."""
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise UnknownNameError("frame", str(frame), self.frame_names)
+        return int(self.model.getFrameId(frame))
+
+    def frame_placement(self, q: Any, frame: str, ws: Workspace | None = None) -> pin.SE3:
+        """World pose of ``frame`` at q."""
+        fid = self.frame_id(frame)
+        q = self.check_q(q)
+        w = self._ws(ws)
+        pin.framesForwardKinematics(self.model, w.data, q)
+        return w.data.oMf[fid].copy()
+
+    def frame_position(self, q: Any, frame: str, ws: Workspace | None = None) -> FloatArray:
+        """World position (3,) [m] of ``frame`` at q."""
+        return np.array(self.frame_placement(q, frame, ws).translation)
+
+    @property
+    def end_effector(self) -> str:
+        """Name of the frame of the last link in q order (the default end effector)."""
+        last = self.model.njoints - 1
+        for f in reversed(self.model.frames):
+            if f.parentJoint == last and f.type == pin.FrameType.BODY:
+                return str(f.name)
+        return str(self.model.frames[-1].name)
+
+    # ---------------------------------------------------------------- variants
+    def with_passive(self, passive: Mapping[str, PassiveJoint | Mapping[str, float]]) -> Robot:
+        """A copy with these joints passive (unactuated) with springs/dampers, by joint name."""
+        merged = dict(self.passive)
+        merged.update({k: v if isinstance(v, PassiveJoint) else PassiveJoint(**v)
+                       for k, v in passive.items()})
+        return Robot(self.model, self.base_model, self.composed, self.visual_model,
+                     self.collision_model, merged, self.params, self.name)
+
+    def with_parameters(
+        self,
+        masses: float | Mapping[str, float] | None = None,
+        inertias: float | Mapping[str, float] | None = None,
+        params: Mapping[str, Any] | None = None,
+    ) -> Robot:
+        """A copy with scaled link masses and rotational inertias, for uncertainty studies.
+
+        Args:
+            masses: a factor for every link, or ``{link name: factor}``. Each link keeps its
+                centre of mass; its mass is multiplied by the factor.
+            inertias: the same for the inertia tensor about the centre of mass; defaults to
+                the mass factor of each link (uniform density change).
+            params: entries to update in ``params``.
+
+        Raises:
+            UnknownNameError: a link name that does not exist (valid names listed).
+            ConfigurationError: a factor that is not finite and > 0.
+        """
+        composed = copy.deepcopy(self.composed)
+        link_names = [link.name for link in composed.robot.links]
+
+        def factors(arg: Any, what: str) -> dict[str, float]:
+            if arg is None:
+                return {}
+            if isinstance(arg, Mapping):
+                for k in arg:
+                    if k not in link_names:
+                        raise UnknownNameError("link", k, link_names)
+                out = {k: float(v) for k, v in arg.items()}
+            else:
+                out = {k: float(arg) for k in link_names}
+            for k, f in out.items():
+                if not np.isfinite(f) or f <= 0:
+                    raise ConfigurationError(f"{what} factor for link {k!r} must be > 0, got {f}")
+            return out
+
+        fm, fi = factors(masses, "mass"), factors(inertias, "inertia")
+        for link in composed.robot.links:
+            if link.inertial is None:
+                continue
+            sm = fm.get(link.name, 1.0)
+            si = fi.get(link.name, sm)
+            if link.inertial.mass is not None:
+                link.inertial.mass = float(link.inertial.mass) * sm
+            if link.inertial.inertia is not None:
+                link.inertial.inertia = np.asarray(link.inertial.inertia, dtype=float) * si
+        model, _, _, _ = build_pinocchio(composed, geometry=False)
+        new_params = dict(self.params)
+        new_params.update(params or {})
+        return Robot(model, self.base_model, composed, self.visual_model, self.collision_model,
+                     self.passive, new_params, self.name)
+
+    def link_masses(self) -> dict[str, float]:
+        """Mass [kg] of every URDF link that has an ``<inertial>``."""
+        return {
+            link.name: float(link.inertial.mass or 0.0)
+            for link in self.composed.robot.links
+            if link.inertial is not None
+        }
+
+    def summary(self) -> str:
+        """A human-readable description: DoFs, base, masses, actuated and passive joints."""
+        lines = [
+            f"robot {self.name!r}: nq = nv = {self.nv}, reduced m = {self.n_reduced}, "
+            f"inputs = {self.n_inputs}",
+            f"base: {self.base_model!r}",
+            f"q: {list(self.velocity_names)}",
+            f"nu: {list(self.reduced_names)}",
+            f"inputs: {list(self.input_names)}",
+            f"passive: {dict(self.passive) or 'none'}",
+            f"total mass: {sum(self.link_masses().values()):.4g} kg",
+        ]
+        if self.composed.locked_wheels:
+            lines.append(f"locked wheel joints: {list(self.composed.locked_wheels)}")
+        return "\n".join(lines)

@@ -1,0 +1,238 @@
+"""Reading URDF files safely and checking that they describe a physically valid robot.
+
+Parsing is strict (malformed XML is an error, never "recovered"), entities are not expanded and
+nothing is fetched from the network. yourdfpy turns the XML into its dataclass model, which the
+rest of mmrbd edits (composition, renaming, locking wheels) before Pinocchio builds the dynamics.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from .errors import URDFError
+
+__all__ = ["MAX_URDF_BYTES", "UrdfSource", "read_urdf", "validate_urdf"]
+
+#: Refuse URDF files larger than this [bytes]: a real robot's URDF is well below 10 MB.
+MAX_URDF_BYTES = 20 * 1024 * 1024
+#: Refuse URDFs with more links or joints than this.
+MAX_ELEMENTS = 5000
+
+_MOVING = ("revolute", "continuous", "prismatic")
+_KNOWN_TYPES = (*_MOVING, "fixed", "floating", "planar")
+
+
+class UrdfSource:
+    """A parsed URDF and where it came from (``path`` is None for XML passed as a string)."""
+
+    __slots__ = ("label", "path", "robot")
+
+    def __init__(self, robot: yourdfpy.Robot, label: str, path: Path | None) -> None:
+        self.robot = robot
+        self.label = label
+        self.path = path
+
+    @property
+    def directory(self) -> Path | None:
+        return self.path.parent if self.path is not None else None
+
+
+def _looks_like_xml(text: str) -> bool:
+    return text.lstrip().startswith("<")
+
+
+def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
+    """Read and validate a URDF given as a path or as XML text.
+
+    Raises:
+        URDFError: the file is missing or too large, the XML is malformed or uses entities,
+            the root element is not ``<robot>``, or :func:`validate_urdf` finds a problem.
+    """
+    path: Path | None = None
+    if isinstance(urdf, str) and _looks_like_xml(urdf):
+        data = urdf.encode("utf-8")
+        label = f"<{what} XML string>"
+    else:
+        try:
+            path = Path(urdf).expanduser().resolve()
+        except TypeError:
+            raise URDFError(
+                f"{what} must be a path to a URDF file or a URDF XML string, "
+                f"received {type(urdf).__name__}"
+            ) from None
+        label = str(path)
+        if not path.is_file():
+            raise URDFError(f"{what}: file not found", label)
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise URDFError(f"file is {size} bytes, over the limit of {MAX_URDF_BYTES}", label)
+        data = path.read_bytes()
+    if len(data) > MAX_URDF_BYTES:
+        raise URDFError(f"URDF is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}", label)
+
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
+        remove_blank_text=True,
+    )
+    try:
+        root = etree.fromstring(data, parser=parser)
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"malformed XML: {exc}", label) from None
+    tree = root.getroottree()
+    if tree.docinfo.internalDTD is not None or b"<!ENTITY" in data:
+        raise URDFError("DTDs and XML entities are not allowed in a URDF", label)
+    if root.tag != "robot":
+        raise URDFError(f"root element must be <robot>, found <{root.tag}>", label)
+    n_elements = len(root.findall("link")) + len(root.findall("joint"))
+    if n_elements > MAX_ELEMENTS:
+        raise URDFError(f"{n_elements} links and joints, over the limit of {MAX_ELEMENTS}", label)
+    try:
+        parsed = yourdfpy.URDF.load(
+            io.BytesIO(etree.tostring(root)),
+            build_scene_graph=False, load_meshes=False,
+            build_collision_scene_graph=False, load_collision_meshes=False,
+        )
+    except (ValueError, TypeError, AttributeError, KeyError, IndexError) as exc:
+        raise URDFError(f"cannot interpret the URDF: {exc}", label) from None
+    validate_urdf(parsed.robot, label)
+    return UrdfSource(parsed.robot, label, path)
+
+
+def _finite(name: str, value: object, label: str, shape: Sequence[int] | None = None) -> None:
+    arr = np.asarray(value, dtype=float)
+    if shape is not None and arr.shape != tuple(shape):
+        raise URDFError(f"{name} has shape {arr.shape}, expected {tuple(shape)}", label)
+    if not np.all(np.isfinite(arr)):
+        raise URDFError(f"{name} contains non-finite numbers: {arr.tolist()}", label)
+
+
+def _check_inertial(link: yourdfpy.Link, label: str) -> None:
+    inertial = link.inertial
+    if inertial is None:
+        return
+    mass = 0.0 if inertial.mass is None else float(inertial.mass)
+    if not math.isfinite(mass):
+        raise URDFError(f"link {link.name!r}: mass is not finite ({mass})", label)
+    if mass < 0.0:
+        raise URDFError(f"link {link.name!r}: negative mass {mass} kg", label)
+    if inertial.origin is not None:
+        _finite(f"link {link.name!r} inertial origin", inertial.origin, label, (4, 4))
+    if inertial.inertia is None:
+        return
+    inertia = np.asarray(inertial.inertia, dtype=float)
+    _finite(f"link {link.name!r} inertia", inertia, label, (3, 3))
+    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    scale = max(float(np.max(np.abs(eig))), 1e-12)
+    tol = 1e-9 * scale
+    if eig[0] < -tol:
+        raise URDFError(
+            f"link {link.name!r}: inertia tensor is not positive semi-definite "
+            f"(principal moments {eig.tolist()} kg m²)",
+            label,
+        )
+    a, b, c = eig
+    if a + b < c - tol * 10 or a + c < b - tol * 10 or b + c < a - tol * 10:
+        raise URDFError(
+            f"link {link.name!r}: principal moments {eig.tolist()} kg m² violate the triangle "
+            "inequality (no rigid body has them)",
+            label,
+        )
+
+
+def validate_urdf(robot: yourdfpy.Robot, label: str) -> None:
+    """Check names, tree structure, joint data and inertias of a parsed URDF.
+
+    Raises:
+        URDFError: naming the offending link or joint.
+    """
+    if not robot.links:
+        raise URDFError("the URDF has no <link>", label)
+    link_names = [link.name for link in robot.links]
+    if any(not name for name in link_names):
+        raise URDFError("a <link> has no name", label)
+    dup = {n for n in link_names if link_names.count(n) > 1}
+    if dup:
+        raise URDFError(f"duplicate link names: {sorted(dup)}", label)
+    joint_names = [j.name for j in robot.joints]
+    if any(not name for name in joint_names):
+        raise URDFError("a <joint> has no name", label)
+    dupj = {n for n in joint_names if joint_names.count(n) > 1}
+    if dupj:
+        raise URDFError(f"duplicate joint names: {sorted(dupj)}", label)
+    links = set(link_names)
+    parent_of: dict[str, str] = {}
+    for j in robot.joints:
+        if j.type not in _KNOWN_TYPES:
+            raise URDFError(
+                f"joint {j.name!r}: unknown type {j.type!r}; valid types are {list(_KNOWN_TYPES)}",
+                label,
+            )
+        if j.type in ("floating", "planar"):
+            raise URDFError(
+                f"joint {j.name!r} is {j.type!r}: mmrbd adds the planar base pose (x, y, θ) "
+                "itself; remove this joint and give the base model instead",
+                label,
+            )
+        for role, name in (("parent", j.parent), ("child", j.child)):
+            if name not in links:
+                raise URDFError(f"joint {j.name!r}: {role} link {name!r} does not exist", label)
+        if j.child in parent_of:
+            raise URDFError(
+                f"link {j.child!r} is the child of two joints ({parent_of[j.child]!r} and "
+                f"{j.name!r}); a URDF must be a tree",
+                label,
+            )
+        parent_of[j.child] = j.name
+        if j.origin is not None:
+            _finite(f"joint {j.name!r} origin", j.origin, label, (4, 4))
+        if j.type in _MOVING:
+            axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float)
+            _finite(f"joint {j.name!r} axis", axis, label, (3,))
+            if np.linalg.norm(axis) < 1e-9:
+                raise URDFError(f"joint {j.name!r}: axis has zero length", label)
+        if j.type in ("revolute", "prismatic"):
+            lim = j.limit
+            if lim is None or lim.lower is None or lim.upper is None:
+                raise URDFError(f"joint {j.name!r} ({j.type}) needs <limit lower upper>", label)
+            if not (math.isfinite(lim.lower) and math.isfinite(lim.upper)):
+                raise URDFError(f"joint {j.name!r}: limits must be finite", label)
+            if lim.lower > lim.upper:
+                raise URDFError(
+                    f"joint {j.name!r}: lower limit {lim.lower} > upper limit {lim.upper}", label
+                )
+    roots = [n for n in link_names if n not in parent_of]
+    if len(roots) != 1:
+        raise URDFError(
+            f"a URDF must have exactly one root link, found {len(roots)}: {roots[:10]} "
+            "(a cycle of joints leaves none)",
+            label,
+        )
+    # every link must be reachable from the root (rules out cycles detached from the root)
+    children: dict[str, list[str]] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j.child)
+    seen, stack = set(), [roots[0]]
+    while stack:
+        n = stack.pop()
+        if n in seen:
+            continue
+        seen.add(n)
+        stack.extend(children.get(n, ()))
+    if seen != links:
+        raise URDFError(f"links not connected to the root: {sorted(links - seen)[:10]}", label)
+    for link in robot.links:
+        _check_inertial(link, label)
+
+
+def root_link(robot: yourdfpy.Robot) -> str:
+    """Name of the (validated) tree's root link."""
+    children = {j.child for j in robot.joints}
+    return next(link.name for link in robot.links if link.name not in children)
