@@ -11,11 +11,20 @@ from .errors import (
     UnknownNameError,
     URDFError,
 )
+from .angles import wrap_angle
 from .load import load_robot
-from .reduced import ReducedDynamics, constraint_force, reduced_acceleration, reduced_dynamics
+from .metrics import compute_metrics
+from .reduced import (
+    ReducedDynamics,
+    constraint_force,
+    reduced_acceleration,
+    reduced_dynamics,
+    reduced_inverse_dynamics,
+)
 from .paper_robots import load_paper_robot
 from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
+from .scenarios import list_scenarios, run_scenario
 from .simulate import Controller, simulate
 
 __version__ = "0.1.0"
@@ -40,10 +49,15 @@ __all__ = [
     "UnknownNameError",
     "Workspace",
     "__version__",
+    "compute_metrics",
     "constraint_force",
     "load_paper_robot",
+    "list_scenarios",
     "load_robot",
     "reduced_acceleration",
     "reduced_dynamics",
+    "reduced_inverse_dynamics",
+    "run_scenario",
     "simulate",
+    "wrap_angle",
 ]

@@ -26,7 +26,13 @@ from ._checks import FloatArray, as_array
 if TYPE_CHECKING:
     from .robot import Robot, Workspace
 
-__all__ = ["ReducedDynamics", "constraint_force", "reduced_acceleration", "reduced_dynamics"]
+__all__ = [
+    "ReducedDynamics",
+    "constraint_force",
+    "reduced_acceleration",
+    "reduced_dynamics",
+    "reduced_inverse_dynamics",
+]
 
 
 @dataclass(frozen=True)
@@ -89,6 +95,22 @@ def reduced_acceleration(
         gen = gen + as_array("f", f, (robot.nv,))
     w = robot._ws(ws)
     return _acceleration(robot, w.data, q, nu, gen)
+
+
+def reduced_inverse_dynamics(
+    robot: Robot, q: Any, nu: Any, nudot: Any, ws: Workspace | None = None
+) -> FloatArray:
+    """M̄ ν̇ + C̄ ν + Ḡ + Sᵀ D q̇, (m,): the reduced generalized force that produces ν̇ at (q, ν).
+
+    One RNEA: Sᵀ [RNEA(q, Sν, Sν̇ + Ṡν) + K (q − q_rest) + D S ν]. Solve B̄ τ = (this) for τ.
+    """
+    q, nu = robot.check_q(q), robot.check_nu(nu)
+    nudot = as_array("nudot", nudot, (robot.n_reduced,))
+    S, Sd = robot.null_space(q), robot.null_space_dot(q, nu)
+    v = S @ nu
+    w = robot._ws(ws)
+    full = pin.rnea(robot.model, w.data, q, v, S @ nudot + Sd @ nu)
+    return np.asarray(S.T @ (full + robot._K * (q - robot._rest) + robot._D * v))
 
 
 def _acceleration(robot: Robot, data: pin.Data, q: FloatArray, nu: FloatArray,

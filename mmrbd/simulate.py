@@ -9,6 +9,7 @@ are plain angles), so q is integrated by addition.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
@@ -124,7 +125,7 @@ def simulate(
         disturbance: ``(t, q, q̇) -> d`` (nv,), an applied generalized force.
         outputs: ``(t, q, nu) -> (y, y_ref)``, recorded as ``result.y`` / ``result.y_ref``.
         record_every: keep every k-th step (decimation for long runs).
-        progress: show a progress bar (default: when the run has ≥ 20 000 steps).
+        progress: show a progress bar (default: on a terminal, when the run has ≥ 20 000 steps).
 
     Returns:
         :class:`SimulationResult` with ``N = steps // record_every + 1`` rows.
@@ -163,12 +164,13 @@ def simulate(
     YR: list[FloatArray] = []
     logs: dict[str, list[Any]] = {}
 
-    show = (steps >= 20000) if progress is None else bool(progress)
+    show = (steps >= 20000 and sys.stderr.isatty()) if progress is None else bool(progress)
     bar = None
     if show:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=steps, unit="step", desc=f"simulate {robot.name}", leave=False)
+        bar = tqdm(total=steps, unit="step", desc=f"simulate {robot.name}", leave=False,
+                   mininterval=0.5)
     chunk = max(1, steps // 200)
 
     def control(t: float, q: FloatArray, nu: FloatArray) -> FloatArray:

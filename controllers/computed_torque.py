@@ -1,0 +1,120 @@
+"""Computed torque on the reduced model (the baseline controller).
+
+τ = B̄⁺ (M̄ ν̇_d + C̄ ν + Ḡ), with M̄, C̄, Ḡ, B̄ of the controller's own (nominal) robot model
+(:mod:`mmrbd.reduced`) and the desired reduced acceleration ν̇_d:
+
+* arm joints:  q̈_d = q̈* + K_d (q̇* − q̇) + K_p (q* − q)
+* holonomic base: the same on (x, y, θ)
+* differential drive: a look-ahead point p_L = (x, y) + L (cos θ, sin θ), which is
+  fully actuated (ṗ_L = T(θ) [v, ω], T = [[cθ, −L sθ], [sθ, L cθ]], det T = L):
+  p̈_L,d = p̈_L* + K_d (ṗ_L* − ṗ_L) + K_p (p_L* − p_L),  [v̇, ω̇]_d = T⁻¹ (p̈_L,d − Ṫ [v, ω]).
+  The heading is not fed back: on a path travelled forwards it converges with the look-ahead
+  point (internal dynamics), so q → q* for the reference's own look-ahead point.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from mmrbd._checks import FloatArray
+from mmrbd.bases import DifferentialDrive, Holonomic
+from mmrbd.errors import ModelError
+from mmrbd.reduced import reduced_inverse_dynamics
+from mmrbd.robot import Robot
+
+from .references import RefSample
+
+__all__ = ["ComputedTorque"]
+
+
+def _gains(value: float | Sequence[float], n: int, name: str) -> FloatArray:
+    g = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    if g.shape != (n,) or not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ModelError(f"{name} must be ≥ 0, a scalar or {n} values; got {value!r}")
+    return g
+
+
+class ComputedTorque:
+    """Computed-torque tracking on the reduced dynamics of a nominal model.
+
+    Args:
+        model: the controller's robot model (may differ from the simulated plant).
+        reference: ``ref(t) -> RefSample`` (q*, ν*, ν̇*), feasible for the base.
+        kp, kd: proportional [1/s²] and derivative [1/s] gains: for the base's look-ahead point
+            (2 values, differential drive) or (x, y, θ) (holonomic), then one per arm joint.
+            Each error channel gets the poles of s² + kd s + kp.
+        lookahead: L [m], the differential drive's look-ahead distance (> 0).
+    """
+
+    def __init__(
+        self,
+        model: Robot,
+        reference: Callable[[float], RefSample],
+        kp: float | Sequence[float] = 4.0,
+        kd: float | Sequence[float] = 4.0,
+        lookahead: float = 0.2,
+    ) -> None:
+        base = model.base_model
+        if not isinstance(base, (DifferentialDrive, Holonomic)):
+            raise ModelError(
+                f"ComputedTorque supports DifferentialDrive and Holonomic bases, got {base!r}"
+            )
+        nb_err = 2 if isinstance(base, DifferentialDrive) else 3
+        n_err = nb_err + len(model.arm_joint_names)
+        self.model = model
+        self.reference = reference
+        self.kp = _gains(kp, n_err, "kp")
+        self.kd = _gains(kd, n_err, "kd")
+        if not (lookahead > 0 and math.isfinite(lookahead)):
+            raise ModelError(f"lookahead must be > 0 m, got {lookahead}")
+        self.L = float(lookahead)
+        self._dd = isinstance(base, DifferentialDrive)
+        self._nb_err = nb_err
+        Bbar = model.reduced(model.neutral(), np.zeros(model.n_reduced)).B
+        if np.linalg.matrix_rank(Bbar) < model.n_reduced:
+            passive = list(model.passive)
+            raise ModelError(
+                "computed torque needs every reduced coordinate actuated (rank SᵀB = m); "
+                f"rank is {np.linalg.matrix_rank(Bbar)} < m = {model.n_reduced}"
+                + (f" (passive joints: {passive})" if passive else "")
+            )
+        self._ws = model.workspace()
+        self._last: dict[str, FloatArray] = {}
+
+    def reset(self) -> None:
+        self._last = {}
+
+    def _lookahead(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray,
+                                                                FloatArray, FloatArray]:
+        c, s = math.cos(q[2]), math.sin(q[2])
+        L = self.L
+        p = np.array([q[0] + L * c, q[1] + L * s])
+        T = np.array([[c, -L * s], [s, L * c]])
+        Td = nu[1] * np.array([[-s, -L * c], [c, -L * s]])
+        return p, T @ nu[:2], T, Td
+
+    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        ref = self.reference(t)
+        kp, kd = self.kp, self.kd
+        a = np.empty(self.model.n_reduced)
+        if self._dd:
+            p, pd, T, Td = self._lookahead(q, nu)
+            ps, pds, Ts, Tds = self._lookahead(ref.q, ref.nu)
+            pdds = Ts @ ref.nudot[:2] + Tds @ ref.nu[:2]
+            acc = pdds + kd[:2] * (pds - pd) + kp[:2] * (ps - p)
+            a[:2] = np.linalg.solve(T, acc - Td @ nu[:2])
+            # arm joints: ν[2:] = q̇[3:]
+            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[3:] - q[3:])
+        else:  # holonomic: ν = q̇
+            a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
+        w = reduced_inverse_dynamics(self.model, q, nu, a, self._ws)
+        Bbar = self.model.null_space(q).T @ self.model.input_matrix(q)
+        tau = np.linalg.lstsq(Bbar, w, rcond=None)[0]
+        self._last = {"nudot_des": a, "q_ref": ref.q}
+        return np.asarray(tau)
+
+    def log(self) -> dict[str, FloatArray]:
+        return dict(self._last)

@@ -1,0 +1,97 @@
+"""Reference trajectories q*(t), ν*(t), ν̇*(t) that satisfy the base's constraint.
+
+A reference is a callable ``ref(t) -> RefSample`` with ``q`` (nq,), ``nu`` (m,), ``nudot`` (m,).
+For a differential drive the base part follows from a flat output, the axle midpoint's path
+p*(t) = (x*, y*) (C³): θ* = atan2(ẏ*, ẋ*), v* = |ṗ*|, ω* = (ẋ*ÿ* − ẏ*ẍ*)/v*²; it needs v* ≠ 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from mmrbd._checks import FloatArray
+from mmrbd.errors import ControllerError
+
+__all__ = ["CirclePath", "PlanarPath", "RefSample", "SinusoidJoints", "UnicycleReference"]
+
+
+class RefSample(NamedTuple):
+    """One sample of a reference: configuration, reduced velocity and its derivative."""
+
+    q: FloatArray
+    nu: FloatArray
+    nudot: FloatArray
+
+
+#: p(t) -> (p, ṗ, p̈, p⃛), each (2,)
+PlanarPath = Callable[[float], tuple[FloatArray, FloatArray, FloatArray, FloatArray]]
+
+
+@dataclass(frozen=True)
+class CirclePath:
+    """Circle of ``radius`` [m] travelled at angular rate ``rate`` [rad/s], starting at
+    ``start`` heading along +x (counter-clockwise for rate > 0)."""
+
+    radius: float
+    rate: float
+    start: tuple[float, float] = (0.0, 0.0)
+
+    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        r, w = self.radius, self.rate
+        s, c = math.sin(w * t), math.cos(w * t)
+        p = np.array([self.start[0] + r * s, self.start[1] + r * (1.0 - c)])
+        return (p, np.array([r * w * c, r * w * s]), np.array([-r * w * w * s, r * w * w * c]),
+                np.array([-r * w**3 * c, -r * w**3 * s]))
+
+
+@dataclass(frozen=True)
+class SinusoidJoints:
+    """q_i*(t) = offset_i + amplitude_i sin(frequency_i t + phase_i) [rad, rad/s]."""
+
+    offset: Sequence[float]
+    amplitude: Sequence[float]
+    frequency: Sequence[float]
+    phase: Sequence[float] | None = None
+
+    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
+        ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
+        arg = w * t + ph
+        return o + a * np.sin(arg), a * w * np.cos(arg), -a * w * w * np.sin(arg)
+
+
+@dataclass(frozen=True)
+class UnicycleReference:
+    """Feasible reference for a differential-drive base (flat output p*) plus arm joints."""
+
+    path: PlanarPath
+    arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
+    min_speed: float = 1e-6
+
+    def __call__(self, t: float) -> RefSample:
+        p, pd, pdd, pddd = self.path(t)
+        v = math.hypot(pd[0], pd[1])
+        if v < self.min_speed:
+            raise ControllerError(
+                f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
+                "undefined at rest (the flat parameterisation needs v* ≠ 0)"
+            )
+        th = math.atan2(pd[1], pd[0])
+        cross = pd[0] * pdd[1] - pd[1] * pdd[0]
+        dot = pd[0] * pdd[0] + pd[1] * pdd[1]
+        w = cross / v**2
+        vd = dot / v
+        # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
+        crossd = pd[0] * pddd[1] - pd[1] * pddd[0]
+        wd = crossd / v**2 - 2.0 * cross * dot / v**4
+        qa, qad, qadd = self.arm(t)
+        return RefSample(
+            q=np.concatenate(([p[0], p[1], th], qa)),
+            nu=np.concatenate(([v, w], qad)),
+            nudot=np.concatenate(([vd, wd], qadd)),
+        )

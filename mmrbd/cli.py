@@ -1,0 +1,129 @@
+"""The ``mmrbd`` command: ``list``, ``run NAME``, ``demo``.
+
+Errors are one line on stderr with exit code 2 (``--debug`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import MmrbdError
+
+__all__ = ["main"]
+
+#: scenarios ``mmrbd demo`` runs, with the claim each is held against
+DEMO = {
+    "dongxu-ct-nominal": "exact-model computed torque: errors → 0 (ZOH at 1 kHz leaves ~1e-3 rad)",
+    "rigatos-ct-nominal": "exact-model computed torque on the holonomic base",
+}
+
+
+def _cmd_list(_: argparse.Namespace) -> int:
+    from .paper_robots import PAPER_ROBOTS
+    from .scenarios import list_scenarios
+
+    print("scenarios:")
+    for sc in list_scenarios():
+        print(f"  {sc.name:22s} {sc.description}")
+    print("paper robots (mmrbd.load_paper_robot):")
+    for name, (base, arm, paper, _) in PAPER_ROBOTS.items():
+        print(f"  {name:22s} {paper}  [urdf/{base} + urdf/{arm}]")
+    return 0
+
+
+def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool) -> dict[str, Any]:
+    from .metrics import compute_metrics
+    from .scenarios import run_scenario
+
+    result = run_scenario(name, progress=progress, **overrides)
+    out.mkdir(parents=True, exist_ok=True)
+    path = result.save(out / "result.npz")
+    metrics = compute_metrics(result)
+    metrics["scenario"] = name
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    metrics["_files"] = [str(path), str(out / "metrics.json")]
+    return metrics
+
+
+def _summary(m: dict[str, Any]) -> str:
+    lines = [f"scenario {m['scenario']}: {m['duration_s']:.3g} s simulated in "
+             f"{m['wall_time_s']:.3g} s (real-time factor {m['real_time_factor']:.3g})"]
+    if "final_abs_error" in m:
+        lines.append(f"  {'output':14s} {'final |e|':>12s} {'peak |e|':>12s} {'tail RMS':>12s}")
+        for k in m["final_abs_error"]:
+            lines.append(f"  {k:14s} {m['final_abs_error'][k]:12.3e} "
+                         f"{m['peak_abs_error'][k]:12.3e} {m['tail_rms_error'][k]:12.3e}")
+    peaks = ", ".join(f"{k} {v:.3g}" for k, v in m["peak_abs_input"].items())
+    lines.append(f"  peak |input|: {peaks}")
+    lines.append("  wrote " + ", ".join(m["_files"]))
+    return "\n".join(lines)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    overrides: dict[str, Any] = {}
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    if args.dt is not None:
+        overrides["dt"] = args.dt
+    out = Path(args.out) if args.out else Path("out") / args.name
+    m = _run_one(args.name, out, overrides, progress=not args.no_progress)
+    print(_summary(m))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    rows = []
+    for name, claim in DEMO.items():
+        m = _run_one(name, Path(args.out) / name, {}, progress=not args.no_progress)
+        print(_summary(m))
+        worst = max(m["final_abs_error"].values())
+        rows.append((name, worst, m["real_time_factor"], claim))
+    print("\nheadline numbers")
+    print(f"  {'scenario':22s} {'max final |e|':>14s} {'RTF':>6s}  claim")
+    for name, worst, rtf, claim in rows:
+        print(f"  {name:22s} {worst:14.3e} {rtf:6.2f}  {claim}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mmrbd", description="mobile-manipulator dynamics and control")
+    p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = p.add_subparsers(dest="command", required=True)
+    sp = sub.add_parser("list", help="list scenarios and paper robots")
+    sp.set_defaults(func=_cmd_list)
+    sp = sub.add_parser("run", help="run a scenario, write result.npz and metrics.json")
+    sp.add_argument("name", help="scenario name (see `mmrbd list`)")
+    sp.add_argument("--duration", type=float, help="simulated time [s]")
+    sp.add_argument("--dt", type=float, help="integration step [s]")
+    sp.add_argument("--out", help="output folder (default out/NAME)")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.set_defaults(func=_cmd_run)
+    sp = sub.add_parser("demo", help="run the demo scenarios and print their headline numbers")
+    sp.add_argument("--out", default="out", help="output folder (default out/)")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except MmrbdError as exc:
+        if args.debug:
+            raise
+        print(f"mmrbd: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mmrbd: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

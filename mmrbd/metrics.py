@@ -1,0 +1,33 @@
+"""Headline numbers of a run: tracking errors, peak inputs, speed."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .result import SimulationResult
+
+__all__ = ["compute_metrics"]
+
+
+def compute_metrics(result: SimulationResult, tail: float = 0.2) -> dict[str, Any]:
+    """Per tracked output: final |e|, peak |e|, RMS e over the last ``tail`` fraction of the run;
+    per input: peak |τ|; and wall time and real-time factor. JSON-serialisable."""
+    out: dict[str, Any] = {
+        "duration_s": float(result.t[-1] - result.t[0]),
+        "wall_time_s": float(result.meta.get("wall_time", float("nan"))),
+        "real_time_factor": float(result.meta.get("real_time_factor", float("nan"))),
+        "peak_abs_input": {n: float(np.max(np.abs(result.tau[:, i])))
+                           for i, n in enumerate(result.input_names)},
+    }
+    if result.y.size:
+        e = result.error
+        k0 = int(len(e) * (1.0 - tail))
+        names = result.y_names or tuple(f"y{i}" for i in range(e.shape[1]))
+        out["final_abs_error"] = {n: float(abs(e[-1, i])) for i, n in enumerate(names)}
+        out["peak_abs_error"] = {n: float(np.max(np.abs(e[:, i]))) for i, n in enumerate(names)}
+        out["tail_rms_error"] = {n: float(np.sqrt(np.mean(e[k0:, i] ** 2)))
+                                 for i, n in enumerate(names)}
+        out["tail_fraction"] = tail
+    return out

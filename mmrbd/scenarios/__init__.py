@@ -1,0 +1,5 @@
+"""Named scenarios (see :mod:`mmrbd.scenarios.registry`)."""
+
+from .registry import Scenario, ScenarioSetup, list_scenarios, register, run_scenario, scenario
+
+__all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario", "scenario"]

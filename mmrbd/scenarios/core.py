@@ -1,0 +1,74 @@
+"""Scenarios of the core framework: computed torque on the reduced model (baseline)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..angles import wrap_angle
+from ..paper_robots import load_paper_robot
+from .registry import ScenarioSetup, register
+
+
+def _heading_branch(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Express the reference heading on the robot's branch (θ* + 2πk nearest θ)."""
+    out = np.array(q_ref, dtype=float)
+    out[2] = q[2] + wrap_angle(q_ref[2] - q[2])
+    return out
+
+
+@register(
+    "dongxu-ct-nominal",
+    "computed torque on the reduced model of the Dong–Xu robot, exact model, circle + arm "
+    "sinusoids, starting off the reference",
+    "Dong and Xu (robot); baseline controller",
+)
+def dongxu_ct_nominal(duration: float = 20.0, dt: float = 1e-3, kp: float = 4.0,
+                      kd: float = 4.0) -> ScenarioSetup:
+    from mmrbd.controllers.computed_torque import ComputedTorque
+    from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
+
+    robot = load_paper_robot("dongxu", geometry=False)
+    ref = UnicycleReference(
+        CirclePath(radius=2.0, rate=0.2),
+        SinusoidJoints(offset=[0.0, -0.5, 0.8], amplitude=[0.5, 0.3, 0.3],
+                       frequency=[0.5, 0.4, 0.6]),
+    )
+    ctrl = ComputedTorque(robot, ref, kp=kp, kd=kd, lookahead=0.2)
+    s0 = ref(0.0)
+    q0 = s0.q + np.array([-0.3, 0.3, 0.2, 0.2, 0.1, -0.1])
+    nu0 = 0.5 * s0.nu
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q, _heading_branch(ref(t).q, q)
+
+    return ScenarioSetup(robot, ctrl, q0, nu0, duration, dt, outputs, robot.velocity_names,
+                         meta={"reference": "circle R = 2 m at 0.2 rad/s; arm sinusoids"})
+
+
+@register(
+    "rigatos-ct-nominal",
+    "computed torque on the Rigatos robot (holonomic base, arm under gravity), exact model",
+    "Rigatos et al. (robot); baseline controller",
+)
+def rigatos_ct_nominal(duration: float = 10.0, dt: float = 1e-3, kp: float = 9.0,
+                       kd: float = 6.0) -> ScenarioSetup:
+    from mmrbd.controllers.computed_torque import ComputedTorque
+    from mmrbd.controllers.references import RefSample
+
+    robot = load_paper_robot("rigatos", geometry=False)
+    amp = np.array([1.0, 0.5, 0.3, 0.4, 0.3])
+    w = np.array([0.3, 0.3, 0.2, 0.5, 0.7])
+    off = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
+
+    def ref(t: float) -> RefSample:
+        return RefSample(off + amp * np.sin(w * t), amp * w * np.cos(w * t),
+                         -amp * w * w * np.sin(w * t))
+
+    ctrl = ComputedTorque(robot, ref, kp=kp, kd=kd)
+    q0 = ref(0.0).q + np.array([0.2, -0.2, 0.1, -0.2, 0.2])
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q, ref(t).q
+
+    return ScenarioSetup(robot, ctrl, q0, np.zeros(5), duration, dt, outputs,
+                         robot.velocity_names, meta={"reference": "sinusoids on all of q"})

@@ -1,0 +1,107 @@
+"""Named, reproducible runs: robot, plant differences, controller, reference, initial state.
+
+A scenario is a function ``build(**overrides) -> ScenarioSetup``; :func:`run_scenario` simulates
+it and returns a :class:`~mmrbd.SimulationResult` whose ``y`` / ``y_ref`` are the tracked
+outputs and their references (shape (N, k), names in ``y_names``). Controller modules register
+their scenarios with :func:`register`.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ConfigurationError, UnknownNameError
+from ..result import SimulationResult
+from ..robot import Robot
+from ..simulate import Disturbance, Friction, Outputs, simulate
+
+__all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario",
+           "scenario"]
+
+
+@dataclass
+class ScenarioSetup:
+    """Everything :func:`mmrbd.simulate` needs for one scenario run."""
+
+    plant: Robot
+    controller: Any
+    q0: Any
+    nu0: Any
+    duration: float
+    dt: float
+    outputs: Outputs
+    y_names: tuple[str, ...]
+    control_period: float | None = None
+    friction: Friction | None = None
+    disturbance: Disturbance | None = None
+    record_every: int = 1
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A registered scenario: its name, a one-line description, the paper it follows, and
+    its builder. ``options`` lists the keyword overrides the builder accepts."""
+
+    name: str
+    description: str
+    paper: str
+    build: Callable[..., ScenarioSetup]
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        return tuple(inspect.signature(self.build).parameters)
+
+
+_REGISTRY: dict[str, Scenario] = {}
+
+
+def register(name: str, description: str, paper: str = "") -> Callable[[Callable[..., ScenarioSetup]],
+                                                                        Callable[..., ScenarioSetup]]:
+    """Decorator: register ``build`` as scenario ``name``."""
+
+    def deco(build: Callable[..., ScenarioSetup]) -> Callable[..., ScenarioSetup]:
+        _REGISTRY[name] = Scenario(name, description, paper, build)
+        return build
+
+    return deco
+
+
+def _load_builtin() -> None:
+    from . import core  # noqa: F401  (registers on import)
+
+
+def list_scenarios() -> list[Scenario]:
+    """All registered scenarios, by name."""
+    _load_builtin()
+    return [_REGISTRY[k] for k in sorted(_REGISTRY)]
+
+
+def scenario(name: str) -> Scenario:
+    """The registered scenario ``name``; UnknownNameError lists the valid names."""
+    _load_builtin()
+    if name not in _REGISTRY:
+        raise UnknownNameError("scenario", name, _REGISTRY)
+    return _REGISTRY[name]
+
+
+def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -> SimulationResult:
+    """Build and simulate scenario ``name``; ``overrides`` go to its builder (e.g.
+    ``duration=5.0``, ``dt=1e-3``; see ``scenario(name).options``)."""
+    sc = scenario(name)
+    bad = [k for k in overrides if k not in sc.options]
+    if bad:
+        raise ConfigurationError(
+            f"scenario {name!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
+        )
+    setup = sc.build(**overrides)
+    return simulate(
+        setup.plant, setup.controller, setup.q0, setup.nu0, setup.duration, setup.dt,
+        control_period=setup.control_period, friction=setup.friction,
+        disturbance=setup.disturbance, outputs=setup.outputs, y_names=setup.y_names,
+        record_every=setup.record_every, progress=progress,
+        meta={"scenario": name, "paper": sc.paper, **setup.meta},
+    )
