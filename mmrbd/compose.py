@@ -8,9 +8,9 @@ Composition (all at the URDF level, then one Pinocchio build)::
                                  └─ mount link ─ fixed (mount_pose) ─ arm root ─ … arm …
 
 * q = [x, y, θ, (φ,) other joints in Pinocchio's depth-first order]; nq == nv always.
-* Wheel joints recognised as a differential drive's wheels are **locked** (made fixed): their mass
-  merges into the base and their spin inertia is not modelled; the rolling constraint is imposed
-  on (x, y, θ) instead. Other ``continuous`` joints become unbounded revolute joints (one angle
+* Wheels are **locked**: every ``continuous`` joint on the base URDF's root body (the root link
+  and links fixed to it) is made fixed, its link's mass merging into the base; the wheels' spin
+  inertia is not modelled and the rolling constraint is imposed on (x, y, θ) instead. Other ``continuous`` joints become unbounded revolute joints (one angle
   coordinate, not Pinocchio's (cos, sin) pair), so q and ν index the same joints.
 * Arm link/joint names that clash with the base's are prefixed with ``arm_``.
 """
@@ -60,13 +60,19 @@ class ComposedUrdf:
         self.sources = sources
 
     def xml(self) -> str:
-        urdf = yourdfpy.URDF(robot=self.robot, build_scene_graph=False, load_meshes=False)
+        urdf = yourdfpy.URDF(robot=self.robot, build_scene_graph=False, load_meshes=False,
+                             filename_handler=_identity)
         out = urdf.write_xml_string()
         return out.decode("utf-8") if isinstance(out, bytes) else str(out)
 
 
 # --------------------------------------------------------------------------------------------
 # helpers on yourdfpy models
+
+
+def _identity(fname: str) -> str:
+    """yourdfpy calls a filename handler when writing meshes; mmrbd resolves paths itself."""
+    return fname
 
 
 def _origin(joint: yourdfpy.Joint) -> np.ndarray:
@@ -326,20 +332,17 @@ def compose(
     if geometry:
         _absolutise_meshes(base_robot, main, package_dirs)
 
-    locked: tuple[str, ...] = ()
     if base_model is None:
-        base_model, locked = recognise_base(base_robot, main.label)
-    elif isinstance(base_model, DifferentialDrive):
-        # lock any wheel joints the user's base model stands for, when they can be found
-        try:
-            _, locked = recognise_base(base_robot, main.label)
-        except ModelError:
-            locked = ()
+        base_model, _ = recognise_base(base_robot, main.label)
     elif not isinstance(base_model, BaseModel):
         raise ModelError(
             f"base_model must be a DifferentialDrive, CarLike or Holonomic, "
             f"got {type(base_model).__name__}"
         )
+    # every continuous joint on the base's root body is a wheel: locked (see module docstring)
+    root_group = _rigid_group(base_robot, root_link(base_robot))
+    locked = tuple(j.name for j in base_robot.joints
+                   if j.type == "continuous" and j.parent in root_group)
 
     root = root_link(base_robot)
     links = list(base_robot.links)
@@ -427,8 +430,11 @@ def compose(
         for m in arm_robot.materials:
             if m.name and m.name not in materials:
                 materials[m.name] = m
+    name = base_robot.name or "mmrbd_robot"
+    if arm is not None:
+        name = f"{name}+{arm_robot.name or 'arm'}"
     robot = yourdfpy.Robot(
-        name=base_robot.name or "mmrbd_robot",
+        name=name,
         links=new_links + links,
         joints=new_joints + joints,
         materials=list(materials.values()),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,12 +20,14 @@ from lxml import etree
 
 from .errors import URDFError
 
-__all__ = ["MAX_URDF_BYTES", "UrdfSource", "read_urdf", "validate_urdf"]
+__all__ = ["INERTIA_TOLERANCE", "MAX_URDF_BYTES", "UrdfSource", "read_urdf", "validate_urdf"]
 
 #: Refuse URDF files larger than this [bytes]: a real robot's URDF is well below 10 MB.
 MAX_URDF_BYTES = 20 * 1024 * 1024
 #: Refuse URDFs with more links or joints than this.
 MAX_ELEMENTS = 5000
+#: Largest accepted violation of positive semi-definiteness / the triangle inequality [kg m²].
+INERTIA_TOLERANCE = 1e-6
 
 _MOVING = ("revolute", "continuous", "prismatic")
 _KNOWN_TYPES = (*_MOVING, "fixed", "floating", "planar")
@@ -99,6 +102,7 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
             io.BytesIO(etree.tostring(root)),
             build_scene_graph=False, load_meshes=False,
             build_collision_scene_graph=False, load_collision_meshes=False,
+            filename_handler=lambda fname: fname,
         )
     except (ValueError, TypeError, AttributeError, KeyError, IndexError) as exc:
         raise URDFError(f"cannot interpret the URDF: {exc}", label) from None
@@ -130,20 +134,24 @@ def _check_inertial(link: yourdfpy.Link, label: str) -> None:
     inertia = np.asarray(inertial.inertia, dtype=float)
     _finite(f"link {link.name!r} inertia", inertia, label, (3, 3))
     eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    scale = max(float(np.max(np.abs(eig))), 1e-12)
-    tol = 1e-9 * scale
-    if eig[0] < -tol:
+    # Real URDFs carry rounding noise (TIAGo's antenna links: −3.5e-8 kg m²). Violations below
+    # INERTIA_TOLERANCE (absolute) are accepted with a warning; larger ones are errors.
+    a, b, c = eig
+    worst = max(-a, c - a - b, 0.0)
+    if worst > INERTIA_TOLERANCE:
+        what = ("is not positive semi-definite" if a < 0 else
+                "violates the triangle inequality (no rigid body has it)")
         raise URDFError(
-            f"link {link.name!r}: inertia tensor is not positive semi-definite "
-            f"(principal moments {eig.tolist()} kg m²)",
+            f"link {link.name!r}: inertia tensor {what}: principal moments "
+            f"{[float(x) for x in eig]} kg m²",
             label,
         )
-    a, b, c = eig
-    if a + b < c - tol * 10 or a + c < b - tol * 10 or b + c < a - tol * 10:
-        raise URDFError(
-            f"link {link.name!r}: principal moments {eig.tolist()} kg m² violate the triangle "
-            "inequality (no rigid body has them)",
-            label,
+    if worst > 1e-12:
+        warnings.warn(
+            f"{label}: link {link.name!r}: inertia principal moments {eig.tolist()} violate "
+            f"physical consistency by {worst:.2g} kg m² (below the {INERTIA_TOLERANCE} kg m² "
+            "tolerance: accepted)",
+            stacklevel=3,
         )
 
 
