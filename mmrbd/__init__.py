@@ -1,5 +1,6 @@
 """mmrbd: rigid-body dynamics and control of wheeled mobile manipulators, on Pinocchio."""
 
+from .angles import wrap_angle
 from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
 from .errors import (
     ConfigurationError,
@@ -11,9 +12,9 @@ from .errors import (
     UnknownNameError,
     URDFError,
 )
-from .angles import wrap_angle
 from .load import load_robot
 from .metrics import compute_metrics
+from .paper_robots import load_paper_robot
 from .reduced import (
     ReducedDynamics,
     constraint_force,
@@ -21,7 +22,6 @@ from .reduced import (
     reduced_dynamics,
     reduced_inverse_dynamics,
 )
-from .paper_robots import load_paper_robot
 from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
 from .scenarios import list_scenarios, run_scenario
@@ -42,17 +42,17 @@ __all__ = [
     "PassiveJoint",
     "ReducedDynamics",
     "Robot",
-    "SimulationResult",
     "ShapeError",
     "SimulationError",
+    "SimulationResult",
     "URDFError",
     "UnknownNameError",
     "Workspace",
     "__version__",
     "compute_metrics",
     "constraint_force",
-    "load_paper_robot",
     "list_scenarios",
+    "load_paper_robot",
     "load_robot",
     "reduced_acceleration",
     "reduced_dynamics",

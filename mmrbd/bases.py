@@ -97,7 +97,8 @@ class DifferentialDrive(BaseModel):
     """Two coaxial driven wheels; x, y are the axle midpoint O (the no-slip point), θ the heading.
 
     Constraint (no lateral slip at O):   ẋ sin θ − ẏ cos θ = 0.
-    Null space:  q̇_b = S_b ν_b,  S_b = [[cos θ, 0], [sin θ, 0], [0, 1]],  ν_b = [v, ω]  [m/s, rad/s].
+    Null space:  q̇_b = S_b ν_b,  S_b = [[cos θ, 0], [sin θ, 0], [0, 1]],
+    ν_b = [v, ω]  [m/s, rad/s].
     Inputs [τ_right, τ_left] [N m], wheel torques about each wheel's axle, positive driving forward:
     B_b = (1/R) [[cos θ, cos θ], [sin θ, sin θ], [b, −b]]   (Morales et al. (5), Dong–Xu B11).
 
@@ -257,7 +258,8 @@ class Holonomic(BaseModel):
     """Unconstrained planar base (omnidirectional, or Rigatos' four-wheel steered vehicle).
 
     q_b = [x, y, θ], ν_b = q̇_b, no constraint (k = 0, S_b = I). Inputs are the generalized forces
-    [F_X, F_Y, T_Z] [N, N, N m] along the world x, y axes and about the vertical (Rigatos (22)-(24)).
+    [F_X, F_Y, T_Z] [N, N, N m] along the world x, y axes and about the vertical
+    (Rigatos (22)-(24)).
     """
 
     reduced_names = ("xdot", "ydot", "thetadot")

@@ -31,8 +31,8 @@ def _cmd_list(_: argparse.Namespace) -> int:
     for sc in list_scenarios():
         print(f"  {sc.name:22s} {sc.description}")
     print("paper robots (mmrbd.load_paper_robot):")
-    for name, (base, arm, paper, _) in PAPER_ROBOTS.items():
-        print(f"  {name:22s} {paper}  [urdf/{base} + urdf/{arm}]")
+    for name, entry in PAPER_ROBOTS.items():
+        print(f"  {name:22s} {entry[2]}  [urdf/{entry[0]} + urdf/{entry[1]}]")
     return 0
 
 

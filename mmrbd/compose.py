@@ -10,8 +10,10 @@ Composition (all at the URDF level, then one Pinocchio build)::
 * q = [x, y, θ, (φ,) other joints in Pinocchio's depth-first order]; nq == nv always.
 * Wheels are **locked**: every ``continuous`` joint on the base URDF's root body (the root link
   and links fixed to it) is made fixed, its link's mass merging into the base; the wheels' spin
-  inertia is not modelled and the rolling constraint is imposed on (x, y, θ) instead. Other ``continuous`` joints become unbounded revolute joints (one angle
-  coordinate, not Pinocchio's (cos, sin) pair), so q and ν index the same joints.
+  inertia is not modelled and the rolling constraint is imposed on (x, y, θ) instead.
+* Other ``continuous`` joints become unbounded revolute joints (one angle coordinate, not
+  Pinocchio's (cos, sin) pair), so q and ν index the same joints. URDF ``mimic`` tags are not
+  enforced: a mimic joint is an independent coordinate (Pinocchio's default).
 * Arm link/joint names that clash with the base's are prefixed with ``arm_``.
 """
 
@@ -157,9 +159,9 @@ def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive
         for k in range(i + 1, len(cands)):
             (_, p1, a1), (_, p2, a2) = cands[i], cands[k]
             d = p2 - p1
-            if abs(abs(a1 @ a2) - 1.0) < 1e-6 and np.linalg.norm(np.cross(d, a1)) < 1e-6 * max(
-                1.0, np.linalg.norm(d)
-            ):
+            dist = float(np.linalg.norm(d))
+            off_axis = float(np.linalg.norm(np.cross(d, a1)))
+            if abs(abs(float(a1 @ a2)) - 1.0) < 1e-6 and off_axis < 1e-6 * max(1.0, dist):
                 pairs.append((cands[i], cands[k]))
     if len(pairs) != 1:
         names = [c[0].name for c in cands]

@@ -18,8 +18,8 @@ __all__ = [
     "ModelError",
     "ShapeError",
     "SimulationError",
-    "UnknownNameError",
     "URDFError",
+    "UnknownNameError",
 ]
 
 

@@ -67,7 +67,8 @@ def load_robot(
         composed=composed,
         visual_model=visual,
         collision_model=collision,
-        passive=dict(passive or {}),
+        passive={k: v if isinstance(v, PassiveJoint) else PassiveJoint(**v)
+                 for k, v in (passive or {}).items()},
         params=dict(params or {}),
         name=name or composed.robot.name,
     )

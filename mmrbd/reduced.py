@@ -10,7 +10,9 @@ eliminates the constraint force (Sᵀ Jᵀ = 0)  (Dong–Xu (6)-(7); Morales et 
     Ḡ = Sᵀ (G + K (q − q_rest))   (m,)   gravity and springs
     B̄ = Sᵀ B                  (m, n_inputs)
 
-The multiplier follows from the full equations: Jᵀ λ = M q̈ + C q̇ + G + K(q − q_rest) + D q̇ − B τ − f.
+The multiplier follows from the full equations:
+
+    Jᵀ λ = M q̈ + C q̇ + G + K (q − q_rest) + D q̇ − B τ − f.
 """
 
 from __future__ import annotations

@@ -88,4 +88,5 @@ class SimulationResult:
             info = json.loads(str(z["__json__"]))
             kw: dict[str, Any] = {k: z[k] for k in _ARRAYS}
             logs = {k[len("log__"):]: z[k] for k in z.files if k.startswith("log__")}
-        return cls(**kw, **{k: tuple(info[k]) for k in _NAMES}, logs=logs, meta=info["meta"])
+        kw.update({k: tuple(info[k]) for k in _NAMES})
+        return cls(**kw, logs=logs, meta=info["meta"])

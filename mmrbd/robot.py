@@ -32,8 +32,8 @@ import pinocchio as pin
 
 from ._checks import FloatArray, as_array
 from .bases import BaseModel
-from .errors import ConfigurationError, ModelError, UnknownNameError
 from .compose import BASE_JOINTS, STEERING_JOINT, ComposedUrdf, build_pinocchio
+from .errors import ConfigurationError, ModelError, UnknownNameError
 
 if TYPE_CHECKING:
     from .reduced import ReducedDynamics
@@ -254,7 +254,9 @@ class Robot:
         return np.array(pin.computeCoriolisMatrix(self.model, w.data, q, v))
 
     def gravity(self, q: Any, ws: Workspace | None = None) -> FloatArray:
-        """G(q) = ∂V_gravity/∂q, (nv,) [N or N m]. Springs are separate: :meth:`potential_forces`."""
+        """G(q) = ∂V_gravity/∂q, (nv,) [N or N m].
+
+        Springs are separate: :meth:`potential_forces`."""
         q = self.check_q(q)
         w = self._ws(ws)
         return np.array(pin.computeGeneralizedGravity(self.model, w.data, q))

@@ -19,7 +19,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
 from ._checks import FloatArray, as_array, as_positive
-from .errors import ConfigurationError, ControllerError, SimulationError
+from .errors import ConfigurationError, ControllerError, ShapeError, SimulationError
 from .result import SimulationResult
 from .robot import Robot
 
@@ -138,11 +138,11 @@ def simulate(
     dt = as_positive("dt", dt)
     q = robot.check_q(q0, "q0").copy()
     nu = robot.check_nu(nu0, "nu0").copy()
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     if steps < 1:
         raise ConfigurationError(f"duration {duration} s is shorter than one step dt = {dt} s")
-    hold = 1 if control_period is None else int(round(as_positive("control_period",
-                                                                  control_period) / dt))
+    hold = 1 if control_period is None else round(
+        as_positive("control_period", control_period) / dt)
     if hold < 1 or abs(hold * dt - (control_period or dt)) > 1e-9 * max(1.0, hold):
         raise ConfigurationError(
             f"control_period {control_period} s must be a positive multiple of dt = {dt} s"
@@ -183,7 +183,7 @@ def simulate(
             raise
         try:
             return as_array("tau", raw, (robot.n_inputs,), finite=False)
-        except ConfigurationError as exc:
+        except (ConfigurationError, ShapeError) as exc:
             raise SimulationError(f"controller returned a bad input: {exc}", t, "tau") from None
 
     def record(k: int, t: float, q: FloatArray, nu: FloatArray, tau: FloatArray) -> None:

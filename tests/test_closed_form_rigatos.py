@@ -73,7 +73,7 @@ def _Ry(a):
 
 def consistent_model(q):
     """M (5×5) and G (5,) of the consistent 3-D model: M = Σ m JvᵀJv + Jωᵀ (R I Rᵀ) Jω."""
-    X, Y, psi, t1, t2 = q
+    _, _, psi, t1, t2 = q
     Rz = _Rz(psi)
     zhat, yhat = np.array([0, 0, 1.0]), np.array([0, 1.0, 0])
     M = np.diag([M_base, M_base, Iz, 0.0, 0.0])

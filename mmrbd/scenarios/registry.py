@@ -59,11 +59,13 @@ class Scenario:
 _REGISTRY: dict[str, Scenario] = {}
 
 
-def register(name: str, description: str, paper: str = "") -> Callable[[Callable[..., ScenarioSetup]],
-                                                                        Callable[..., ScenarioSetup]]:
+Builder = Callable[..., ScenarioSetup]
+
+
+def register(name: str, description: str, paper: str = "") -> Callable[[Builder], Builder]:
     """Decorator: register ``build`` as scenario ``name``."""
 
-    def deco(build: Callable[..., ScenarioSetup]) -> Callable[..., ScenarioSetup]:
+    def deco(build: Builder) -> Builder:
         _REGISTRY[name] = Scenario(name, description, paper, build)
         return build
 

@@ -1,0 +1,119 @@
+"""`make bench`: speed of the reduced dynamics and of the simulator, as ratios against
+baselines measured in the same process (never asserted in the test suite).
+
+* one reduced-dynamics evaluation ν̇ = f(q, ν, τ): mmrbd's generic path (the simulator's
+  right-hand side) vs a hand-written numpy closed form of the GPI plant (Morales et al. (17))
+  and vs the raw Pinocchio calls it makes (CRBA + RNEA);
+* real-time factor of a 1 kHz RK4 simulation (zero input), generic vs the closed form in the
+  same RK4 loop; on the GPI robot (5 DoF) and on TIAGo (49 DoF).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import timeit
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import mmrbd
+from mmrbd.simulate import _Plant
+
+P = mmrbd.paper_robots.PAPER_ROBOTS["gpi"][3]
+
+
+def gpi_closed_form(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Hand-written GPI plant: ẋ for x = [x, y, θ, θ1, θ2, v, θ̇, θ̇1, θ̇2] ((17)-(18))."""
+    m0, m1, m2, a, d, l1 = P["m0"], P["m1"], P["m2"], P["a"], P["d"], P["l1"]
+    lc1 = P["lc1"]
+    c0 = m0 * a + (m1 + m2) * d
+    a1 = m1 * lc1**2 + m2 * l1**2
+    a22 = m0 * a**2 + (m1 + m2) * d**2 + a1 + P["I0"] + P["I1"] + P["I2"]
+    a3, a4 = a1 + P["I1"] + P["I2"], P["I2"]
+    A = np.array([[m0 + m1 + m2, 0, 0, 0], [0, a22, a3, a4], [0, a3, a3, a4], [0, a4, a4, a4]])
+    th, v, w = x[2], x[5], x[6]
+    D = np.array([-c0 * w * w, c0 * w * v, 0.0, 0.0])
+    G = np.array([0.0, 0.0, 0.0, P["k2"] * x[4]])
+    R, b = P["R"], P["b"]
+    Jt = np.array([(tau[0] + tau[1]) / R, b * (tau[0] - tau[1]) / R, tau[2], 0.0])
+    nud = np.linalg.solve(A, Jt - D - G)
+    return np.array([v * math.cos(th), v * math.sin(th), w, x[7], x[8], *nud])
+
+
+def per_call_us(fn, number: int) -> float:
+    return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+
+
+def rk4_loop(f, x0: np.ndarray, tau: np.ndarray, steps: int, dt: float) -> float:
+    x = x0.copy()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        k1 = f(x, tau)
+        k2 = f(x + 0.5 * dt * k1, tau)
+        k3 = f(x + 0.5 * dt * k2, tau)
+        k4 = f(x + dt * k3, tau)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return steps * dt / (time.perf_counter() - t0)
+
+
+def tiago_path() -> Path:
+    for f in metadata.files("example-robot-data") or []:
+        if str(f).endswith("tiago_description/robots/tiago.urdf"):
+            return Path(str(f.locate()))
+    raise SystemExit("example-robot-data is needed for the TIAGo benchmark (pip install .[dev])")
+
+
+def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
+    rng = np.random.default_rng(0)
+    q = np.zeros(robot.nq)
+    q[3:] = 0.1 * rng.standard_normal(robot.nq - 3)
+    nu = 0.2 * rng.standard_normal(robot.n_reduced)
+    tau = np.zeros(robot.n_inputs)
+    x = np.concatenate((q, nu))
+    plant = _Plant(robot, None, None)
+    model, data = robot.model, robot.model.createData()
+    v = robot.velocity(q, nu)
+    n = 20000 if robot.nv < 10 else 2000
+    generic = per_call_us(lambda: plant(0.0, x, tau), n)
+    raw = per_call_us(lambda: (pin.crba(model, data, q), pin.rnea(model, data, q, v, v)), n)
+    print(f"\n{label} (nv = {robot.nv}, m = {robot.n_reduced})")
+    print(f"  one reduced-dynamics evaluation, generic  : {generic:8.2f} µs")
+    print(f"  raw Pinocchio CRBA + RNEA alone          : {raw:8.2f} µs   "
+          f"(generic / raw = {generic / raw:.2f})")
+    if closed_form is not None:
+        cf = per_call_us(lambda: closed_form(x, tau), n)
+        print(f"  hand-written numpy closed form           : {cf:8.2f} µs   "
+              f"(closed form / generic = {cf / generic:.2f}; ≥ 1 means generic is no slower)")
+    steps = 10000 if robot.nv < 10 else 2000
+    res = mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
+    print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {res.meta['real_time_factor']:8.1f}")
+    if closed_form is not None:
+        rtf_cf = rk4_loop(closed_form, x, tau, steps, 1e-3)
+        print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}   "
+              f"(simulate / closed form = {res.meta['real_time_factor'] / rtf_cf:.2f})")
+
+
+def main() -> None:
+    print("mmrbd benchmark — times are the best of 5 repeats, on one core")
+    gpi = mmrbd.load_paper_robot("gpi", geometry=False)
+    x = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
+    tau = np.array([0.3, -0.2, 0.1])
+    plant = _Plant(gpi, None, None)
+    err = np.abs(plant(0.0, x, tau) - gpi_closed_form(x, tau)).max()
+    print(f"closed form and generic path agree to {err:.1e}")
+    bench_robot("GPI robot (Morales et al., 5 DoF)", gpi, gpi_closed_form)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tiago = mmrbd.load_robot(tiago_path(), geometry=False)
+    bench_robot("TIAGo (example-robot-data, whole robot)", tiago)
+    print("\ntarget: generic no slower than the closed form on the paper robot; "
+          "real-time factor ≥ 20 for the 5-DoF robot at 1 kHz")
+
+
+if __name__ == "__main__":
+    main()

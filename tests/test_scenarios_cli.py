@@ -1,0 +1,70 @@
+"""Scenarios, the `mmrbd` command and the examples, run for real (shortened)."""
+
+from __future__ import annotations
+
+import json
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mmrbd
+from mmrbd.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_dongxu_ct_nominal_converges():
+    res = mmrbd.run_scenario("dongxu-ct-nominal", duration=8.0)
+    assert res.y.shape == res.y_ref.shape == (8001, 6)
+    assert res.y_names == ("x", "y", "theta", "joint1", "joint2", "joint3")
+    e0 = np.abs(res.error[0])
+    e = np.abs(res.error[-1])
+    assert np.all(e0[:3] > 0.1)  # it starts off the reference ...
+    assert np.all(e[:3] < 1e-4)  # ... and the base converges
+    assert np.all(e[3:] < 3e-3)  # arm: ZOH at 1 kHz on the light distal link leaves ~1e-3 rad
+    m = mmrbd.compute_metrics(res)
+    assert set(m["final_abs_error"]) == set(res.y_names)
+
+
+def test_rigatos_ct_nominal_converges():
+    res = mmrbd.run_scenario("rigatos-ct-nominal", duration=6.0)
+    assert np.all(np.abs(res.error[-1]) < 5e-3)
+
+
+def test_list_scenarios():
+    names = [s.name for s in mmrbd.list_scenarios()]
+    assert "dongxu-ct-nominal" in names
+
+
+def test_cli_run_writes_result_and_metrics(tmp_path, capsys):
+    rc = main(["run", "rigatos-ct-nominal", "--duration", "0.5", "--out", str(tmp_path),
+               "--no-progress"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "real-time factor" in out and "result.npz" in out
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["scenario"] == "rigatos-ct-nominal"
+    res = mmrbd.SimulationResult.load(tmp_path / "result.npz")
+    assert res.t[-1] == pytest.approx(0.5)
+
+
+def test_cli_error_is_one_line_exit_2(capsys):
+    assert main(["run", "no-such-scenario"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown scenario 'no-such-scenario'" in err
+
+
+def test_console_script_installed():
+    exe = Path(sys.executable).with_name("mmrbd")
+    out = subprocess.run([str(exe), "list"], capture_output=True, text=True, check=True).stdout
+    assert "dongxu-ct-nominal" in out and "gpi" in out
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "examples").glob("*.py")))
+def test_examples_run_headless(script, capsys):
+    runpy.run_path(str(ROOT / "examples" / script), run_name="__main__")
+    assert capsys.readouterr().out
