@@ -18,8 +18,10 @@ __all__ = ["main"]
 
 #: scenarios ``mmrbd demo`` runs, with the claim each is held against
 DEMO = {
-    "dongxu-ct-nominal": "exact-model computed torque: errors → 0 (ZOH at 1 kHz leaves ~1e-3 rad)",
-    "rigatos-ct-nominal": "exact-model computed torque on the holonomic base",
+    "gpi": "Morales et al.: last 20 s |x−x*|, |y−y*| ≤ 1 mm, |F−F*| ≤ 1 mrad",
+    "gpi-mass-error": "Morales et al., 5 % link-mass error: same bounds",
+    "dongxu-ct-nominal": "baseline computed torque, exact model: errors → 0 (1 kHz ZOH: ~1e-3)",
+    "rigatos-ct-nominal": "baseline computed torque on the holonomic base",
 }
 
 
@@ -36,7 +38,8 @@ def _cmd_list(_: argparse.Namespace) -> int:
     return 0
 
 
-def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool) -> dict[str, Any]:
+def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool,
+             plots: bool = True) -> dict[str, Any]:
     from .metrics import compute_metrics
     from .scenarios import run_scenario
 
@@ -46,7 +49,12 @@ def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool) ->
     metrics = compute_metrics(result)
     metrics["scenario"] = name
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    metrics["_files"] = [str(path), str(out / "metrics.json")]
+    files = [str(path), str(out / "metrics.json")]
+    if plots:
+        from .plots import plot_result
+
+        files += [str(p) for p in plot_result(result, out)]
+    metrics["_files"] = files
     return metrics
 
 
@@ -60,7 +68,7 @@ def _summary(m: dict[str, Any]) -> str:
                          f"{m['peak_abs_error'][k]:12.3e} {m['tail_rms_error'][k]:12.3e}")
     peaks = ", ".join(f"{k} {v:.3g}" for k, v in m["peak_abs_input"].items())
     lines.append(f"  peak |input|: {peaks}")
-    lines.append("  wrote " + ", ".join(m["_files"]))
+    lines.append("  wrote " + "\n        ".join(m["_files"]))
     return "\n".join(lines)
 
 
@@ -71,7 +79,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.dt is not None:
         overrides["dt"] = args.dt
     out = Path(args.out) if args.out else Path("out") / args.name
-    m = _run_one(args.name, out, overrides, progress=not args.no_progress)
+    m = _run_one(args.name, out, overrides, progress=not args.no_progress,
+                 plots=not args.no_plots)
     print(_summary(m))
     return 0
 
@@ -79,14 +88,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     rows = []
     for name, claim in DEMO.items():
-        m = _run_one(name, Path(args.out) / name, {}, progress=not args.no_progress)
+        m = _run_one(name, Path(args.out) / name, {}, progress=not args.no_progress,
+                     plots=not args.no_plots)
         print(_summary(m))
-        worst = max(m["final_abs_error"].values())
-        rows.append((name, worst, m["real_time_factor"], claim))
-    print("\nheadline numbers")
-    print(f"  {'scenario':22s} {'max final |e|':>14s} {'RTF':>6s}  claim")
-    for name, worst, rtf, claim in rows:
-        print(f"  {name:22s} {worst:14.3e} {rtf:6.2f}  {claim}")
+        tail = ", ".join(f"{k} {v:.2e}" for k, v in m["tail_max_abs_error"].items())
+        rows.append((name, tail, m["real_time_factor"], claim))
+    print("\nheadline numbers: max |y − y*| over the last 20 % of each run [m, rad]")
+    for name, tail, rtf, claim in rows:
+        print(f"  {name:20s} {tail}   (RTF {rtf:.1f})\n  {'':20s} paper/claim: {claim}")
     return 0
 
 
@@ -102,10 +111,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--dt", type=float, help="integration step [s]")
     sp.add_argument("--out", help="output folder (default out/NAME)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.set_defaults(func=_cmd_run)
     sp = sub.add_parser("demo", help="run the demo scenarios and print their headline numbers")
     sp.add_argument("--out", default="out", help="output folder (default out/)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.set_defaults(func=_cmd_demo)
     return p
 

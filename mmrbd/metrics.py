@@ -12,7 +12,7 @@ __all__ = ["compute_metrics"]
 
 
 def compute_metrics(result: SimulationResult, tail: float = 0.2) -> dict[str, Any]:
-    """Per tracked output: final |e|, peak |e|, RMS e over the last ``tail`` fraction of the run;
+    """Per tracked output: final |e|, peak |e|, RMS and max |e| over the last ``tail`` fraction;
     per input: peak |τ|; and wall time and real-time factor. JSON-serialisable."""
     out: dict[str, Any] = {
         "duration_s": float(result.t[-1] - result.t[0]),
@@ -29,5 +29,7 @@ def compute_metrics(result: SimulationResult, tail: float = 0.2) -> dict[str, An
         out["peak_abs_error"] = {n: float(np.max(np.abs(e[:, i]))) for i, n in enumerate(names)}
         out["tail_rms_error"] = {n: float(np.sqrt(np.mean(e[k0:, i] ** 2)))
                                  for i, n in enumerate(names)}
+        out["tail_max_abs_error"] = {n: float(np.max(np.abs(e[k0:, i])))
+                                     for i, n in enumerate(names)}
         out["tail_fraction"] = tail
     return out

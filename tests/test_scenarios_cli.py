@@ -68,3 +68,15 @@ def test_console_script_installed():
 def test_examples_run_headless(script, capsys):
     runpy.run_path(str(ROOT / "examples" / script), run_name="__main__")
     assert capsys.readouterr().out
+
+
+def test_plots_are_written(tmp_path):
+    from mmrbd.plots import plot_result
+
+    res = mmrbd.run_scenario("gpi", duration=2.0)
+    paths = plot_result(res, tmp_path)
+    names = {p.name for p in paths}
+    assert {"path.png", "outputs.png", "errors.png", "states.png", "inputs.png",
+            "disturbance_estimates.png"} <= names
+    for p in paths:
+        assert p.stat().st_size > 10_000  # a real figure, not an empty canvas

@@ -73,7 +73,7 @@ def register(name: str, description: str, paper: str = "") -> Callable[[Builder]
 
 
 def _load_builtin() -> None:
-    from . import core  # noqa: F401  (registers on import)
+    from . import core, gpi  # noqa: F401  (register on import)
 
 
 def list_scenarios() -> list[Scenario]:

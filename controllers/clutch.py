@@ -1,0 +1,28 @@
+"""The smooth clutch s_f(t) of Morales et al. (58)/(61): s_f = sin^q(π t / (2ε)) for t < ε,
+1 afterwards (q even), used to fade in observer-based feedback and hide the peaking."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["Clutch"]
+
+
+@dataclass(frozen=True)
+class Clutch:
+    """s_f(t) ∈ [0, 1]; ``epsilon`` [s] is the engagement time, ``power`` the even exponent q."""
+
+    epsilon: float = 3.0
+    power: int = 8
+
+    def __post_init__(self) -> None:
+        if not self.epsilon > 0 or self.power < 2 or self.power % 2:
+            raise ValueError(f"need epsilon > 0 and an even power ≥ 2, got {self}")
+
+    def __call__(self, t: float) -> float:
+        if t >= self.epsilon:
+            return 1.0
+        if t <= 0.0:
+            return 0.0
+        return math.sin(math.pi * t / (2.0 * self.epsilon)) ** self.power

@@ -1,0 +1,112 @@
+"""Linear GPI (extended-state) observer for a chain of integrators with a Taylor-polynomial
+model of the lumped disturbance (Morales et al. (52)-(53), (62)-(64); Sira-Ramírez's GPI).
+
+Plant (one output channel):  y⁽ⁿ⁾ = b u + ξ(t),  ξ modelled as a (p−1)-degree time polynomial
+(ξ⁽ᵖ⁾ ≈ 0). Observer state ẑ = [ŷ, ŷ', …, ŷ⁽ⁿ⁻¹⁾, ξ̂, ξ̂', …, ξ̂⁽ᵖ⁻¹⁾]  (N = n + p):
+
+    ẑ' = A ẑ + e_{n−1} (b u) + L (y − ŷ),     A = upper shift (ones on the superdiagonal)
+
+and the estimation error obeys  e⁽ᴺ⁾ + λ_{N−1} e⁽ᴺ⁻¹⁾ + … + λ_0 e = ξ⁽ᵖ⁾ with L = [λ_{N−1}, …, λ_0],
+so the characteristic polynomial of A − L e_0ᵀ is exactly the requested one, e.g. (s + r)^N.
+
+Sampling: the input term (b u) is held over each period T and the measurement is interpolated
+linearly between samples (first-order hold), and the observer is discretised exactly for that
+(matrix exponential), so its discrete poles are e^{root·T} and a ramp in y causes no lag. (A
+zero-order hold of y would bias ŷ by about ẏ T / 2 at these gains: 0.75 mm at 1.5 m/s, 1 kHz.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.linalg import expm
+
+from mmrbd._checks import FloatArray, as_array, as_positive
+
+from .polynomials import coefficients_from_roots, repeated_root
+
+__all__ = ["GPIObserver"]
+
+
+class GPIObserver:
+    """GPI observer of order N = n + p for y⁽ⁿ⁾ = b u + ξ.
+
+    Args:
+        n: length of the integrator chain (relative degree).
+        p: number of Taylor-polynomial states of the disturbance (degree p − 1).
+        dt: sample period T [s] (input and measurement held over it).
+        rate: place all N roots at −rate [1/s]  (exclusive with ``roots``).
+        roots: the N roots of the error dynamics (open left half-plane).
+    """
+
+    def __init__(self, n: int, p: int, dt: float, rate: float | None = None,
+                 roots: Sequence[complex] | None = None) -> None:
+        if n < 1 or p < 0:
+            raise ValueError(f"need n ≥ 1 and p ≥ 0, got n={n}, p={p}")
+        self.n, self.p, self.N = int(n), int(p), int(n + p)
+        self.dt = as_positive("dt", dt)
+        if (rate is None) == (roots is None):
+            raise ValueError("give exactly one of rate= or roots=")
+        coeffs = (repeated_root(rate, self.N) if rate is not None
+                  else coefficients_from_roots(list(roots or [])))
+        if coeffs.shape != (self.N,):
+            raise ValueError(f"need {self.N} roots, got {coeffs.shape[0]}")
+        self.L = coeffs.copy()  # [λ_{N−1}, …, λ_0]
+        N = self.N
+        self.A = np.eye(N, k=1)
+        self.B = np.zeros(N)
+        self.B[n - 1] = 1.0
+        self.C = np.zeros(N)
+        self.C[0] = 1.0
+        F = self.A - np.outer(self.L, self.C)
+        # exact discretisation of ż = F z + B bu + L (c0 + c1 s) over one period, with
+        # augmented states bu (held), c0 (ċ0 = c1) and c1 (held): y ramps from y_prev to y_new
+        aug = np.zeros((N + 3, N + 3))
+        aug[:N, :N] = F
+        aug[:N, N] = self.B
+        aug[:N, N + 1] = self.L
+        aug[N + 1, N + 2] = 1.0
+        E = expm(aug * self.dt)
+        self.Phi = E[:N, :N]
+        self._g_bu, self._g_c0, self._g_c1 = E[:N, N], E[:N, N + 1], E[:N, N + 2]
+        self.z = np.zeros(N)
+        self._y_prev = 0.0
+
+    @property
+    def error_matrix(self) -> FloatArray:
+        """A − L Cᵀ, (N, N): the continuous estimation-error dynamics."""
+        return np.asarray(self.A - np.outer(self.L, self.C))
+
+    def reset(self, y0: float, derivatives: Sequence[float] = (),
+              disturbance: Sequence[float] = ()) -> None:
+        """Start at the measured output (and any known derivatives / disturbance states)."""
+        self.z = np.zeros(self.N)
+        self.z[0] = float(y0)
+        d = np.asarray(derivatives, dtype=float)[: self.n - 1]
+        self.z[1 : 1 + d.size] = d
+        w = np.asarray(disturbance, dtype=float)[: self.p]
+        self.z[self.n : self.n + w.size] = w
+        self._y_prev = float(y0)
+
+    def update(self, y: float, bu: float) -> FloatArray:
+        """Advance one period to the new measurement ``y``; ``bu`` is the known input term b·u
+        that was held over that period. Returns the estimate at the new sample time."""
+        y = float(y)
+        self.z = (self.Phi @ self.z + self._g_bu * bu + self._g_c0 * self._y_prev
+                  + self._g_c1 * ((y - self._y_prev) / self.dt))
+        self._y_prev = y
+        return self.z
+
+    @property
+    def y_hat(self) -> FloatArray:
+        """[ŷ, ŷ', …, ŷ⁽ⁿ⁻¹⁾], (n,)."""
+        return self.z[: self.n]
+
+    @property
+    def disturbance(self) -> FloatArray:
+        """[ξ̂, ξ̂', …, ξ̂⁽ᵖ⁻¹⁾], (p,)."""
+        return self.z[self.n :]
+
+    def set_state(self, z: Sequence[float]) -> None:
+        self.z = as_array("z", z, (self.N,)).copy()

@@ -1,0 +1,167 @@
+"""GPI-observer flat-output controller for the underactuated wheeled mobile manipulator of
+Morales, Sira-Ramírez and Somolinos: differential drive + counterbalanced 2-link arm, joint 2
+passive with a torsion spring k2. Equations as decoded in ERRATA.md.
+
+Flat outputs  y = [x, y, F],  F = θ + θ1 + θ2  (x, y of the axle midpoint O).
+Virtual inputs  [τa, τb, τc] = [v̇, θ̈, θ̈1]  ((31)-(32)); τa is dynamically extended (44): the
+controller integrates τ̇a as a state. Simplified model (46):
+
+    [x⁽³⁾, y⁽³⁾, F⁽⁴⁾]ᵀ = Δ(θ, v) [τ̇a, τb, τc]ᵀ + [φx, φy, φF]ᵀ,
+    Δ = [[cos θ, −v sin θ, 0], [sin θ, v cos θ, 0], [0, k2/a4, k2/a4]],   det Δ = v k2/a4
+
+with φ lumping everything else, estimated by GPI observers of order 8, 8, 9 ((62)-(64), with τ̇a
+in the input terms; ERRATA: (s + 15)⁸, (s + 15)⁹). Control (59)-(60):
+
+    [τ̇a, τb, τc]ᵀ = Δ⁻¹ [ϑx, ϑy, ϑF]ᵀ,  ϑ = y*⁽ⁿ⁾ − s_f(t) [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
+
+with tracking poles at −0.5 ((s + 0.5)³, (s + 0.5)³, (s + 0.5)⁴, (71)) and the clutch s_f of (61)
+(ε = 3 s, sin⁸) fading in the observer-based part. The wheel and joint torques follow from the
+first three rows of the (nominal) reduced model (17), i.e. (43) without the spurious −1:
+
+    B̄[:3] τ = M̄[:3] ν̇_d + (C̄ν)[:3] + Ḡ[:3],   ν̇_d = [τa, τb, τc, θ̈2],
+    θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0.
+
+Departures from the print, all documented: Δ uses the measured heading θ and speed v (odometry)
+rather than atan2 of estimated derivatives; the clutch multiplies the whole observer-based
+correction (the print's "smoothed observer variables"); observers start at the first measurement
+(outputs and their first derivatives from the measured velocity). The scheme is singular at v = 0:
+below ``v_min`` the controller stops with a ControllerError naming the speed and the time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from mmrbd._checks import FloatArray
+from mmrbd.bases import DifferentialDrive
+from mmrbd.errors import ControllerError, ModelError
+from mmrbd.reduced import reduced_dynamics
+from mmrbd.robot import Robot
+
+from .clutch import Clutch
+from .gpi_observer import GPIObserver
+from .tracking import ChainTracker
+
+__all__ = ["FlatReference", "GPIFlatController", "circle_and_sinusoid"]
+
+
+class FlatReference(NamedTuple):
+    """Derivatives of the flat-output reference: x*, y* up to order 3, F* up to order 4."""
+
+    x: FloatArray  # (4,)
+    y: FloatArray  # (4,)
+    F: FloatArray  # (5,)
+
+
+def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float = math.pi / 2,
+                        w2: float = 0.06) -> Callable[[float], FlatReference]:
+    """(69): x* = R1 cos(ω1 t), y* = R1 sin(ω1 t), F* = A cos(ω2 t) (ERRATA: ω2 = 0.06 rad/s)."""
+
+    def ref(t: float) -> FlatReference:
+        c, s = math.cos(w1 * t), math.sin(w1 * t)
+        x = radius * np.array([c, -w1 * s, -w1**2 * c, w1**3 * s])
+        y = radius * np.array([s, w1 * c, -w1**2 * s, -w1**3 * c])
+        c2, s2 = math.cos(w2 * t), math.sin(w2 * t)
+        F = amplitude * np.array([c2, -w2 * s2, -w2**2 * c2, w2**3 * s2, w2**4 * c2])
+        return FlatReference(x, y, F)
+
+    return ref
+
+
+class GPIFlatController:
+    """The controller (59)-(64) on mmrbd's robot model (used as the nominal model).
+
+    Args:
+        model: nominal robot: differential drive, arm joints [θ1 actuated, θ2 passive spring].
+        reference: ``ref(t) -> FlatReference``.
+        dt: the control period [s] (the observers are discretised for it).
+        observer_rate: observer roots at −observer_rate [1/s] (15 in the paper).
+        tracking_rate: tracking roots at −tracking_rate [1/s] (0.5 in the paper).
+        clutch: the fade-in s_f(t).
+        v_min: smallest |v| [m/s] at which Δ is inverted.
+        disturbance_order: p, the Taylor-polynomial states per observer (5 in the paper).
+    """
+
+    def __init__(self, model: Robot, reference: Callable[[float], FlatReference], dt: float,
+                 observer_rate: float = 15.0, tracking_rate: float = 0.5,
+                 clutch: Clutch | None = None, v_min: float = 1e-3,
+                 disturbance_order: int = 5) -> None:
+        if not isinstance(model.base_model, DifferentialDrive) or model.nv != 5:
+            raise ModelError("GPIFlatController needs a differential drive with a 2-joint arm "
+                             f"(nv = 5); got {model.base_model!r}, nv = {model.nv}")
+        passive = model.velocity_names[4]
+        if passive not in model.passive or model.stiffness[4] <= 0:
+            raise ModelError(f"joint {passive!r} must be passive with a spring (k2 > 0)")
+        self.model = model
+        self.reference = reference
+        self.dt = float(dt)
+        red = reduced_dynamics(model, model.neutral(), np.zeros(4))
+        self.a4 = float(red.M[3, 3])
+        self.k2 = float(model.stiffness[4])
+        p = disturbance_order
+        self.obs = [GPIObserver(3, p, dt, rate=observer_rate),
+                    GPIObserver(3, p, dt, rate=observer_rate),
+                    GPIObserver(4, p, dt, rate=observer_rate)]
+        self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
+                      ChainTracker(4, rate=tracking_rate)]
+        self.clutch = clutch or Clutch(3.0, 8)
+        self.v_min = float(v_min)
+        self._ws = model.workspace()
+        self.reset()
+
+    def reset(self) -> None:
+        self._t0: float | None = None
+        self.tau_a = 0.0
+        self._bu = np.zeros(3)
+        self._log: dict[str, FloatArray] = {}
+
+    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        th, v = float(q[2]), float(nu[0])
+        meas = (float(q[0]), float(q[1]), float(q[2] + q[3] + q[4]))
+        if self._t0 is None:
+            self._t0 = t
+            c, s = math.cos(th), math.sin(th)
+            rates = (v * c, v * s, float(nu[1] + nu[2] + nu[3]))
+            for o, y0, d0 in zip(self.obs, meas, rates):
+                o.reset(y0, [d0])
+        else:
+            for o, y, bu in zip(self.obs, meas, self._bu):
+                o.update(y, bu)
+        if abs(v) < self.v_min:
+            raise ControllerError(
+                f"GPI flat parameterisation singular: |v| = {abs(v):.3g} m/s < v_min = "
+                f"{self.v_min} m/s (det Δ = v k2/a4)"
+            )
+        ref = self.reference(t)
+        sf = self.clutch(t - self._t0)
+        theta = np.empty(3)
+        for i, (o, tr, r) in enumerate(zip(self.obs, self.track, ref)):
+            correction = tr.k @ (o.y_hat - r[: tr.n]) + o.disturbance[0]
+            theta[i] = r[tr.n] - sf * correction
+        c, s = math.cos(th), math.sin(th)
+        g = self.k2 / self.a4
+        Delta = np.array([[c, -v * s, 0.0], [s, v * c, 0.0], [0.0, g, g]])
+        tau_a_dot, tau_b, tau_c = np.linalg.solve(Delta, theta)
+        # torques from the nominal reduced model, rows 1-3, with the passive row closing ν̇
+        red = reduced_dynamics(self.model, q, nu, self._ws)
+        h = red.C @ nu + red.G
+        nud = np.array([self.tau_a, tau_b, tau_c, 0.0])
+        nud[3] = -(red.M[3, :3] @ nud[:3] + h[3]) / red.M[3, 3]
+        tau = np.linalg.solve(red.B[:3], red.M[:3] @ nud + h[:3])
+        self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])
+        self._log = {
+            "x_hat": self.obs[0].y_hat.copy(), "y_hat": self.obs[1].y_hat.copy(),
+            "F_hat": self.obs[2].y_hat.copy(),
+            "phi_hat": np.array([o.disturbance[0] for o in self.obs]),
+            "clutch": np.array(sf), "tau_a": np.array(self.tau_a),
+            "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([self.tau_a, tau_b, tau_c]),
+        }
+        self.tau_a += self.dt * tau_a_dot
+        return np.asarray(tau)
+
+    def log(self) -> dict[str, FloatArray]:
+        return dict(self._log)

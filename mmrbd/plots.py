@@ -1,0 +1,145 @@
+"""Figures of a run, as the papers plot them: paths in the plane, outputs against references,
+tracking errors, configuration, inputs, and disturbance estimates where there are any.
+
+Uses matplotlib's object-oriented API with the Agg canvas (headless; no pyplot state).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .result import SimulationResult
+
+__all__ = ["plot_result", "unit_of"]
+
+_LENGTHS = {"x", "y", "X", "Y", "x_ee", "y_ee", "z_ee"}
+_FORCES = {"F_X", "F_Y", "drive_force"}
+
+
+def unit_of(name: str, kind: str = "q") -> str:
+    """SI unit of a named quantity (``kind``: "q" coordinate, "tau" input)."""
+    if kind == "tau":
+        return "N" if name in _FORCES else "N m"
+    if name in _LENGTHS or name.endswith(("_x", "_y")):
+        return "m"
+    if "prismatic" in name or name.startswith("torso_lift"):
+        return "m"
+    return "rad"
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _grid(n: int, title: str, width: float = 9.0) -> tuple[Figure, list]:
+    fig = Figure(figsize=(width, 1.9 * n + 0.8), constrained_layout=True)
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    fig.suptitle(title)
+    return fig, list(axes)
+
+
+def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
+                title: str | None = None) -> list[Path]:
+    """Write the figures of ``result`` as PNG files into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = title or str(result.meta.get("scenario", result.meta.get("robot", "run")))
+    t = result.t
+    paths: list[Path] = []
+    ynames = list(result.y_names)
+
+    if result.y.size:
+        # path in the plane
+        if ("x" in ynames and "y" in ynames) or ("X" in ynames and "Y" in ynames):
+            ix, iy = ((ynames.index("x"), ynames.index("y")) if "x" in ynames
+                      else (ynames.index("X"), ynames.index("Y")))
+            fig = Figure(figsize=(6.5, 6.0), constrained_layout=True)
+            ax = fig.add_subplot()
+            ax.plot(result.y_ref[:, ix], result.y_ref[:, iy], "r--", lw=1.5, label="reference")
+            ax.plot(result.y[:, ix], result.y[:, iy], "b", lw=1.2, label="robot")
+            ax.plot(result.y[0, ix], result.y[0, iy], "bo", ms=5, label="start")
+            ax.set_xlabel(f"{ynames[ix]} [m]")
+            ax.set_ylabel(f"{ynames[iy]} [m]")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(alpha=0.3)
+            ax.legend()
+            ax.set_title(f"{name}: path of the base in the plane")
+            paths.append(_save(fig, out / "path.png"))
+        # outputs against references
+        fig, axes = _grid(len(ynames), f"{name}: tracked outputs (blue) and references (red)")
+        for i, (ax, n) in enumerate(zip(axes, ynames)):
+            ax.plot(t, result.y_ref[:, i], "r--", lw=1.2)
+            ax.plot(t, result.y[:, i], "b", lw=1.0)
+            ax.set_ylabel(f"{n} [{unit_of(n)}]")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "outputs.png"))
+        # tracking errors, linear and logarithmic
+        fig = Figure(figsize=(11, 1.9 * len(ynames) + 0.8), constrained_layout=True)
+        axes2 = fig.subplots(len(ynames), 2, sharex=True, squeeze=False)
+        fig.suptitle(f"{name}: tracking errors y − y*")
+        e = result.error
+        for i, n in enumerate(ynames):
+            axes2[i, 0].plot(t, e[:, i], "k", lw=1.0)
+            axes2[i, 0].set_ylabel(f"e_{n} [{unit_of(n)}]")
+            axes2[i, 1].semilogy(t, np.abs(e[:, i]) + 1e-16, "k", lw=1.0)
+            axes2[i, 1].set_ylabel(f"|e_{n}| [{unit_of(n)}]")
+            for ax in axes2[i]:
+                ax.grid(alpha=0.3)
+        axes2[-1, 0].set_xlabel("t [s]")
+        axes2[-1, 1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "errors.png"))
+
+    # configuration
+    qn = list(result.velocity_names)
+    if qn:
+        fig, axes = _grid(len(qn), f"{name}: configuration q")
+        for i, (ax, n) in enumerate(zip(axes, qn)):
+            ax.plot(t, result.q[:, i], "b", lw=1.0)
+            ax.set_ylabel(f"{n} [{unit_of(n)}]")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "states.png"))
+
+    # inputs
+    un = list(result.input_names)
+    if un:
+        fig, axes = _grid(len(un), f"{name}: inputs")
+        for i, (ax, n) in enumerate(zip(axes, un)):
+            ax.plot(t, result.tau[:, i], "g", lw=1.0)
+            ax.set_ylabel(f"{n} [{unit_of(n, 'tau')}]")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "inputs.png"))
+
+    # disturbances and their estimates
+    if "d" in result.logs and "d_hat" in result.logs:
+        d, dh = np.asarray(result.logs["d"]), np.asarray(result.logs["d_hat"])
+        k = d.shape[1]
+        fig, axes = _grid(k, f"{name}: disturbances d (blue) and estimates d̂ (green)")
+        for i, ax in enumerate(axes):
+            ax.plot(t, d[:, i], "b", lw=1.0)
+            ax.plot(t, dh[:, i], "g--", lw=1.0)
+            ax.set_ylabel(f"d{i + 1}")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "disturbances.png"))
+    elif "phi_hat" in result.logs:
+        ph = np.asarray(result.logs["phi_hat"])
+        labels = [f"φ̂_{n}" for n in ynames] if len(ynames) == ph.shape[1] else \
+            [f"φ̂{i}" for i in range(ph.shape[1])]
+        fig, axes = _grid(ph.shape[1], f"{name}: lumped-disturbance estimates of the observers")
+        for i, ax in enumerate(axes):
+            ax.plot(t, ph[:, i], "g", lw=1.0)
+            ax.set_ylabel(labels[i])
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "disturbance_estimates.png"))
+    return paths

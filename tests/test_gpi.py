@@ -1,0 +1,128 @@
+"""GPI observer, tracking law, clutch, and the GPI controller on the full plant (issue: GPI)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import mmrbd
+from mmrbd.controllers.clutch import Clutch
+from mmrbd.controllers.gpi_observer import GPIObserver
+from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
+from mmrbd.controllers.polynomials import coefficients_from_roots, repeated_root
+from mmrbd.controllers.tracking import ChainTracker
+
+
+@pytest.mark.parametrize("n,p", [(3, 5), (4, 5), (2, 2)])
+def test_observer_error_dynamics_have_the_requested_polynomial(n, p):
+    obs = GPIObserver(n, p, dt=1e-3, rate=15.0)
+    N = n + p
+    # characteristic polynomial of A − L Cᵀ is exactly (s + 15)^N
+    char = np.poly(obs.error_matrix)[1:]
+    np.testing.assert_allclose(char, [math.comb(N, k) * 15.0**k for k in range(1, N + 1)],
+                               rtol=1e-9)
+    # and the discrete observer's poles are e^{−15 T} (exact discretisation)
+    assert np.allclose(np.linalg.eigvals(obs.Phi), math.exp(-15e-3), atol=2e-3)
+    np.testing.assert_allclose(np.poly(obs.Phi)[1:],
+                               np.poly(np.full(N, math.exp(-15e-3)))[1:], rtol=1e-6, atol=1e-9)
+
+
+def test_observer_with_explicit_roots():
+    roots = [-2.0, -3.0, -4 + 1j, -4 - 1j]
+    obs = GPIObserver(2, 2, dt=1e-2, roots=roots)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(obs.error_matrix)),
+                               np.sort_complex(roots), atol=1e-8)
+    with pytest.raises(mmrbd.ModelError, match="left half-plane"):
+        coefficients_from_roots([1.0, -2.0])
+
+
+def test_observer_recovers_polynomial_disturbance_on_integrator_chain():
+    """y''' = u + ξ(t), ξ a quadratic in t (inside the p = 3 Taylor model): the observer
+    recovers y, ẏ, ÿ and ξ, ξ', ξ'' to discretisation accuracy."""
+    dt, n, p = 1e-3, 3, 3
+    obs = GPIObserver(n, p, dt, rate=20.0)
+
+    def xi(t):
+        return np.array([0.5 + 0.2 * t - 0.1 * t**2, 0.2 - 0.2 * t, -0.2])
+
+    def u(t):
+        return math.sin(t)
+
+    # exact solution of y''' = sin t + 0.5 + 0.2 t − 0.1 t², y(0) = ẏ(0) = ÿ(0) = 0
+    def y(t):
+        return (math.cos(t) - 1 + t**2 / 2 + 0.5 * t**3 / 6 + 0.2 * t**4 / 24 - 0.1 * t**5 / 60)
+
+    def yd(t):
+        return -math.sin(t) + t + 0.5 * t**2 / 2 + 0.2 * t**3 / 6 - 0.1 * t**4 / 12
+
+    def ydd(t):
+        return -math.cos(t) + 1 + 0.5 * t + 0.2 * t**2 / 2 - 0.1 * t**3 / 3
+
+    obs.reset(0.0)
+    steps = 6000
+    for k in range(1, steps + 1):
+        # input held over the period: use its mean, as a ZOH plant would see the held value
+        obs.update(y(k * dt), u((k - 0.5) * dt))
+    T = steps * dt
+    np.testing.assert_allclose(obs.y_hat, [y(T), yd(T), ydd(T)], atol=1e-5)
+    np.testing.assert_allclose(obs.disturbance, xi(T), atol=1e-3)
+    # and the disturbance being estimated is not trivially small
+    assert abs(obs.disturbance[0]) > 0.5
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_tracking_law_closed_loop_poles(n):
+    tr = ChainTracker(n, rate=0.5)
+    np.testing.assert_allclose(np.linalg.eigvals(tr.closed_loop_matrix), -0.5, atol=2e-3)
+    np.testing.assert_allclose(np.poly(tr.closed_loop_matrix)[1:], repeated_root(0.5, n))
+    roots = [-1.0, -2.0, -3.0][:n] + [-4.0] * (n - 3)
+    tr2 = ChainTracker(n, roots=roots)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(tr2.closed_loop_matrix).real),
+                               np.sort(roots), atol=1e-8)
+
+
+def test_tracking_law_on_exact_chain_converges_with_requested_rate():
+    """On y''' = v (no disturbance), e(t) ∝ t² e^{−t}: after 20 s |e| ≤ 20² e^{−20} |e0|·c."""
+    tr = ChainTracker(3, rate=1.0)
+    dt = 1e-3
+    z = np.array([1.0, 0.0, 0.0])
+    for _ in range(20000):
+        v = tr(z, np.zeros(4))
+        z = z + dt * np.array([z[1], z[2], v])
+    assert abs(z[0]) < 1e-5
+
+
+def test_clutch():
+    c = Clutch(3.0, 8)
+    assert c(0.0) == 0.0 and c(3.0) == 1.0 and c(10.0) == 1.0
+    assert c(1.5) == pytest.approx(math.sin(math.pi / 4) ** 8)
+    ts = np.linspace(0, 3, 301)
+    assert np.all(np.diff([c(t) for t in ts]) >= 0)
+    with pytest.raises(ValueError):
+        Clutch(3.0, 7)
+
+
+def test_controller_refuses_standstill(gpi):
+    ctrl = GPIFlatController(gpi, circle_and_sinusoid(), 1e-3)
+    with pytest.raises(mmrbd.ControllerError, match=r"t = 0 s: GPI flat .* \|v\| = 0 m/s"):
+        mmrbd.simulate(gpi, ctrl, np.array([15.0, 0, math.pi / 2, 0, 0]), np.zeros(4), 1.0)
+
+
+def test_controller_needs_the_spring_joint(dongxu):
+    with pytest.raises(mmrbd.ModelError, match="2-joint arm"):
+        GPIFlatController(dongxu, circle_and_sinusoid(), 1e-3)
+
+
+def test_gpi_scenario_converges_on_full_plant():
+    res = mmrbd.run_scenario("gpi", duration=40.0)
+    assert res.y_names == ("x", "y", "F")
+    e = np.abs(res.error)
+    assert e[0, 0] == pytest.approx(1.0) and e[0, 2] == pytest.approx(0.5)
+    tail = res.t >= 35.0
+    assert np.all(e[tail, :2] < 2e-4)   # m
+    assert np.all(e[tail, 2] < 1e-3)    # rad
+    assert np.abs(res.tau).max() < 2.0  # N m
+    assert {"x_hat", "phi_hat", "clutch", "tau_a"} <= set(res.logs)
+    assert res.clutch[0] == 0.0 and res.clutch[-1] == 1.0
