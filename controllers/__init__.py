@@ -1,9 +1,49 @@
-"""Control laws and references built on mmrbd, installed as ``mmrbd.controllers``.
+"""Control laws, observers and references built on mmrbd, installed as ``mmrbd.controllers``.
 
 A controller is any callable ``(t, q, nu) -> tau`` and may have ``reset()`` and ``log()``.
+
+Reusable pieces: :class:`GPIObserver` (extended-state observer of an integrator chain),
+:class:`ChainTracker` (linear tracking law), :class:`Clutch`, :class:`LinearKalmanFilter`.
+Paper controllers: :class:`GPIFlatController` (Morales et al.), :class:`RigatosFlatController`
+(Rigatos et al.), and the baseline :class:`ComputedTorque`.
 """
 
+from .clutch import Clutch
 from .computed_torque import ComputedTorque
+from .gpi_observer import GPIObserver
+from .gpi_wmm import FlatReference, GPIFlatController, circle_and_sinusoid
+from .kalman import LinearKalmanFilter, discretize, discretize_noise
+from .polynomials import coefficients_from_roots, repeated_root
 from .references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
+from .rigatos import (
+    FlatSample,
+    RigatosFlatController,
+    RigatosModel,
+    extended_model,
+    recover_vehicle_inputs,
+)
+from .tracking import ChainTracker
 
-__all__ = ["CirclePath", "ComputedTorque", "RefSample", "SinusoidJoints", "UnicycleReference"]
+__all__ = [
+    "ChainTracker",
+    "CirclePath",
+    "Clutch",
+    "ComputedTorque",
+    "FlatReference",
+    "FlatSample",
+    "GPIFlatController",
+    "GPIObserver",
+    "LinearKalmanFilter",
+    "RefSample",
+    "RigatosFlatController",
+    "RigatosModel",
+    "SinusoidJoints",
+    "UnicycleReference",
+    "circle_and_sinusoid",
+    "coefficients_from_roots",
+    "discretize",
+    "discretize_noise",
+    "extended_model",
+    "recover_vehicle_inputs",
+    "repeated_root",
+]

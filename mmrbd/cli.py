@@ -20,6 +20,10 @@ __all__ = ["main"]
 DEMO = {
     "gpi": "Morales et al.: last 20 s |x−x*|, |y−y*| ≤ 1 mm, |F−F*| ≤ 1 mrad",
     "gpi-mass-error": "Morales et al., 5 % link-mass error: same bounds",
+    "rigatos-1": "Rigatos et al. (ours: set-points): RMS after 5 s ≤ 5 mm / 5 mrad",
+    "rigatos-2": "Rigatos et al. (ours: circle): RMS after 5 s ≤ 5 mm / 5 mrad",
+    "rigatos-3": "Rigatos et al. (ours: arm sinusoids): RMS after 5 s ≤ 5 mm / 5 mrad",
+    "rigatos-4": "Rigatos et al. (ours: figure-eight): RMS after 5 s ≤ 5 mm / 5 mrad",
     "dongxu-ct-nominal": "baseline computed torque, exact model: errors → 0 (1 kHz ZOH: ~1e-3)",
     "rigatos-ct-nominal": "baseline computed torque on the holonomic base",
 }

@@ -22,8 +22,8 @@ class MeasurementNoise:
         seed: seed of the generator (reset() restarts the same sequence).
     """
 
-    def __init__(self, controller: Any, q_std: float | Sequence[float] = 0.0,
-                 nu_std: float | Sequence[float] = 0.0, seed: int = 0) -> None:
+    def __init__(self, controller: Any, q_std: float | Sequence[float] | FloatArray = 0.0,
+                 nu_std: float | Sequence[float] | FloatArray = 0.0, seed: int = 0) -> None:
         self.controller = controller
         self.q_std = np.asarray(q_std, dtype=float)
         self.nu_std = np.asarray(nu_std, dtype=float)

@@ -39,6 +39,8 @@ class ScenarioSetup:
     disturbance: Disturbance | None = None
     record_every: int = 1
     meta: dict[str, Any] = field(default_factory=dict)
+    #: called with the finished result, to add derived arrays (``result.logs``) or ``meta``
+    post: Callable[[SimulationResult], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,7 @@ def register(name: str, description: str, paper: str = "") -> Callable[[Builder]
 
 
 def _load_builtin() -> None:
-    from . import core, gpi  # noqa: F401  (register on import)
+    from . import core, gpi, rigatos  # noqa: F401  (register on import)
 
 
 def list_scenarios() -> list[Scenario]:
@@ -100,10 +102,13 @@ def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -
             f"scenario {name!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
         )
     setup = sc.build(**overrides)
-    return simulate(
+    result = simulate(
         setup.plant, setup.controller, setup.q0, setup.nu0, setup.duration, setup.dt,
         control_period=setup.control_period, friction=setup.friction,
         disturbance=setup.disturbance, outputs=setup.outputs, y_names=setup.y_names,
         record_every=setup.record_every, progress=progress,
         meta={"scenario": name, "paper": sc.paper, **setup.meta},
     )
+    if setup.post is not None:
+        setup.post(result)
+    return result

@@ -1,0 +1,135 @@
+"""Rigatos et al., Section 6 (Tests 1-4): flatness-based control + DKF disturbance observer on
+mmrbd's consistent Pinocchio model of the four-wheel mobile manipulator (holonomic planar base
+driven by F_X, F_Y, T_Z; 2-link arm under gravity), which keeps the base-arm couplings that the
+paper's model neglects. The controller and the filter use the paper's model.
+
+Disturbances (smooth, time-varying generalized forces on the plant, in addition to the model
+mismatch): F_X += 20 sin(0.5 t) N, F_Y += 15 cos(0.4 t + 1) N, T_Z += 2 sin(0.3 t) N m,
+T1 += 3 sin(0.7 t) N m, T2 += 1.5 cos(0.6 t) N m. Measured: the five flat outputs, with white
+noise of 0.5 mm (X, Y) and 0.5 mrad (ψ, θ1, θ2). The effective disturbance d_i is what the
+controller's model does not explain: d = ÿ − v, computed from the plant's true acceleration.
+
+Tests (the paper does not define them; ours):
+  1  set-points: base from (0, 0, 0) to (1.0 m, 0.5 m, π/4), arm from (0, 0) to (0.6, −0.4) rad
+  2  base on a circle (R = 2 m, 0.2 rad/s, heading along the tangent), arm held at (0.4, 0.3)
+  3  base at a set-point (0.5, −0.5, −0.3), arm sinusoids θ1 = 0.3 + 0.5 sin(0.6 t),
+     θ2 = −0.2 + 0.4 sin(0.9 t)
+  4  base on a figure-eight (2 m × 1 m, 0.15 rad/s) with ψ* = 0.5 sin(0.3 t), arm sinusoids
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..paper_robots import load_paper_robot
+from ..reduced import reduced_acceleration
+from ..result import SimulationResult
+from ..sensors import MeasurementNoise
+from .registry import ScenarioSetup, register
+
+PAPER = "Rigatos et al.: flatness-based control of a mobile manipulator (Tests 1-4)"
+_AMP = np.array([20.0, 15.0, 2.0, 3.0, 1.5])
+_W = np.array([0.5, 0.4, 0.3, 0.7, 0.6])
+_PH = np.array([0.0, 1.0 + math.pi / 2, 0.0, 0.0, math.pi / 2])
+NOISE = np.array([5e-4, 5e-4, 5e-4, 5e-4, 5e-4])
+
+
+def disturbance_force(t: float) -> np.ndarray:
+    """The generalized forces added to the plant's inputs [N, N, N m, N m, N m]."""
+    return np.asarray(_AMP * np.sin(_W * t + _PH))
+
+
+def _sin(off: float, amp: float, w: float, t: float) -> tuple[float, float, float]:
+    return off + amp * math.sin(w * t), amp * w * math.cos(w * t), -amp * w * w * math.sin(w * t)
+
+
+def reference(test: int) -> Callable[[float], object]:
+    from mmrbd.controllers.rigatos import FlatSample
+
+    def const(y: list[float]) -> Callable[[float], FlatSample]:
+        arr = np.array(y, float)
+        return lambda t: FlatSample(arr, np.zeros(5), np.zeros(5))
+
+    if test == 1:
+        return const([1.0, 0.5, math.pi / 4, 0.6, -0.4])
+    if test == 2:
+        R, w = 2.0, 0.2
+
+        def ref2(t: float) -> FlatSample:
+            s, c = math.sin(w * t), math.cos(w * t)
+            return FlatSample(np.array([R * s, R * (1 - c), w * t, 0.4, 0.3]),
+                              np.array([R * w * c, R * w * s, w, 0, 0]),
+                              np.array([-R * w * w * s, R * w * w * c, 0, 0, 0]))
+        return ref2
+    if test == 3:
+        def ref3(t: float) -> FlatSample:
+            a, b = _sin(0.3, 0.5, 0.6, t), _sin(-0.2, 0.4, 0.9, t)
+            return FlatSample(np.array([0.5, -0.5, -0.3, a[0], b[0]]),
+                              np.array([0, 0, 0, a[1], b[1]]), np.array([0, 0, 0, a[2], b[2]]))
+        return ref3
+    if test == 4:
+        w = 0.15
+
+        def ref4(t: float) -> FlatSample:
+            x, y = _sin(0.0, 2.0, w, t), _sin(0.0, 1.0, 2 * w, t)
+            p, a, b = _sin(0.0, 0.5, 0.3, t), _sin(0.3, 0.5, 0.6, t), _sin(-0.2, 0.4, 0.9, t)
+            return FlatSample(np.array([x[0], y[0], p[0], a[0], b[0]]),
+                              np.array([x[1], y[1], p[1], a[1], b[1]]),
+                              np.array([x[2], y[2], p[2], a[2], b[2]]))
+        return ref4
+    raise ValueError(f"test must be 1-4, got {test}")
+
+
+def _setup(test: int, compensate: bool, duration: float, dt: float,
+           noise: bool) -> ScenarioSetup:
+    from mmrbd.controllers.rigatos import RigatosFlatController, recover_vehicle_inputs
+
+    plant = load_paper_robot("rigatos", geometry=False)
+    ref = reference(test)
+    ctrl = RigatosFlatController(plant.params, ref, dt, compensate=compensate, meas_std=NOISE)
+    controller = MeasurementNoise(ctrl, q_std=NOISE if noise else 0.0, seed=test)
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q.copy(), ref(t).y  # type: ignore[attr-defined]
+
+    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return disturbance_force(t)
+
+    def post(res: SimulationResult) -> None:
+        ws = plant.workspace()
+        acc = np.array([reduced_acceleration(plant, q, nu, tau, disturbance_force(t), ws)
+                        for t, q, nu, tau in zip(res.t, res.q, res.nu, res.tau)])
+        res.logs["d"] = acc - res.logs["v"]
+        rec = [recover_vehicle_inputs(u[0], u[1], u[2], q[2], plant.params["L_bar"])
+               for u, q in zip(res.tau, res.q)]
+        for key in ("F", "steer", "brake", "feasible", "singular", "residual"):
+            res.logs[f"vehicle_{key}"] = np.array([r[key] for r in rec])
+        res.meta["vehicle_inputs_feasible_fraction"] = float(np.mean(res.logs["vehicle_feasible"]))
+        res.meta["vehicle_inputs_singular_fraction"] = float(np.mean(res.logs["vehicle_singular"]))
+
+    meta = {"test": test, "compensation": compensate, "poles": ctrl.channel_poles.tolist(),
+            "measurement_noise_std": NOISE.tolist() if noise else 0.0,
+            "disturbance": "F_X 20 sin(0.5t), F_Y 15 cos(0.4t+1), T_Z 2 sin(0.3t), "
+                           "T1 3 sin(0.7t), T2 1.5 cos(0.6t)"}
+    return ScenarioSetup(plant, controller, q0, np.zeros(5), duration, dt, outputs,
+                         ("X", "Y", "psi", "theta1", "theta2"), control_period=dt,
+                         disturbance=disturbance, meta=meta, post=post, record_every=1)
+
+
+def _register(test: int, compensate: bool) -> None:
+    name = f"rigatos-{test}" + ("" if compensate else "-open")
+    what = "with DKF compensation" if compensate else "without compensation (36)-(39)"
+
+    def build(duration: float = 30.0, dt: float = 1e-3, noise: bool = True) -> ScenarioSetup:
+        return _setup(test, compensate, duration, dt, noise)
+
+    register(name, f"Rigatos test {test}, {what}", PAPER)(build)
+
+
+for _test in (1, 2, 3, 4):
+    for _comp in (True, False):
+        _register(_test, _comp)

@@ -1,0 +1,137 @@
+"""Rigatos flatness controller + derivative-free Kalman filter (issue: Rigatos)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm, solve_discrete_are
+
+import mmrbd
+from mmrbd.controllers.kalman import LinearKalmanFilter, discretize
+from mmrbd.controllers.rigatos import (
+    FlatSample,
+    RigatosFlatController,
+    RigatosModel,
+    extended_model,
+    recover_vehicle_inputs,
+)
+
+
+def test_extended_model_matches_errata():
+    A, B, C = extended_model()
+    ones_A = {(1, 2), (2, 11), (3, 4), (4, 13), (5, 6), (6, 15), (7, 8), (8, 17), (9, 10),
+              (10, 19), (11, 12), (13, 14), (15, 16), (17, 18), (19, 20)}
+    assert {(i + 1, j + 1) for i, j in zip(*np.nonzero(A))} == ones_A
+    assert {(i + 1, j + 1) for i, j in zip(*np.nonzero(B))} == {
+        (2, 1), (4, 2), (6, 3), (8, 4), (10, 5), (12, 6), (14, 7), (16, 8), (18, 9), (20, 10)}
+    assert {(i + 1, j + 1) for i, j in zip(*np.nonzero(C))} == {
+        (1, 1), (2, 3), (3, 5), (4, 7), (5, 9)}
+
+
+def test_discretisation_against_matrix_exponential():
+    A, B, _ = extended_model()
+    T = 1e-3
+    Ad, Bd = discretize(A, B, T)
+    np.testing.assert_allclose(Ad, expm(A * T), atol=1e-15)
+    # A is nilpotent (A⁴ = 0): the exponential is a finite series
+    assert not np.any(np.linalg.matrix_power(A, 4))
+    series = np.eye(20) + A * T + A @ A * T**2 / 2 + A @ A @ A * T**3 / 6
+    np.testing.assert_allclose(Ad, series, atol=1e-15)
+    Bseries = (np.eye(20) * T + A * T**2 / 2 + A @ A * T**3 / 6 + A @ A @ A * T**4 / 24) @ B
+    np.testing.assert_allclose(Bd, Bseries, atol=1e-18)
+
+
+def test_extended_model_is_observable():
+    A, _, C = extended_model()
+    O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(20)])
+    assert np.linalg.matrix_rank(O) == 20
+
+
+def test_kalman_steady_state_gain_equals_dare(rigatos):
+    ctrl = RigatosFlatController(rigatos.params, lambda t: None, 1e-3)
+    kf = ctrl.kf
+    P = solve_discrete_are(kf.A.T, kf.C.T, kf.Q, kf.R)  # prior covariance
+    K_dare = P @ kf.C.T @ np.linalg.inv(kf.C @ P @ kf.C.T + kf.R)
+    f = LinearKalmanFilter(kf.A, kf.B, kf.C, kf.Q, kf.R, P0=np.eye(20))
+    for _ in range(20000):
+        f.correct(np.zeros(5))
+        f.predict(np.zeros(5))
+    # (solve_discrete_are leaves ~1e-8 of round-off in the structurally zero entries)
+    np.testing.assert_allclose(f.K, K_dare, rtol=1e-6, atol=1e-6)
+    assert np.abs(f.K).max() > 1.0
+
+
+def test_closed_loop_poles_on_the_nominal_model(rigatos):
+    """Linearise the nominal (paper) model closed with the control law (exact states) at a
+    set-point: the eigenvalues are the chosen poles, five times each."""
+    yref = np.array([0.5, -0.2, 0.3, 0.4, -0.3])
+    ctrl = RigatosFlatController(rigatos.params,
+                                 lambda t: FlatSample(yref, np.zeros(5), np.zeros(5)), 1e-3,
+                                 poles=(-3.0, -4.0), compensate=False)
+    model = RigatosModel(rigatos.params)
+
+    def closed_loop(x):
+        y, yd = x[:5], x[5:]
+        v = -ctrl.k1 * yd - ctrl.k2 * (y - yref)
+        F, G = model.drift_and_gain(y, yd)
+        u = np.linalg.solve(G, v - F)
+        return np.r_[yd, F + G @ u]
+
+    x0 = np.r_[yref, np.zeros(5)]
+    eps = 1e-6
+    Jac = np.column_stack([(closed_loop(x0 + eps * e) - closed_loop(x0 - eps * e)) / (2 * eps)
+                           for e in np.eye(10)])
+    eig = np.sort(np.linalg.eigvals(Jac).real)
+    np.testing.assert_allclose(eig, [-4.0] * 5 + [-3.0] * 5, atol=1e-6)
+    np.testing.assert_allclose(np.sort(ctrl.channel_poles), [-4.0, -3.0])
+
+
+def test_paper_model_arm_block_equals_pinocchio_at_rest(rigatos):
+    """The controller's D, g are the corrected closed forms that Pinocchio reproduces."""
+    model = RigatosModel(rigatos.params)
+    q = np.array([0, 0, 0, 0.7, -0.4])
+    D, _, g = model.arm_terms(q[3:], np.zeros(2), 0.0)
+    np.testing.assert_allclose(D, rigatos.mass_matrix(q)[3:, 3:], atol=1e-12)
+    np.testing.assert_allclose(g, rigatos.gravity(q)[3:], atol=1e-10)
+
+
+def test_vehicle_input_recovery():
+    # forward: pick F, θ, F_b, ψ and build (F_X, F_Y, T_Z) by the printed (55)
+    F, th, Fb, psi, L = 30.0, 0.2, 5.0, 1.0, 0.3
+    FX = F * math.cos(psi - th) - Fb * math.cos(psi)
+    FY = F * math.sin(psi - th) - Fb * math.sin(psi)
+    TZ = F * math.sin(psi - th) * L
+    r = recover_vehicle_inputs(FX, FY, TZ, psi, L)
+    assert r["F"] == pytest.approx(F) and r["steer"] == pytest.approx(th)
+    assert r["brake"] == pytest.approx(Fb) and r["feasible"] == 1.0
+    assert recover_vehicle_inputs(FX, FY, TZ, 0.0, L)["singular"] == 1.0
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {name: mmrbd.run_scenario(name, duration=12.0) for name in ("rigatos-3",
+                                                                        "rigatos-3-open")}
+
+
+def _rms_after(res, t0=5.0):
+    k = res.t >= t0
+    return np.sqrt(np.mean(res.error[k] ** 2, axis=0))
+
+
+def test_scenario_converges_on_full_plant(runs):
+    res = runs["rigatos-3"]
+    assert res.y_names == ("X", "Y", "psi", "theta1", "theta2")
+    rms = _rms_after(res)
+    assert np.all(rms[:2] <= 5e-3) and np.all(rms[2:] <= 5e-3)
+    assert res.logs["d"].shape == res.logs["d_hat"].shape == (len(res), 5)
+    k = res.t >= 5.0
+    d, dh = res.logs["d"][k], res.logs["d_hat"][k]
+    rel = np.sqrt(np.mean((d - dh) ** 2, axis=0)) / np.sqrt(np.mean(d**2, axis=0))
+    assert np.all(rel[3:] < 0.2)  # arm channels
+    assert "vehicle_inputs_feasible_fraction" in res.meta
+
+
+def test_compensation_helps_tenfold(runs):
+    assert np.all(_rms_after(runs["rigatos-3-open"]) >= 10 * _rms_after(runs["rigatos-3"]))
