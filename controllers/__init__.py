@@ -5,11 +5,14 @@ A controller is any callable ``(t, q, nu) -> tau`` and may have ``reset()`` and 
 Reusable pieces: :class:`GPIObserver` (extended-state observer of an integrator chain),
 :class:`ChainTracker` (linear tracking law), :class:`Clutch`, :class:`LinearKalmanFilter`.
 Paper controllers: :class:`GPIFlatController` (Morales et al.), :class:`RigatosFlatController`
-(Rigatos et al.), and the baseline :class:`ComputedTorque`.
+(Rigatos et al.), :class:`DongXuRobust` (Dong and Xu, any arm on a differential drive), and the
+baseline :class:`ComputedTorque`.
 """
 
+from .chained import ChainedForm, ThetaChain, XChain
 from .clutch import Clutch
 from .computed_torque import ComputedTorque
+from .dongxu import DongXuGains, DongXuRobust, RobustnessBound, chained_dynamics
 from .gpi_observer import GPIObserver
 from .gpi_wmm import FlatReference, GPIFlatController, circle_and_sinusoid
 from .kalman import LinearKalmanFilter, discretize, discretize_noise
@@ -26,9 +29,12 @@ from .tracking import ChainTracker
 
 __all__ = [
     "ChainTracker",
+    "ChainedForm",
     "CirclePath",
     "Clutch",
     "ComputedTorque",
+    "DongXuGains",
+    "DongXuRobust",
     "FlatReference",
     "FlatSample",
     "GPIFlatController",
@@ -37,8 +43,12 @@ __all__ = [
     "RefSample",
     "RigatosFlatController",
     "RigatosModel",
+    "RobustnessBound",
     "SinusoidJoints",
+    "ThetaChain",
     "UnicycleReference",
+    "XChain",
+    "chained_dynamics",
     "circle_and_sinusoid",
     "coefficients_from_roots",
     "discretize",

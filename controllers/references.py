@@ -3,6 +3,8 @@
 A reference is a callable ``ref(t) -> RefSample`` with ``q`` (nq,), ``nu`` (m,), ``nudot`` (m,).
 For a differential drive the base part follows from a flat output, the axle midpoint's path
 p*(t) = (x*, y*) (C³): θ* = atan2(ẏ*, ẋ*), v* = |ṗ*|, ω* = (ẋ*ÿ* − ẏ*ẍ*)/v*²; it needs v* ≠ 0.
+θ* is continuous (not wrapped to (−π, π]): from the path's own ``heading(t)`` when it has one,
+otherwise the atan2 branch nearest the previous evaluation.
 """
 
 from __future__ import annotations
@@ -48,6 +50,10 @@ class CirclePath:
         return (p, np.array([r * w * c, r * w * s]), np.array([-r * w * w * s, r * w * w * c]),
                 np.array([-r * w**3 * c, -r * w**3 * s]))
 
+    def heading(self, t: float) -> float:
+        """Continuous tangent heading [rad] (π added when travelling backwards)."""
+        return self.rate * t + (0.0 if self.radius * self.rate >= 0 else math.pi)
+
 
 @dataclass(frozen=True)
 class SinusoidJoints:
@@ -65,13 +71,14 @@ class SinusoidJoints:
         return o + a * np.sin(arg), a * w * np.cos(arg), -a * w * w * np.sin(arg)
 
 
-@dataclass(frozen=True)
+@dataclass
 class UnicycleReference:
     """Feasible reference for a differential-drive base (flat output p*) plus arm joints."""
 
     path: PlanarPath
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
+    _last_heading: float | None = None
 
     def __call__(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)
@@ -81,7 +88,14 @@ class UnicycleReference:
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
                 "undefined at rest (the flat parameterisation needs v* ≠ 0)"
             )
-        th = math.atan2(pd[1], pd[0])
+        heading = getattr(self.path, "heading", None)
+        if heading is not None:
+            th = float(heading(t))
+        else:
+            th = math.atan2(pd[1], pd[0])
+            if self._last_heading is not None:
+                th += 2 * math.pi * round((self._last_heading - th) / (2 * math.pi))
+            self._last_heading = th
         cross = pd[0] * pdd[1] - pd[1] * pdd[0]
         dot = pd[0] * pdd[0] + pd[1] * pdd[1]
         w = cross / v**2

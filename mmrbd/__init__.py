@@ -22,6 +22,7 @@ from .reduced import (
     reduced_dynamics,
     reduced_inverse_dynamics,
 )
+from .regressor import inertial_bodies, parameter_vector, slotine_li_regressor
 from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
 from .scenarios import list_scenarios, run_scenario
@@ -51,13 +52,16 @@ __all__ = [
     "__version__",
     "compute_metrics",
     "constraint_force",
+    "inertial_bodies",
     "list_scenarios",
     "load_paper_robot",
     "load_robot",
+    "parameter_vector",
     "reduced_acceleration",
     "reduced_dynamics",
     "reduced_inverse_dynamics",
     "run_scenario",
     "simulate",
+    "slotine_li_regressor",
     "wrap_angle",
 ]

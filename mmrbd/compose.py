@@ -322,6 +322,7 @@ def compose(
     base_model: BaseModel | None = None,
     package_dirs: Sequence[Path] = (),
     geometry: bool = True,
+    lock: Sequence[str] = (),
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
     if (urdf is None) == (base is None):
@@ -376,6 +377,12 @@ def compose(
     elif mount is not None or mount_pose is not None:
         raise ModelError("mount= and mount_pose= need an arm= URDF")
 
+    if lock:
+        movable = [j.name for j in joints if j.type != "fixed"]
+        for name in lock:
+            if name not in movable:
+                raise UnknownNameError("joint to lock", name, movable)
+        locked = (*locked, *(n for n in lock if n not in locked))
     unbounded: list[str] = []
     for j in joints:
         if j.name in locked:

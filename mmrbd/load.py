@@ -26,6 +26,7 @@ def load_robot(
     package_dirs: PathLike | Iterable[PathLike] | None = None,
     passive: Mapping[str, PassiveJoint | Mapping[str, float]] | None = None,
     geometry: bool = True,
+    lock: Iterable[str] = (),
     name: str | None = None,
     params: Mapping[str, Any] | None = None,
 ) -> Robot:
@@ -48,6 +49,8 @@ def load_robot(
             ``$ROS_PACKAGE_PATH`` and the URDF file's ancestors named like the package).
         passive: ``{joint name: PassiveJoint(stiffness, rest, damping)}`` for unactuated joints.
         geometry: load visual/collision geometry (needed for Meshcat, not for dynamics).
+        lock: joint names (after any ``arm_`` prefixing) to make rigid at their zero position,
+            e.g. a gripper's fingers.
         name: a name for the robot (default: the URDF's robot name).
         params: physical parameters to keep with the robot (``robot.params``).
 
@@ -58,7 +61,7 @@ def load_robot(
     """
     composed = compose(
         urdf, base=base, arm=arm, mount=mount, mount_pose=mount_pose, base_model=base_model,
-        package_dirs=package_search_dirs(package_dirs), geometry=geometry,
+        package_dirs=package_search_dirs(package_dirs), geometry=geometry, lock=tuple(lock),
     )
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(

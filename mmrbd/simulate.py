@@ -109,6 +109,7 @@ def simulate(
     progress: bool | None = None,
     t0: float = 0.0,
     meta: dict[str, Any] | None = None,
+    continuous: bool = False,
 ) -> SimulationResult:
     """Simulate ``robot`` (the plant) in closed loop with ``controller``.
 
@@ -126,6 +127,10 @@ def simulate(
         outputs: ``(t, q, nu) -> (y, y_ref)``, recorded as ``result.y`` / ``result.y_ref``.
         record_every: keep every k-th step (decimation for long runs).
         progress: show a progress bar (default: on a terminal, when the run has ≥ 20 000 steps).
+        continuous: evaluate the control law inside the integrator, at every RK4 stage, as a
+            continuous-time analysis assumes. The controller must then provide
+            ``initial_state(t, q, nu) -> xc`` and ``evaluate(t, q, nu, xc) -> (tau, xc_dot)``;
+            its internal state xc is integrated with the plant. ``control_period`` must be None.
 
     Returns:
         :class:`SimulationResult` with ``N = steps // record_every + 1`` rows.
@@ -151,6 +156,11 @@ def simulate(
         raise ConfigurationError(f"record_every must be ≥ 1, got {record_every}")
     record_every = int(record_every)
 
+    if continuous and (control_period is not None or not hasattr(controller, "evaluate")):
+        raise ConfigurationError(
+            "continuous=True needs a controller with initial_state() and evaluate(), "
+            "and no control_period"
+        )
     plant = _Plant(robot, friction, disturbance)
     if hasattr(controller, "reset"):
         controller.reset()
@@ -202,35 +212,72 @@ def simulate(
     x = np.concatenate((q, nu))
     tau = np.zeros(robot.n_inputs)
     h, h2, h6 = dt, 0.5 * dt, dt / 6.0
+
+    def check_state(x: FloatArray, t: float) -> None:
+        if math.isfinite(x.dot(x)):  # cheap test; exact one below
+            return
+        q, nu = x[:nq], x[nq : nq + robot.n_reduced]
+        if np.all(np.isfinite(x)):
+            raise SimulationError(f"state diverged (max |x| = {np.max(np.abs(x)):.3g})", t, "x")
+        bad_q = not np.all(np.isfinite(q))
+        bad = (_first_bad("q", q, robot.velocity_names) if bad_q
+               else _first_bad("nu", nu, robot.reduced_names) if not np.all(np.isfinite(nu))
+               else "the controller's internal state")
+        raise SimulationError(f"state became non-finite: {bad}", t, "q" if bad_q else "nu")
+
+    def check_tau(tau: FloatArray, t: float) -> None:
+        if not math.isfinite(tau.dot(tau)) and not np.all(np.isfinite(tau)):
+            raise SimulationError(
+                "controller returned " + _first_bad("tau", tau, robot.input_names), t, "tau")
+
     try:
-        for i in range(steps):
-            if i % hold == 0:
-                tau = control(t, x[:nq], x[nq:])
-                if not math.isfinite(tau.dot(tau)) and not np.all(np.isfinite(tau)):
-                    raise SimulationError(
-                        "controller returned " + _first_bad("tau", tau, robot.input_names),
-                        t, "tau",
-                    )
-            if i % record_every == 0:
-                record(i // record_every, t, x[:nq], x[nq:], tau)
-            k1 = plant(t, x, tau)
-            k2 = plant(t + h2, x + h2 * k1, tau)
-            k3 = plant(t + h2, x + h2 * k2, tau)
-            k4 = plant(t + h, x + h * k3, tau)
-            x = x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
-            t = t0 + (i + 1) * dt
-            if not math.isfinite(x.dot(x)):  # cheap test; exact one below
-                q, nu = x[:nq], x[nq:]
-                if np.all(np.isfinite(x)):
-                    raise SimulationError(
-                        f"state diverged (max |x| = {np.max(np.abs(x)):.3g})", t, "x"
-                    )
-                bad_q = not np.all(np.isfinite(q))
-                bad = (_first_bad("q", q, robot.velocity_names) if bad_q
-                       else _first_bad("nu", nu, robot.reduced_names))
-                raise SimulationError(f"state became non-finite: {bad}", t, "q" if bad_q else "nu")
-            if bar is not None and (i + 1) % chunk == 0:
-                bar.update(chunk)
+        if not continuous:
+            for i in range(steps):
+                if i % hold == 0:
+                    tau = control(t, x[:nq], x[nq:])
+                    check_tau(tau, t)
+                if i % record_every == 0:
+                    record(i // record_every, t, x[:nq], x[nq:], tau)
+                k1 = plant(t, x, tau)
+                k2 = plant(t + h2, x + h2 * k1, tau)
+                k3 = plant(t + h2, x + h2 * k2, tau)
+                k4 = plant(t + h, x + h * k3, tau)
+                x = x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
+                t = t0 + (i + 1) * dt
+                check_state(x, t)
+                if bar is not None and (i + 1) % chunk == 0:
+                    bar.update(chunk)
+        else:
+            nx = x.size
+            ctrl: Any = controller
+            X = np.concatenate((x, np.asarray(ctrl.initial_state(t, q, nu), dtype=float)))
+
+            def f(t: float, X: FloatArray) -> tuple[FloatArray, FloatArray]:
+                tau, xcd = ctrl.evaluate(t, X[:nq].copy(), X[nq:nx].copy(), X[nx:].copy())
+                tau = np.asarray(tau, dtype=float)
+                check_tau(tau, t)
+                return np.concatenate((plant(t, X[:nx], tau), np.asarray(xcd, float))), tau
+
+            for i in range(steps):
+                k1, tau = f(t, X)
+                if i % record_every == 0:
+                    record(i // record_every, t, X[:nq], X[nq:nx], tau)
+                k2, _ = f(t + h2, X + h2 * k1)
+                k3, _ = f(t + h2, X + h2 * k2)
+                k4, _ = f(t + h, X + h * k3)
+                X = X + h6 * (k1 + k4 + 2.0 * (k2 + k3))
+                t = t0 + (i + 1) * dt
+                check_state(X, t)
+                if bar is not None and (i + 1) % chunk == 0:
+                    bar.update(chunk)
+            x = X[:nx]
+            if steps % record_every == 0:
+                tau, _ = ctrl.evaluate(t, X[:nq].copy(), X[nq:nx].copy(), X[nx:].copy())
+    except ControllerError as exc:
+        if exc.time is None:
+            exc.time = t
+            exc.args = (f"at t = {t:.6g} s: " + str(exc.args[0]),)
+        raise
     finally:
         if bar is not None:
             bar.close()

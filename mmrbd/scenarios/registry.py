@@ -41,6 +41,8 @@ class ScenarioSetup:
     meta: dict[str, Any] = field(default_factory=dict)
     #: called with the finished result, to add derived arrays (``result.logs``) or ``meta``
     post: Callable[[SimulationResult], None] | None = None
+    #: evaluate the control law inside the integrator (see ``mmrbd.simulate``)
+    continuous: bool = False
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,7 @@ def register(name: str, description: str, paper: str = "") -> Callable[[Builder]
 
 
 def _load_builtin() -> None:
-    from . import core, gpi, rigatos  # noqa: F401  (register on import)
+    from . import core, dongxu, gpi, rigatos  # noqa: F401  (register on import)
 
 
 def list_scenarios() -> list[Scenario]:
@@ -106,7 +108,7 @@ def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -
         setup.plant, setup.controller, setup.q0, setup.nu0, setup.duration, setup.dt,
         control_period=setup.control_period, friction=setup.friction,
         disturbance=setup.disturbance, outputs=setup.outputs, y_names=setup.y_names,
-        record_every=setup.record_every, progress=progress,
+        record_every=setup.record_every, progress=progress, continuous=setup.continuous,
         meta={"scenario": name, "paper": sc.paper, **setup.meta},
     )
     if setup.post is not None:

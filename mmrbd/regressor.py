@@ -1,0 +1,70 @@
+"""The Slotine–Li regressor: M(q) ξ̇ + C(q, q̇) ξ + G(q) = Y(q, q̇, ξ, ξ̇) a, for any URDF.
+
+Pinocchio has only the RNEA regressor Y_rnea(q, v, a) with RNEA(q, v, a) = Y_rnea a. Since
+Pinocchio's C is the Christoffel one, C(q, q̇) ξ = Γ(q̇, ξ) for the symmetric bilinear form Γ with
+Γ(v, v) = C(q, v) v, and polarisation gives Γ(q̇, ξ) = ¼ [Γ(q̇+ξ, q̇+ξ) − Γ(q̇−ξ, q̇−ξ)]:
+
+    Y(q, q̇, ξ, ξ̇) = Y_rnea(q, 0, ξ̇) + ¼ [Y_rnea(q, q̇ + ξ, 0) − Y_rnea(q, q̇ − ξ, 0)]
+
+(the gravity columns cancel in the difference). Parameters per body, in Pinocchio's order
+``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` (inertia about the joint frame);
+only bodies that carry mass or inertia are kept (the massless planar-base links are dropped).
+Springs and dampers are not inertial parameters and are not part of Y a.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ._checks import FloatArray, as_array
+
+if TYPE_CHECKING:
+    from .robot import Robot, Workspace
+
+__all__ = ["PARAMETER_NAMES", "inertial_bodies", "parameter_vector", "slotine_li_regressor"]
+
+PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+def inertial_bodies(robot: Robot) -> tuple[int, ...]:
+    """Joint indices (1-based, Pinocchio) whose body carries mass or rotational inertia."""
+    out = []
+    for j in range(1, robot.model.njoints):
+        if np.any(np.abs(robot.model.inertias[j].toDynamicParameters()) > 0):
+            out.append(j)
+    return tuple(out)
+
+
+def parameter_vector(robot: Robot, bodies: tuple[int, ...] | None = None) -> FloatArray:
+    """a (10·n_bodies,): the inertial parameters of ``bodies`` (default: those with mass).
+
+    Pass the nominal robot's bodies when building the perturbed plant's vector, so that the
+    two vectors line up: ``a - a0`` is then the parameter error bounded by ρ.
+    """
+    bodies = inertial_bodies(robot) if bodies is None else bodies
+    return np.concatenate([np.asarray(robot.model.inertias[j].toDynamicParameters())
+                           for j in bodies])
+
+
+def _columns(bodies: tuple[int, ...]) -> FloatArray:
+    return np.concatenate([np.arange(10 * (j - 1), 10 * j) for j in bodies])
+
+
+def slotine_li_regressor(robot: Robot, q: Any, v: Any, xi: Any, xi_dot: Any,
+                         ws: Workspace | None = None,
+                         bodies: tuple[int, ...] | None = None) -> FloatArray:
+    """Y (nv, 10·n_bodies) with M(q) ξ̇ + C(q, q̇) ξ + G(q) = Y a; all vectors (nv,)."""
+    q, v = robot.check_q(q), robot.check_v(v)
+    xi = as_array("xi", xi, (robot.nv,))
+    xi_dot = as_array("xi_dot", xi_dot, (robot.nv,))
+    w = robot._ws(ws)
+    m, d = robot.model, w.data
+    zero = np.zeros(robot.nv)
+    Y = np.array(pin.computeJointTorqueRegressor(m, d, q, zero, xi_dot))
+    Y += 0.25 * np.array(pin.computeJointTorqueRegressor(m, d, q, v + xi, zero))
+    Y -= 0.25 * np.array(pin.computeJointTorqueRegressor(m, d, q, v - xi, zero))
+    cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
+    return np.asarray(Y[:, cols])

@@ -1,0 +1,162 @@
+"""Dong and Xu: the robust tracking controller on mmrbd's Dong–Xu robot (differential drive +
+3-link arm under gravity), and on a Panda mounted on the same base.
+
+Reference (feasible, C∞, ω* = 0.3 rad/s ≠ 0 for the z1 = θ chain): the axle midpoint on a circle
+of radius 1.5 m through the origin (centre (0, 1.5) m, v* = 0.45 m/s), arm joints
+q1* = 0.4 sin(0.5 t), q2* = −0.5 + 0.3 sin(0.4 t), q3* = 0.8 + 0.3 sin(0.6 t).
+Start off the reference: Δq0 = [−0.2 m, 0.2 m, 0.15, 0.2, 0.1, −0.1] rad, at rest.
+30 s, plant RK4 at dt = 1 ms.
+
+Plant mass errors (within 15–20 %): chassis (base_link) +20 %, link1 −15 %, link2 +15 %,
+link3 +20 % (mass and rotational inertia scaled together), and ρ = 1.1 ‖a − a0‖ over the
+Slotine–Li parameters. Friction (the ``-friction`` scenarios): viscous 0.5 N s/m | N m s/rad and
+Coulomb 0.3 N | N m (smoothed by tanh(q̇/0.01)) on every coordinate, plus a bounded disturbance
+0.5 sin(t + i) on coordinate i; c1 = ‖F_c‖ + ‖D‖_max, c2 = c_v.
+
+Gains (per axis; options ``kp``, ``k_ii``, ``mu`` = (μ1, μ2, μ3, k1)): Kp = 25, K_II = 5,
+μ1 = μ2 = 4 (the (e1, p) loop s² + μ2 s + μ1: double root −2), μ3 = 2, k1 = 10 (the (e2, e3)
+loop s² + μ3 s + k1 ω*²: roots −0.68, −1.32 at ω* = 0.3). δ(t) = e^{−t/2}, floor 0.05, and in
+the digital mode δ ≥ 1.5 δ_c (the sampling guard, ERRATA).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..paper_robots import load_paper_robot, urdf_path
+from ..regressor import parameter_vector
+from ..robot import Robot
+from .registry import ScenarioSetup, register
+
+PAPER = "Dong and Xu: robust control of mobile manipulators"
+MASSES = {"base_link": 1.2, "link1": 0.85, "link2": 1.15, "link3": 1.2}
+C_VISCOUS, C_COULOMB, D_AMP = 0.5, 0.3, 0.5
+
+
+def _reference(n2: int, offsets: np.ndarray, amps: np.ndarray, freqs: np.ndarray) -> Any:
+    from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
+
+    return UnicycleReference(CirclePath(radius=1.5, rate=0.3),
+                             SinusoidJoints(offsets[:n2], amps[:n2], freqs[:n2]))
+
+
+def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration: float,
+           dt: float, control_rate: float, continuous: bool, delta_floor: float,
+           dq0: np.ndarray, ref: Any, extra: dict[str, Any], kp: float | np.ndarray = 25.0,
+           k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0)
+           ) -> ScenarioSetup:
+    from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust, RobustnessBound
+
+    bodies = __import__("mmrbd.regressor", fromlist=["inertial_bodies"]).inertial_bodies(nominal)
+    a_err = float(np.linalg.norm(parameter_vector(plant, bodies) - parameter_vector(nominal,
+                                                                                   bodies)))
+    rho = 1.1 * a_err if robust else 0.0
+    nv = nominal.nv
+    c1 = (math.sqrt(nv) * (C_COULOMB + D_AMP)) if (robust and friction) else 0.0
+    c2 = C_VISCOUS if (robust and friction) else 0.0
+    T = 1.0 / control_rate
+    ctrl = DongXuRobust(
+        nominal, ref, T, rho=rho, c1=c1, c2=c2,
+        delta=RobustnessBound(delta0=1.0, alpha=0.5, kind="exp", floor=delta_floor),
+        gains=DongXuGains(mu1=mu[0], mu2=mu[1], mu3=mu[2], k1=mu[3], K_II=k_ii, Kp=kp),
+    )
+    s0 = ref(0.0)
+    q0 = s0.q + dq0
+    nu0 = np.zeros(nominal.n_reduced)
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q, ref(t).q
+
+    fric = dist = None
+    if friction:
+        def fric(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+            return -C_VISCOUS * v - C_COULOMB * np.tanh(v / 0.01)
+
+        phase = np.arange(nv, dtype=float)
+
+        def dist(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+            return D_AMP * np.sin(t + phase)
+
+    meta = {"rho": rho, "param_error_norm": a_err, "c1": c1, "c2": c2,
+            "control_rate_hz": None if continuous else control_rate,
+            "mode": "continuous" if continuous else "digital", "delta_floor": delta_floor,
+            "plant_mass_factors": extra.get("masses", MASSES), "robust": robust}
+    return ScenarioSetup(plant, ctrl, q0, nu0, duration, dt, outputs, nominal.velocity_names,
+                         control_period=None if continuous else T, friction=fric,
+                         disturbance=dist, meta=meta, continuous=continuous, record_every=1)
+
+
+def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
+            continuous: bool, delta_floor: float, kp: float, k_ii: float,
+            mu: tuple[float, float, float, float]) -> ScenarioSetup:
+    nominal = load_paper_robot("dongxu", geometry=False)
+    plant = nominal.with_parameters(masses=MASSES)
+    ref = _reference(3, np.array([0.0, -0.5, 0.8]), np.array([0.4, 0.3, 0.3]),
+                     np.array([0.5, 0.4, 0.6]))
+    dq0 = np.array([-0.2, 0.2, 0.15, 0.2, 0.1, -0.1])
+    return _setup(nominal, plant, robust, friction, duration, dt, control_rate, continuous,
+                  delta_floor, dq0, ref, {}, kp, k_ii, mu)
+
+
+def _register(name: str, robust: bool, friction: bool, what: str) -> None:
+    def build(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
+              continuous: bool = False, delta_floor: float = 0.05, kp: float = 25.0,
+              k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0)
+              ) -> ScenarioSetup:
+        return _dongxu(robust, friction, duration, dt, control_rate, continuous, delta_floor,
+                       kp, k_ii, mu)
+
+    register(name, what, PAPER)(build)
+
+
+_register("dongxu", True, False, "Dong–Xu robust law, 15–20 % mass errors, digital 1 kHz")
+_register("dongxu-ct", False, False,
+          "computed torque (same law, ρ = χ1 = 0) on the same plant")
+_register("dongxu-friction", True, True,
+          "Dong–Xu robust law with viscous + Coulomb friction and a bounded disturbance")
+_register("dongxu-friction-ct", False, True, "computed torque with the same friction")
+
+
+@register("dongxu-panda",
+          "Dong–Xu robust law on a Panda (example-robot-data, fingers locked) mounted on the "
+          "Dong–Xu base, with ±15 % link-mass errors", PAPER)
+def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
+                 continuous: bool = False, delta_floor: float = 0.05) -> ScenarioSetup:
+    from importlib import metadata
+
+    from ..load import load_robot
+
+    path = None
+    for f in metadata.files("example-robot-data") or []:
+        if str(f).endswith("panda_description/urdf/panda.urdf"):
+            path = f.locate()
+    if path is None:
+        from ..errors import ModelError
+
+        raise ModelError("dongxu-panda needs example-robot-data (pip install example-robot-data)")
+    nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=str(path), mount="arm_mount",
+                         geometry=False, name="dongxu+panda",
+                         lock=("panda_finger_joint1", "panda_finger_joint2"))
+    masses = {f"panda_link{i}": (1.15 if i % 2 else 0.85) for i in range(1, 8)}
+    masses["base_link"] = 1.2
+    plant = nominal.with_parameters(masses=masses)
+    n2 = nominal.nv - 3
+    offsets = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    amps = np.array([0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3])
+    freqs = np.array([0.5, 0.4, 0.6, 0.3, 0.5, 0.4, 0.6])
+    ref = _reference(n2, offsets, amps, freqs)
+    dq0 = np.zeros(nominal.nq)
+    dq0[:3] = [-0.2, 0.2, 0.15]
+    dq0[3:10] = 0.1
+    # per-axis Kp: 25 where the axis is heavy, else 100/s × its inertia (the Panda's wrist,
+    # M2 ≈ 0.007 kg m², would otherwise get a 3400/s loop that a 1 kHz sample cannot hold)
+    from mmrbd.controllers.chained import ThetaChain
+    from mmrbd.controllers.dongxu import chained_dynamics
+
+    M2 = chained_dynamics(nominal, ThetaChain(), ref(0.0).q + dq0, np.zeros(nominal.n_reduced))[0]
+    kp = np.minimum(25.0, 100.0 * np.diag(M2))
+    return _setup(nominal, plant, True, False, duration, dt, control_rate, continuous,
+                  delta_floor, dq0, ref, {"masses": masses}, kp=kp)
