@@ -43,7 +43,7 @@ def _cmd_list(_: argparse.Namespace) -> int:
 
 
 def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool,
-             plots: bool = True) -> dict[str, Any]:
+             plots: bool = True, html: bool = True) -> dict[str, Any]:
     from .metrics import compute_metrics
     from .scenarios import run_scenario
 
@@ -58,6 +58,11 @@ def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool,
         from .plots import plot_result
 
         files += [str(p) for p in plot_result(result, out)]
+    if html:
+        from .scenarios import scenario_robot
+        from .viz import export_html
+
+        files.append(str(export_html(scenario_robot(name, result), result, out / "animation.html")))
     metrics["_files"] = files
     return metrics
 
@@ -84,7 +89,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides["dt"] = args.dt
     out = Path(args.out) if args.out else Path("out") / args.name
     m = _run_one(args.name, out, overrides, progress=not args.no_progress,
-                 plots=not args.no_plots)
+                 plots=not args.no_plots, html=not args.no_html)
     print(_summary(m))
     return 0
 
@@ -93,13 +98,72 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     rows = []
     for name, claim in DEMO.items():
         m = _run_one(name, Path(args.out) / name, {}, progress=not args.no_progress,
-                     plots=not args.no_plots)
+                     plots=not args.no_plots, html=not args.no_html)
         print(_summary(m))
         tail = ", ".join(f"{k} {v:.2e}" for k, v in m["tail_max_abs_error"].items())
         rows.append((name, tail, m["real_time_factor"], claim))
     print("\nheadline numbers: max |y − y*| over the last 20 % of each run [m, rad]")
     for name, tail, rtf, claim in rows:
         print(f"  {name:20s} {tail}   (RTF {rtf:.1f})\n  {'':20s} paper/claim: {claim}")
+    return 0
+
+
+def _robot_args(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("robot", help="a URDF file (base or whole robot) or a paper robot / "
+                    "scenario name (gpi, rigatos, dongxu)")
+    sp.add_argument("--arm", help="arm URDF to mount on the base")
+    sp.add_argument("--mount", help="link of the base to mount the arm on")
+    sp.add_argument("--package-dir", action="append", default=None,
+                    help="folder to resolve package:// URIs in (repeatable)")
+
+
+def _load_cli_robot(args: argparse.Namespace, geometry: bool) -> Any:
+    from .load import load_robot
+    from .paper_robots import PAPER_ROBOTS, load_paper_robot
+
+    name = args.robot
+    if name in PAPER_ROBOTS:
+        return load_paper_robot(name, geometry=geometry)
+    prefix = name.split("-")[0]
+    if not Path(name).exists() and prefix in PAPER_ROBOTS:
+        return load_paper_robot(prefix, geometry=geometry)
+    if args.arm:
+        return load_robot(base=name, arm=args.arm, mount=args.mount,
+                          package_dirs=args.package_dir, geometry=geometry)
+    return load_robot(name, package_dirs=args.package_dir, geometry=geometry)
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    robot = _load_cli_robot(args, geometry=False)
+    print(robot.summary())
+    print(f"actuated inputs: {list(robot.input_names)}")
+    lim = ", ".join(f"{n} {v:g}" for n, v in zip(robot.input_names, robot.input_limits)
+                    if np.isfinite(v))
+    print(f"input limits [N m | N]: {lim or 'none given'}")
+    print("link masses [kg]: " + ", ".join(f"{k} {v:.4g}" for k, v in
+                                           robot.link_masses().items() if v > 0))
+    with np.printoptions(precision=4, suppress=True, linewidth=120):
+        print("M(q) at the neutral configuration:")
+        print(robot.mass_matrix(robot.neutral()))
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    import time
+
+    from .viz import RobotViewer
+
+    robot = _load_cli_robot(args, geometry=True)
+    with RobotViewer(robot) as viewer:
+        print(f"Meshcat viewer for {robot.name!r}: {viewer.url}   (Ctrl-C to stop)",
+              flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            print("stopped")
     return 0
 
 
@@ -116,12 +180,23 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output folder (default out/NAME)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
+    sp.add_argument("--no-html", action="store_true",
+                    help="do not write the Meshcat animation (animation.html)")
     sp.set_defaults(func=_cmd_run)
     sp = sub.add_parser("demo", help="run the demo scenarios and print their headline numbers")
     sp.add_argument("--out", default="out", help="output folder (default out/)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
+    sp.add_argument("--no-html", action="store_true", help="do not write the animations")
     sp.set_defaults(func=_cmd_demo)
+    sp = sub.add_parser("inspect", help="print a robot's degrees of freedom, base, masses, "
+                        "actuation and M at the neutral configuration")
+    _robot_args(sp)
+    sp.set_defaults(func=_cmd_inspect)
+    sp = sub.add_parser("view", help="show a robot in the live Meshcat viewer (loopback URL "
+                        "printed; Ctrl-C to stop)")
+    _robot_args(sp)
+    sp.set_defaults(func=_cmd_view)
     return p
 
 

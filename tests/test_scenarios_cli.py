@@ -80,3 +80,25 @@ def test_plots_are_written(tmp_path):
             "disturbance_estimates.png"} <= names
     for p in paths:
         assert p.stat().st_size > 10_000  # a real figure, not an empty canvas
+
+
+def test_cli_inspect(capsys):
+    assert main(["inspect", "gpi"]) == 0
+    out = capsys.readouterr().out
+    assert "DifferentialDrive(wheel_radius=0.1, half_track=0.2" in out
+    assert "passive" in out and "M(q) at the neutral configuration" in out
+
+
+def test_cli_view_prints_loopback_url_and_stops_on_ctrl_c():
+    import signal
+
+    exe = Path(sys.executable).with_name("mmrbd")
+    proc = subprocess.Popen([str(exe), "view", "gpi"], stdout=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()

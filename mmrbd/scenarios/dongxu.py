@@ -120,24 +120,30 @@ _register("dongxu-friction", True, True,
 _register("dongxu-friction-ct", False, True, "computed torque with the same friction")
 
 
+def panda_urdf() -> str:
+    """Path of example-robot-data's Panda URDF (a dev dependency)."""
+    from importlib import metadata
+
+    from ..errors import ModelError
+
+    try:
+        files = metadata.files("example-robot-data") or []
+    except metadata.PackageNotFoundError:
+        files = []
+    for f in files:
+        if str(f).endswith("panda_description/urdf/panda.urdf"):
+            return str(f.locate())
+    raise ModelError("dongxu-panda needs example-robot-data: pip install example-robot-data")
+
+
 @register("dongxu-panda",
           "Dong–Xu robust law on a Panda (example-robot-data, fingers locked) mounted on the "
           "Dong–Xu base, with ±15 % link-mass errors", PAPER)
 def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
                  continuous: bool = False, delta_floor: float = 0.05) -> ScenarioSetup:
-    from importlib import metadata
-
     from ..load import load_robot
 
-    path = None
-    for f in metadata.files("example-robot-data") or []:
-        if str(f).endswith("panda_description/urdf/panda.urdf"):
-            path = f.locate()
-    if path is None:
-        from ..errors import ModelError
-
-        raise ModelError("dongxu-panda needs example-robot-data (pip install example-robot-data)")
-    nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=str(path), mount="arm_mount",
+    nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(), mount="arm_mount",
                          geometry=False, name="dongxu+panda",
                          lock=("panda_finger_joint1", "panda_finger_joint2"))
     masses = {f"panda_link{i}": (1.15 if i % 2 else 0.85) for i in range(1, 8)}

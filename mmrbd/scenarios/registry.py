@@ -19,7 +19,7 @@ from ..robot import Robot
 from ..simulate import Disturbance, Friction, Outputs, simulate
 
 __all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario",
-           "scenario"]
+           "scenario", "scenario_robot"]
 
 
 @dataclass
@@ -92,6 +92,25 @@ def scenario(name: str) -> Scenario:
     if name not in _REGISTRY:
         raise UnknownNameError("scenario", name, _REGISTRY)
     return _REGISTRY[name]
+
+
+def scenario_robot(name: str, result: SimulationResult | None = None) -> Robot:
+    """The robot (with visual geometry) a scenario simulates, for viewing its result."""
+    from ..paper_robots import PAPER_ROBOTS, load_paper_robot
+
+    prefix = name.split("-")[0]
+    if name == "dongxu-panda":
+        from ..load import load_robot
+        from ..paper_robots import urdf_path
+        from .dongxu import panda_urdf
+
+        return load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(),
+                          mount="arm_mount", name="dongxu+panda",
+                          lock=("panda_finger_joint1", "panda_finger_joint2"))
+    if prefix in PAPER_ROBOTS:
+        return load_paper_robot(prefix)
+    robot_name = (result.meta.get("robot") if result is not None else None) or prefix
+    raise UnknownNameError("scenario robot", str(robot_name), PAPER_ROBOTS)
 
 
 def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -> SimulationResult:
