@@ -16,16 +16,53 @@ from .errors import MmrbdError
 
 __all__ = ["main"]
 
-#: scenarios ``mmrbd demo`` runs, with the claim each is held against
-DEMO = {
-    "gpi": "Morales et al.: last 20 s |x−x*|, |y−y*| ≤ 1 mm, |F−F*| ≤ 1 mrad",
-    "gpi-mass-error": "Morales et al., 5 % link-mass error: same bounds",
-    "rigatos-1": "Rigatos et al. (ours: set-points): RMS after 5 s ≤ 5 mm / 5 mrad",
-    "rigatos-2": "Rigatos et al. (ours: circle): RMS after 5 s ≤ 5 mm / 5 mrad",
-    "rigatos-3": "Rigatos et al. (ours: arm sinusoids): RMS after 5 s ≤ 5 mm / 5 mrad",
-    "rigatos-4": "Rigatos et al. (ours: figure-eight): RMS after 5 s ≤ 5 mm / 5 mrad",
-    "dongxu-ct-nominal": "baseline computed torque, exact model: errors → 0 (1 kHz ZOH: ~1e-3)",
-    "rigatos-ct-nominal": "baseline computed torque on the holonomic base",
+def _tail_max(res: Any, seconds: float) -> Any:
+    import numpy as np
+
+    e = res.error.copy()
+    if "theta" in res.y_names:
+        from .angles import wrap_angle
+
+        i = res.y_names.index("theta")
+        e[:, i] = wrap_angle(e[:, i])
+    k = res.t >= res.t[-1] - seconds
+    return np.abs(e[k]).max(axis=0), np.linalg.norm(e[k], axis=1).max()
+
+
+def _gpi_headline(res: Any) -> tuple[str, bool]:
+    m, _ = _tail_max(res, 20.0)
+    ok = bool(m[0] <= 1e-3 and m[1] <= 1e-3 and m[2] <= 1e-3)
+    return f"last 20 s max |e|: x {m[0]:.1e} m, y {m[1]:.1e} m, F {m[2]:.1e} rad", ok
+
+
+def _rigatos_headline(res: Any) -> tuple[str, bool]:
+    import numpy as np
+
+    k = res.t >= 5.0
+    rms = np.sqrt(np.mean(res.error[k] ** 2, axis=0))
+    return ("RMS after 5 s: " + ", ".join(f"{n} {v:.1e}" for n, v in zip(res.y_names, rms)),
+            bool(np.all(rms <= 5e-3)))
+
+
+def _norm_headline(limit: float) -> Any:
+    def f(res: Any) -> tuple[str, bool]:
+        _, n = _tail_max(res, 2.0)
+        return f"max ‖q − q*‖ over the last 2 s: {n:.2e}", bool(n <= limit)
+    return f
+
+
+#: scenarios ``mmrbd demo`` runs: (the paper's claim or our target, headline function)
+DEMO: dict[str, tuple[str, Any]] = {
+    "gpi": ("Morales et al.: last 20 s |x−x*|, |y−y*| ≤ 1 mm, |F−F*| ≤ 1 mrad", _gpi_headline),
+    "gpi-mass-error": ("same, with 5 % link-mass errors", _gpi_headline),
+    "rigatos-1": ("Rigatos et al. test 1 (set-points): RMS ≤ 5 mm / 5 mrad", _rigatos_headline),
+    "rigatos-2": ("test 2 (circle): RMS ≤ 5 mm / 5 mrad", _rigatos_headline),
+    "rigatos-3": ("test 3 (arm sinusoids): RMS ≤ 5 mm / 5 mrad", _rigatos_headline),
+    "rigatos-4": ("test 4 (figure-eight): RMS ≤ 5 mm / 5 mrad", _rigatos_headline),
+    "dongxu": ("Dong–Xu robust, 15–20 % mass errors, 1 kHz: ≤ 1e-2", _norm_headline(1e-2)),
+    "dongxu-ct": ("computed-torque baseline on the same plant (for comparison)",
+                  _norm_headline(float("inf"))),
+    "dongxu-panda": ("Dong–Xu robust on a Panda arm: ≤ 5e-2", _norm_headline(5e-2)),
 }
 
 
@@ -44,10 +81,16 @@ def _cmd_list(_: argparse.Namespace) -> int:
 
 def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool,
              plots: bool = True, html: bool = True) -> dict[str, Any]:
-    from .metrics import compute_metrics
     from .scenarios import run_scenario
 
     result = run_scenario(name, progress=progress, **overrides)
+    return _write_outputs(name, result, out, plots, html)
+
+
+def _write_outputs(name: str, result: Any, out: Path, plots: bool, html: bool
+                   ) -> dict[str, Any]:
+    from .metrics import compute_metrics
+
     out.mkdir(parents=True, exist_ok=True)
     path = result.save(out / "result.npz")
     metrics = compute_metrics(result)
@@ -95,16 +138,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from .scenarios import run_scenario
+
     rows = []
-    for name, claim in DEMO.items():
-        m = _run_one(name, Path(args.out) / name, {}, progress=not args.no_progress,
-                     plots=not args.no_plots, html=not args.no_html)
-        print(_summary(m))
-        tail = ", ".join(f"{k} {v:.2e}" for k, v in m["tail_max_abs_error"].items())
-        rows.append((name, tail, m["real_time_factor"], claim))
-    print("\nheadline numbers: max |y − y*| over the last 20 % of each run [m, rad]")
-    for name, tail, rtf, claim in rows:
-        print(f"  {name:20s} {tail}   (RTF {rtf:.1f})\n  {'':20s} paper/claim: {claim}")
+    for name, (claim, headline) in DEMO.items():
+        res = run_scenario(name, progress=not args.no_progress)
+        out = Path(args.out) / name
+        m = _write_outputs(name, res, out, plots=not args.no_plots, html=not args.no_html)
+        print(_summary(m), flush=True)
+        text, ok = headline(res)
+        rows.append((name, text, ok, claim, m["real_time_factor"]))
+    print("\nheadline numbers (outputs in " + str(Path(args.out)) + "/<scenario>/)")
+    for name, text, ok, claim, rtf in rows:
+        print(f"  {'meets' if ok else 'MISSES'}  {name:16s} {text}   [RTF {rtf:.1f}]")
+        print(f"  {'':6s} {'':16s} claim: {claim}")
     return 0
 
 

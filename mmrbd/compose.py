@@ -200,9 +200,19 @@ def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive
 # mesh paths
 
 
+def _inside(path: Path, root: Path) -> bool:
+    try:
+        path.resolve().relative_to(root.resolve())
+    except ValueError:
+        return False
+    return True
+
+
 def _resolve_mesh(
     filename: str, src: UrdfSource, package_dirs: Sequence[Path]
 ) -> str:
+    """Absolute path of a mesh; refuses paths that escape their package (or the URDF's folder's
+    parent, for relative paths)."""
     if filename.startswith("package://"):
         rest = filename[len("package://"):]
         pkg, _, rel = rest.partition("/")
@@ -211,9 +221,15 @@ def _resolve_mesh(
         if src.path is not None:
             roots += [p for p in src.path.parents if p.name == pkg]
         for d in roots:
-            for cand in (d / pkg / rel, d / rel if d.name == pkg else None):
-                if cand is None:
+            for cand, pkg_root in ((d / pkg / rel, d / pkg),
+                                   (d / rel, d) if d.name == pkg else (None, None)):
+                if cand is None or pkg_root is None:
                     continue
+                if not _inside(cand, pkg_root):
+                    raise URDFError(
+                        f"mesh {filename!r} escapes its package directory {str(pkg_root)!r}",
+                        src.label,
+                    )
                 searched.append(str(cand))
                 if cand.is_file():
                     return str(cand.resolve())
@@ -230,6 +246,12 @@ def _resolve_mesh(
             raise URDFError(
                 f"relative mesh path {filename!r} in a URDF given as a string; "
                 "use absolute or package:// paths",
+                src.label,
+            )
+        if not _inside(src.directory / p, src.directory.parent):
+            raise URDFError(
+                f"relative mesh path {filename!r} escapes the URDF's folder "
+                f"{str(src.directory)!r} (one level up, as in ../meshes, is allowed)",
                 src.label,
             )
         p = src.directory / p
@@ -391,7 +413,8 @@ def compose(
             j.type = "revolute"
             lim = j.limit or yourdfpy.Limit()
             j.limit = yourdfpy.Limit(
-                effort=lim.effort, velocity=lim.velocity, lower=-_UNBOUNDED, upper=_UNBOUNDED
+                effort=lim.effort or 0.0, velocity=lim.velocity or 0.0,
+                lower=-_UNBOUNDED, upper=_UNBOUNDED,
             )
             unbounded.append(j.name)
 

@@ -8,7 +8,33 @@ import numpy as np
 
 from .result import SimulationResult
 
-__all__ = ["compute_metrics"]
+__all__ = ["compute_metrics", "saturation_report"]
+
+
+def saturation_report(t: np.ndarray, tau: np.ndarray, names: tuple[str, ...],
+                      limits: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per input with a finite limit: fraction of samples at the limit (|τ| ≥ τ_max) and over
+    it (|τ| > τ_max, applied unclamped by the plant), first time and longest stretch [s]."""
+    out: dict[str, dict[str, float]] = {}
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    for i, name in enumerate(names):
+        lim = float(limits[i])
+        if not np.isfinite(lim):
+            continue
+        at = np.abs(tau[:, i]) >= lim * (1.0 - 1e-9)
+        over = np.abs(tau[:, i]) > lim * (1.0 + 1e-6)
+        longest = run = 0
+        for flag in at:
+            run = run + 1 if flag else 0
+            longest = max(longest, run)
+        out[name] = {
+            "limit": lim,
+            "fraction_at_limit": float(at.mean()),
+            "fraction_over_limit": float(over.mean()),
+            "first_time_at_limit": float(t[np.argmax(at)]) if at.any() else float("nan"),
+            "longest_at_limit_s": longest * dt,
+        }
+    return out
 
 
 def compute_metrics(result: SimulationResult, tail: float = 0.2) -> dict[str, Any]:

@@ -289,8 +289,14 @@ def simulate(
     def stack(rows: list[FloatArray]) -> FloatArray:
         return np.array(rows) if rows else np.zeros((len(T), 0))
 
+    from .metrics import saturation_report
+
+    sat = saturation_report(T[:n_rec], TAU[:n_rec], robot.input_names, robot.input_limits)
+    over = [k for k, v in sat.items() if v["fraction_over_limit"] > 0]
     info = {
-        "robot": robot.name, "dt": dt, "control_period": hold * dt, "duration": steps * dt,
+        "robot": robot.name,
+        "input_saturation": sat,
+        "inputs_over_limit": over, "dt": dt, "control_period": hold * dt, "duration": steps * dt,
         "steps": steps, "record_every": record_every, "wall_time": wall,
         "real_time_factor": (steps * dt) / wall if wall > 0 else float("inf"),
         **(meta or {}),

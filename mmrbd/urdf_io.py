@@ -81,6 +81,8 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
     if len(data) > MAX_URDF_BYTES:
         raise URDFError(f"URDF is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}", label)
 
+    if b"<!ENTITY" in data or b"<!entity" in data:
+        raise URDFError("DTDs and XML entities are not allowed in a URDF", label)
     parser = etree.XMLParser(
         resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
         remove_blank_text=True,
@@ -90,7 +92,7 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
     except etree.XMLSyntaxError as exc:
         raise URDFError(f"malformed XML: {exc}", label) from None
     tree = root.getroottree()
-    if tree.docinfo.internalDTD is not None or b"<!ENTITY" in data:
+    if tree.docinfo.internalDTD is not None:
         raise URDFError("DTDs and XML entities are not allowed in a URDF", label)
     if root.tag != "robot":
         raise URDFError(f"root element must be <robot>, found <{root.tag}>", label)
@@ -210,6 +212,11 @@ def validate_urdf(robot: yourdfpy.Robot, label: str) -> None:
             lim = j.limit
             if lim is None or lim.lower is None or lim.upper is None:
                 raise URDFError(f"joint {j.name!r} ({j.type}) needs <limit lower upper>", label)
+            if lim.effort is None or lim.velocity is None:
+                raise URDFError(
+                    f"joint {j.name!r} ({j.type}): <limit> needs effort and velocity attributes",
+                    label,
+                )
             if not (math.isfinite(lim.lower) and math.isfinite(lim.upper)):
                 raise URDFError(f"joint {j.name!r}: limits must be finite", label)
             if lim.lower > lim.upper:

@@ -1,0 +1,124 @@
+"""Input allocation under actuator limits: the inputs τ that best produce a wanted generalized
+force in reduced coordinates, by a bounded least-squares QP (solved through qpsolvers).
+
+    min_τ  ‖B̄ τ − w‖² + ε ‖τ‖²   s.t.  −τ_max ≤ τ ≤ τ_max
+
+with B̄ = Sᵀ B (m, n_inputs) the reduced input matrix, w (m,) the reduced generalized force a
+controller wants (e.g. M̄ ν̇_d + C̄ ν + Ḡ), τ_max the effort limits (``robot.input_limits``, from
+the URDF's ``<limit effort>``; ∞ where none is given). As a QP for qpsolvers:
+P = 2 (B̄ᵀB̄ + ε I), q = −2 B̄ᵀ w, lb = −τ_max, ub = τ_max. Without active bounds the solution is
+the regularised pseudo-inverse τ = (B̄ᵀB̄ + ε I)⁻¹ B̄ᵀ w.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._checks import FloatArray, as_array
+from .errors import ConfigurationError, MmrbdError
+from .robot import Robot
+
+__all__ = ["Allocation", "AllocationError", "InputAllocator", "allocate"]
+
+
+class AllocationError(MmrbdError, RuntimeError):
+    """The QP solver failed or is not installed."""
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """Result of one allocation.
+
+    Attributes:
+        tau: the inputs (n_inputs,).
+        residual: B̄ τ − w (m,): what the limits (and ε) leave unproduced.
+        saturated: which inputs sit at a bound (n_inputs,) bool.
+    """
+
+    tau: FloatArray
+    residual: FloatArray
+    saturated: np.ndarray
+
+    @property
+    def any_saturated(self) -> bool:
+        return bool(np.any(self.saturated))
+
+
+def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "daqp"
+             ) -> Allocation:
+    """Solve the bounded allocation QP once (see the module docstring).
+
+    Args:
+        Bbar: (m, n) reduced input matrix.  w: (m,) wanted reduced force.
+        limits: (n,) symmetric bounds τ_max > 0 (np.inf for unbounded).
+        eps: regularisation ε ≥ 0 (makes the QP strictly convex).
+        solver: a qpsolvers back end (``daqp`` is installed with mmrbd).
+    """
+    B = np.asarray(Bbar, dtype=float)
+    if B.ndim != 2:
+        raise ConfigurationError(f"Bbar must be a matrix, got shape {B.shape}")
+    m, n = B.shape
+    w = as_array("w", w, (m,))
+    lim = as_array("limits", limits, (n,), finite=False)
+    if np.any(np.isnan(lim)) or np.any(lim <= 0):
+        raise ConfigurationError(f"limits must be > 0 (inf for none), got {lim.tolist()}")
+    if not eps >= 0:
+        raise ConfigurationError(f"eps must be ≥ 0, got {eps}")
+    H = B.T @ B + eps * np.eye(n)
+    g = B.T @ w
+    if not np.all(np.isfinite(lim)):
+        tau_free = np.linalg.solve(H, g) if eps > 0 else np.linalg.lstsq(B, w, rcond=None)[0]
+        if np.all(np.abs(tau_free) <= lim):
+            return Allocation(tau_free, B @ tau_free - w, np.zeros(n, dtype=bool))
+    try:
+        import qpsolvers
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise AllocationError("qpsolvers is not installed: pip install 'qpsolvers[daqp]'") from exc
+    if solver not in qpsolvers.available_solvers:
+        raise AllocationError(
+            f"QP solver {solver!r} is not installed; available: {qpsolvers.available_solvers} "
+            f"(pip install 'qpsolvers[{solver}]')"
+        )
+    big = 1e12  # daqp wants finite bounds; "unbounded" entries get a bound nothing reaches
+    lb, ub = np.maximum(-lim, -big), np.minimum(lim, big)
+    tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, lb=lb, ub=ub, solver=solver)
+    if tau is None or not np.all(np.isfinite(tau)):
+        raise AllocationError(f"the {solver} QP solver found no solution (w = {w.tolist()})")
+    tau = np.clip(tau, lb, ub)  # remove the solver's tolerance-sized overshoot
+    sat = np.isfinite(lim) & (np.abs(tau) >= lim * (1.0 - 1e-9))
+    return Allocation(tau, B @ tau - w, sat)
+
+
+class InputAllocator:
+    """Allocation for one robot: ``allocator(q, w) -> Allocation``.
+
+    Args:
+        robot: supplies B̄(q) = Sᵀ B and the default limits ``robot.input_limits``.
+        limits: override (n_inputs,) [N m | N]; a dict {input name: limit} updates the defaults.
+        eps: regularisation ε.
+    """
+
+    def __init__(self, robot: Robot, limits: Sequence[float] | dict[str, float] | None = None,
+                 eps: float = 1e-6, solver: str = "daqp") -> None:
+        self.robot = robot
+        lim = robot.input_limits.copy()
+        if isinstance(limits, dict):
+            for name, val in limits.items():
+                if name not in robot.input_names:
+                    from .errors import UnknownNameError
+
+                    raise UnknownNameError("input", name, robot.input_names)
+                lim[robot.input_names.index(name)] = float(val)
+        elif limits is not None:
+            lim = as_array("limits", limits, (robot.n_inputs,), finite=False)
+        self.limits = lim
+        self.eps = float(eps)
+        self.solver = solver
+
+    def __call__(self, q: Any, w: Any) -> Allocation:
+        Bbar = self.robot.null_space(q).T @ self.robot.input_matrix(q)
+        return allocate(Bbar, w, self.limits, self.eps, self.solver)
