@@ -130,6 +130,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides["duration"] = args.duration
     if args.dt is not None:
         overrides["dt"] = args.dt
+    if args.fault:
+        from .faults import parse_fault
+        from .scenarios import scenario
+
+        plant = scenario(args.name).build(duration=1e-3 * 10).plant
+        overrides["faults"] = [parse_fault(f, plant) for f in args.fault]
     out = Path(args.out) if args.out else Path("out") / args.name
     m = _run_one(args.name, out, overrides, progress=not args.no_progress,
                  plots=not args.no_plots, html=not args.no_html)
@@ -229,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.add_argument("--no-html", action="store_true",
                     help="do not write the Meshcat animation (animation.html)")
+    sp.add_argument("--fault", action="append", default=[],
+                    help="inject a fault (repeatable): stuck:INPUT@T, weak:INPUT@T*FACTOR, "
+                         "payload:MASS@T[:LINK], impulse:COORD=FORCE@T+DURATION, noise:STD")
     sp.set_defaults(func=_cmd_run)
     sp = sub.add_parser("demo", help="run the demo scenarios and print their headline numbers")
     sp.add_argument("--out", default="out", help="output folder (default out/)")

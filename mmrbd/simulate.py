@@ -110,6 +110,7 @@ def simulate(
     t0: float = 0.0,
     meta: dict[str, Any] | None = None,
     continuous: bool = False,
+    reset: bool = True,
 ) -> SimulationResult:
     """Simulate ``robot`` (the plant) in closed loop with ``controller``.
 
@@ -131,6 +132,7 @@ def simulate(
             continuous-time analysis assumes. The controller must then provide
             ``initial_state(t, q, nu) -> xc`` and ``evaluate(t, q, nu, xc) -> (tau, xc_dot)``;
             its internal state xc is integrated with the plant. ``control_period`` must be None.
+        reset: call ``controller.reset()`` first (False continues a run, keeping its state).
 
     Returns:
         :class:`SimulationResult` with ``N = steps // record_every + 1`` rows.
@@ -162,7 +164,7 @@ def simulate(
             "and no control_period"
         )
     plant = _Plant(robot, friction, disturbance)
-    if hasattr(controller, "reset"):
+    if reset and hasattr(controller, "reset"):
         controller.reset()
     log_fn = getattr(controller, "log", None)
     n_rec = steps // record_every + 1

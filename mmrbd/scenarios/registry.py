@@ -9,7 +9,7 @@ their scenarios with :func:`register`.
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -113,9 +113,11 @@ def scenario_robot(name: str, result: SimulationResult | None = None) -> Robot:
     raise UnknownNameError("scenario robot", str(robot_name), PAPER_ROBOTS)
 
 
-def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -> SimulationResult:
+def run_scenario(name: str, *, progress: bool | None = None, faults: Sequence[Any] = (),
+                 **overrides: Any) -> SimulationResult:
     """Build and simulate scenario ``name``; ``overrides`` go to its builder (e.g.
-    ``duration=5.0``, ``dt=1e-3``; see ``scenario(name).options``)."""
+    ``duration=5.0``, ``dt=1e-3``; see ``scenario(name).options``). ``faults``: a list of
+    :mod:`mmrbd.faults` objects (stuck/weakened actuator, impulse, payload, noise)."""
     sc = scenario(name)
     bad = [k for k in overrides if k not in sc.options]
     if bad:
@@ -123,6 +125,14 @@ def run_scenario(name: str, *, progress: bool | None = None, **overrides: Any) -
             f"scenario {name!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
         )
     setup = sc.build(**overrides)
+    if faults:
+        from ..faults import simulate_with_faults
+
+        result = simulate_with_faults(setup, faults, progress=progress,
+                                      meta={"scenario": name, "paper": sc.paper, **setup.meta})
+        if setup.post is not None:
+            setup.post(result)
+        return result
     result = simulate(
         setup.plant, setup.controller, setup.q0, setup.nu0, setup.duration, setup.dt,
         control_period=setup.control_period, friction=setup.friction,
