@@ -115,5 +115,46 @@ def main() -> None:
           "real-time factor ≥ 20 for the 5-DoF robot at 1 kHz")
 
 
+def bench_allocation() -> None:
+    from mmrbd.allocation import InputAllocator
+
+    robot = mmrbd.load_paper_robot("dongxu", geometry=False)
+    alloc = InputAllocator(robot)
+    q = robot.neutral()
+    w_free = np.array([5.0, 1.0, 0.5, 2.0, 0.3])
+    w_sat = np.array([2000.0, 50.0, 0.5, 2.0, 0.3])
+    Bbar = robot.null_space(q).T @ robot.input_matrix(q)
+    t_pinv = per_call_us(lambda: np.linalg.lstsq(Bbar, w_free, rcond=None), 2000)
+    t_free = per_call_us(lambda: alloc(q, w_free), 2000)
+    t_sat = per_call_us(lambda: alloc(q, w_sat), 2000)
+    print("\nQP input allocation (Dong–Xu robot, 5 inputs, daqp through qpsolvers)")
+    print(f"  B̄⁺ w by lstsq (baseline)         : {t_pinv:8.1f} µs")
+    print(f"  allocation, no bound active       : {t_free:8.1f} µs   ({t_free / t_pinv:.1f}×)")
+    print(f"  allocation, bounds active (QP)    : {t_sat:8.1f} µs   ({t_sat / t_pinv:.1f}×)")
+
+
+def bench_sweep() -> None:
+    from distributed import Client, LocalCluster
+
+    from mmrbd.sweep import Perturbation, sweep
+
+    kw = dict(samples=16, perturb=Perturbation(mass_spread=0.1), seed=0, duration=2.0,
+              progress=False)
+    serial = sweep("dongxu-ct-nominal", client="serial", **kw)
+    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        sweep("dongxu-ct-nominal", client=client, **{**kw, "samples": 2})  # warm-up imports
+        local = sweep("dongxu-ct-nominal", client=client, **kw)
+    s1 = serial.summary["samples_per_second"]
+    s2 = local.summary["samples_per_second"]
+    print("\nMonte Carlo sweep throughput (dongxu-ct-nominal, 2 s simulated per sample)")
+    print(f"  serial, this process              : {s1:8.2f} samples/s")
+    print(f"  Dask LocalCluster, 2 workers      : {s2:8.2f} samples/s   ({s2 / s1:.2f}× serial)")
+    print(f"  on paper: a 64-worker cluster at the same per-worker rate runs 10 000 such "
+          f"samples in about {10000 / (s1 * 64) / 60:.1f} min")
+
+
 if __name__ == "__main__":
     main()
+    bench_allocation()
+    bench_sweep()

@@ -88,7 +88,7 @@ class GPIFlatController:
 
     def __init__(self, model: Robot, reference: Callable[[float], FlatReference], dt: float,
                  observer_rate: float = 15.0, tracking_rate: float = 0.5,
-                 clutch: Clutch | None = None, v_min: float = 1e-3,
+                 clutch: Clutch | None = None, v_min: float = 0.05,
                  disturbance_order: int = 5) -> None:
         if not isinstance(model.base_model, DifferentialDrive) or model.nv != 5:
             raise ModelError("GPIFlatController needs a differential drive with a 2-joint arm "

@@ -27,6 +27,7 @@ from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
 from .scenarios import list_scenarios, run_scenario
 from .simulate import Controller, simulate
+from .sweep import Perturbation, sweep
 
 __version__ = "0.1.0"
 
@@ -41,6 +42,7 @@ __all__ = [
     "MmrbdError",
     "ModelError",
     "PassiveJoint",
+    "Perturbation",
     "ReducedDynamics",
     "Robot",
     "ShapeError",
@@ -63,5 +65,6 @@ __all__ = [
     "run_scenario",
     "simulate",
     "slotine_li_regressor",
+    "sweep",
     "wrap_angle",
 ]

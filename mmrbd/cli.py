@@ -161,6 +161,33 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import Perturbation, sweep
+
+    spread = args.spread.strip()
+    frac = float(spread[:-1]) / 100 if spread.endswith("%") else float(spread)
+    out = Path(args.out) if args.out else Path("out") / f"sweep-{args.name}"
+    res = sweep(args.name, samples=args.samples,
+                perturb=Perturbation(mass_spread=frac, friction=args.friction,
+                                     disturbance=args.disturbance,
+                                     initial_state=args.initial_state),
+                seed=args.seed, client=args.scheduler, duration=args.duration,
+                tolerance=args.tolerance, out=out, progress=not args.no_progress,
+                workers=args.workers)
+    s = res.summary
+    print(f"sweep {args.name}: {s['samples']} samples on {s['workers']} workers in "
+          f"{s['wall_time_s']:.1f} s ({s['samples_per_second']:.2f} samples/s)")
+    print(f"  completed {s['completed']}/{s['samples']} (success rate {s['success_rate']:.1%}),"
+          f" converged {s['converged_rate']:.1%} (tail error ≤ {args.tolerance})")
+    if s["tail_max_error_percentiles"]:
+        print("  tail max error percentiles: " + ", ".join(
+            f"{k} {v:.2e}" for k, v in s["tail_max_error_percentiles"].items()))
+    for seed, reason in list(s["failures"].items())[:5]:
+        print(f"  failed: seed {seed}: {reason}")
+    print("  wrote " + ", ".join(res.files))
+    return 0
+
+
 def _robot_args(sp: argparse.ArgumentParser) -> None:
     sp.add_argument("robot", help="a URDF file (base or whole robot) or a paper robot / "
                     "scenario name (gpi, rigatos, dongxu)")
@@ -245,6 +272,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.add_argument("--no-html", action="store_true", help="do not write the animations")
     sp.set_defaults(func=_cmd_demo)
+    sp = sub.add_parser("sweep", help="Monte Carlo robustness study of a scenario on Dask")
+    sp.add_argument("name", help="scenario name")
+    sp.add_argument("--samples", type=int, default=100)
+    sp.add_argument("--spread", default="10%", help="link-mass spread, e.g. 10%% or 0.1")
+    sp.add_argument("--friction", type=float, default=0.0, help="max extra viscous friction")
+    sp.add_argument("--disturbance", type=float, default=0.0,
+                    help="max disturbance amplitude [N | N m]")
+    sp.add_argument("--initial-state", type=float, default=0.0,
+                    help="std of the initial-configuration offset [m | rad]")
+    sp.add_argument("--duration", type=float, help="simulated time per sample [s]")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--tolerance", type=float, default=0.05,
+                    help="a sample converges when its tail error norm is below this")
+    sp.add_argument("--scheduler", help="address of a Dask scheduler (default: a local cluster)")
+    sp.add_argument("--workers", type=int, help="local cluster size (default: the cores)")
+    sp.add_argument("--out", help="output folder (default out/sweep-NAME)")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=_cmd_sweep)
     sp = sub.add_parser("inspect", help="print a robot's degrees of freedom, base, masses, "
                         "actuation and M at the neutral configuration")
     _robot_args(sp)
@@ -269,6 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mmrbd: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `mmrbd list | head`
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
