@@ -119,6 +119,46 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
         axes[-1].set_xlabel("t [s]")
         paths.append(_save(fig, out / "inputs.png"))
 
+    # end-effector path against its reference (top view and height)
+    if "ee" in result.logs and "ee_ref" in result.logs:
+        ee, er = np.asarray(result.logs["ee"]), np.asarray(result.logs["ee_ref"])
+        fig = Figure(figsize=(11, 4.6), constrained_layout=True)
+        a1, a2 = fig.subplots(1, 2)
+        a1.plot(er[:, 0], er[:, 1], "r--", lw=1.2, label="reference")
+        a1.plot(ee[:, 0], ee[:, 1], "b", lw=1.0, label="end effector")
+        a1.set_xlabel("x [m]")
+        a1.set_ylabel("y [m]")
+        a1.set_aspect("equal", adjustable="datalim")
+        a1.legend()
+        a2.plot(t, er[:, 2], "r--", lw=1.2)
+        a2.plot(t, ee[:, 2], "b", lw=1.0)
+        a2.set_xlabel("t [s]")
+        a2.set_ylabel("end-effector height z [m]")
+        for ax in (a1, a2):
+            ax.grid(alpha=0.3)
+        fig.suptitle(f"{name}: end-effector path (blue) and its reference (red)")
+        paths.append(_save(fig, out / "end_effector.png"))
+
+    # the vehicle's real inputs recovered by (55), with their feasibility
+    if "vehicle_F" in result.logs:
+        fig, axes = _grid(4, f"{name}: vehicle inputs recovered from F_X, F_Y, T_Z by (55)")
+        lg = result.logs
+        axes[0].plot(t, lg["vehicle_F"], "g", lw=1.0)
+        axes[0].set_ylabel("F [N]")
+        axes[1].plot(t, lg["vehicle_steer"], "g", lw=1.0)
+        axes[1].set_ylabel("steering θ [rad]")
+        axes[2].plot(t, lg["vehicle_brake"], "g", lw=1.0)
+        axes[2].axhline(0.0, color="k", lw=0.8)
+        axes[2].set_ylabel("brake F_b [N]")
+        axes[3].plot(t, lg["vehicle_feasible"], "k", lw=1.0, label="feasible (F_b ≥ 0)")
+        axes[3].plot(t, lg["vehicle_singular"], "r", lw=1.0, label="singular (sin ψ ≈ 0)")
+        axes[3].set_ylabel("flag")
+        axes[3].legend(loc="upper right")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "vehicle_inputs.png"))
+
     # disturbances and their estimates
     if "d" in result.logs and "d_hat" in result.logs:
         d, dh = np.asarray(result.logs["d"]), np.asarray(result.logs["d_hat"])

@@ -127,6 +127,12 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
     setup = sc.build(**({"duration": duration} if duration is not None else {}))
     row: dict[str, Any] = {"index": index, "seed": int(seed), "scenario": name}
     row.update(_perturb(setup, perturb, rng))
+    ctrl = setup.controller
+    if getattr(ctrl, "rho", 0) and hasattr(ctrl, "a0"):  # a robust law with a bound ‖a − a0‖ ≤ ρ
+        from .regressor import parameter_vector
+
+        err = float(np.linalg.norm(parameter_vector(setup.plant, ctrl.bodies) - ctrl.a0))
+        row["param_error_over_rho"] = err / ctrl.rho
     t0 = time.perf_counter()
     try:
         res = simulate(setup.plant, _Budget(setup.controller, budget_s), setup.q0, setup.nu0,

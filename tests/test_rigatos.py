@@ -135,3 +135,13 @@ def test_scenario_converges_on_full_plant(runs):
 
 def test_compensation_helps_tenfold(runs):
     assert np.all(_rms_after(runs["rigatos-3-open"]) >= 10 * _rms_after(runs["rigatos-3"]))
+
+
+def test_rigatos_figures(runs, tmp_path):
+    from mmrbd.plots import plot_result
+
+    names = {p.name for p in plot_result(runs["rigatos-3"], tmp_path)}
+    assert {"path.png", "end_effector.png", "disturbances.png", "vehicle_inputs.png",
+            "inputs.png"} <= names
+    res = runs["rigatos-3"]
+    assert res.logs["ee"].shape == res.logs["ee_ref"].shape == (len(res), 3)

@@ -108,6 +108,9 @@ def _setup(test: int, compensate: bool, duration: float, dt: float,
                for u, q in zip(res.tau, res.q)]
         for key in ("F", "steer", "brake", "feasible", "singular", "residual"):
             res.logs[f"vehicle_{key}"] = np.array([r[key] for r in rec])
+        # the end effector ("tool" frame) and its reference, for the paper's Fig. 3b-style path
+        res.logs["ee"] = np.array([plant.frame_position(q, "tool", ws) for q in res.q])
+        res.logs["ee_ref"] = np.array([plant.frame_position(r, "tool", ws) for r in res.y_ref])
         res.meta["vehicle_inputs_feasible_fraction"] = float(np.mean(res.logs["vehicle_feasible"]))
         res.meta["vehicle_inputs_singular_fraction"] = float(np.mean(res.logs["vehicle_singular"]))
 
