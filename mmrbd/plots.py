@@ -97,27 +97,19 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
         axes2[-1, 1].set_xlabel("t [s]")
         paths.append(_save(fig, out / "errors.png"))
 
-    # configuration
-    qn = list(result.velocity_names)
-    if qn:
-        fig, axes = _grid(len(qn), f"{name}: configuration q")
-        for i, (ax, n) in enumerate(zip(axes, qn)):
-            ax.plot(t, result.q[:, i], "b", lw=1.0)
-            ax.set_ylabel(f"{n} [{unit_of(n)}]")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "states.png"))
-
-    # inputs
-    un = list(result.input_names)
-    if un:
-        fig, axes = _grid(len(un), f"{name}: inputs")
-        for i, (ax, n) in enumerate(zip(axes, un)):
-            ax.plot(t, result.tau[:, i], "g", lw=1.0)
-            ax.set_ylabel(f"{n} [{unit_of(n, 'tau')}]")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "inputs.png"))
+    # configuration and inputs, one panel per coordinate
+    for data, names, kind, title, color, fname in (
+        (result.q, result.velocity_names, "q", "configuration q", "b", "states.png"),
+        (result.tau, result.input_names, "tau", "inputs", "g", "inputs.png"),
+    ):
+        if names:
+            fig, axes = _grid(len(names), f"{name}: {title}")
+            for i, (ax, n) in enumerate(zip(axes, names)):
+                ax.plot(t, data[:, i], color, lw=1.0)
+                ax.set_ylabel(f"{n} [{unit_of(n, kind)}]")
+                ax.grid(alpha=0.3)
+            axes[-1].set_xlabel("t [s]")
+            paths.append(_save(fig, out / fname))
 
     # end-effector path against its reference (top view and height)
     if "ee" in result.logs and "ee_ref" in result.logs:

@@ -186,13 +186,7 @@ def simulate(
     chunk = max(1, steps // 200)
 
     def control(t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        try:
-            raw = controller(t, q.copy(), nu.copy())
-        except ControllerError as exc:
-            if exc.time is None:
-                exc.time = t
-                exc.args = (f"at t = {t:.6g} s: " + str(exc.args[0]),)
-            raise
+        raw = controller(t, q.copy(), nu.copy())  # a ControllerError gets its time below
         try:
             return as_array("tau", raw, (robot.n_inputs,), finite=False)
         except (ConfigurationError, ShapeError) as exc:

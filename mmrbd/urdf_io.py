@@ -11,6 +11,7 @@ import io
 import math
 import os
 import warnings
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -157,6 +158,15 @@ def _check_inertial(link: yourdfpy.Link, label: str) -> None:
         )
 
 
+def _unique_names(kind: str, names: list[str], label: str) -> list[str]:
+    if any(not name for name in names):
+        raise URDFError(f"a <{kind}> has no name", label)
+    dup = sorted(n for n, c in Counter(names).items() if c > 1)
+    if dup:
+        raise URDFError(f"duplicate {kind} names: {dup[:10]}", label)
+    return names
+
+
 def validate_urdf(robot: yourdfpy.Robot, label: str) -> None:
     """Check names, tree structure, joint data and inertias of a parsed URDF.
 
@@ -165,18 +175,8 @@ def validate_urdf(robot: yourdfpy.Robot, label: str) -> None:
     """
     if not robot.links:
         raise URDFError("the URDF has no <link>", label)
-    link_names = [link.name for link in robot.links]
-    if any(not name for name in link_names):
-        raise URDFError("a <link> has no name", label)
-    dup = {n for n in link_names if link_names.count(n) > 1}
-    if dup:
-        raise URDFError(f"duplicate link names: {sorted(dup)}", label)
-    joint_names = [j.name for j in robot.joints]
-    if any(not name for name in joint_names):
-        raise URDFError("a <joint> has no name", label)
-    dupj = {n for n in joint_names if joint_names.count(n) > 1}
-    if dupj:
-        raise URDFError(f"duplicate joint names: {sorted(dupj)}", label)
+    link_names = _unique_names("link", [link.name for link in robot.links], label)
+    _unique_names("joint", [j.name for j in robot.joints], label)
     links = set(link_names)
     parent_of: dict[str, str] = {}
     for j in robot.joints:
