@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.linalg import eigh
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
@@ -118,16 +119,21 @@ class DongXuRobust:
         c1, c2: ‖F + D‖ ≤ c1 + c2 ‖q̇‖ (friction/disturbance bound; 0: no such term).
         delta: δ(t).
         gains: :class:`DongXuGains`.
-        sampling_margin: in the digital mode, δ is kept above ``sampling_margin`` × δ_c with
-            δ_c = (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)) evaluated at the current state
-            (ERRATA: below δ_c the held robust terms chatter at the sample rate). The paper's
-            δ(t) → 0 is a continuous-time result; 0 disables the guard.
+        sampling_margin: in the digital mode, δ is kept above ``sampling_margin`` × δ_c,
+            evaluated at the current state (ERRATA: below δ_c the held robust terms chatter at
+            the sample rate). The paper's δ(t) → 0 is a continuous-time result; 0 disables it.
+            Measured on the ``dongxu`` scenario at 1 kHz: chattering at 1.5, none at 2 (the
+            default) with the generalised δ_c; the ERRATA bound is ≈ 4.4 × larger there.
+        guard: how δ_c is computed: "generalized" (default), T λmax(ρ Y2 Y2ᵀ + χ1² I, M2)/2,
+            the generalised eigenvalue of the held loop; or "errata",
+            (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)), ERRATA's (more conservative) bound.
     """
 
     def __init__(self, model: Robot, reference: Callable[[float], RefSample], dt: float,
                  chain: ChainedForm | None = None, rho: float = 0.0, c1: float = 0.0,
                  c2: float = 0.0, delta: RobustnessBound | None = None,
-                 gains: DongXuGains | None = None, sampling_margin: float = 1.5) -> None:
+                 gains: DongXuGains | None = None, sampling_margin: float = 2.0,
+                 guard: str = "generalized") -> None:
         if not isinstance(model.base_model, DifferentialDrive):
             raise ModelError(f"DongXuRobust needs a differential-drive base, got "
                              f"{model.base_model!r}")
@@ -142,6 +148,9 @@ class DongXuRobust:
         self.delta = delta or RobustnessBound()
         self.g = gains or DongXuGains()
         self.sampling_margin = float(sampling_margin)
+        if guard not in ("generalized", "errata"):
+            raise ModelError(f"guard must be 'generalized' or 'errata', got {guard!r}")
+        self.guard = guard
         self.n2 = model.nv - 3
         self.m = model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
@@ -213,11 +222,16 @@ class DongXuRobust:
         chi1 = np.linalg.norm(Om, 2) * (self.c1 + self.c2 * (np.linalg.norm(qdot[:3])
                                                             + np.linalg.norm(qdot[3:])))
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
-        # ERRATA: held over T, the robust terms act near ũ = 0 as a gain ≈ (ρ λmax(Y2 Y2ᵀ) + χ1²)/δ
-        # on ũ through M2⁻¹; the sampled loop is stable only for δ > δ_c.
-        lam_Y = float(np.linalg.eigvalsh(Y2 @ Y2.T)[-1]) if self.rho > 0 else 0.0
-        lam_M = float(np.linalg.eigvalsh(M2)[0])
-        delta_c = (self.rho * lam_Y + chi1**2) * self.dt / (2.0 * lam_M)
+        # ERRATA: held over T, the robust terms act near ũ = 0 as the gain
+        # (ρ Y2 Y2ᵀ + χ1² I)/δ on ũ through M2⁻¹; the sampled loop is stable only for δ > δ_c,
+        # δ_c = T λmax(ρ Y2 Y2ᵀ + χ1² I, M2) / 2 (generalised eigenvalue). ERRATA's
+        # (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)) bounds it from above (``guard="errata"``).
+        G = self.rho * (Y2 @ Y2.T) + chi1**2 * np.eye(self.m)
+        if self.guard == "errata":
+            lam = (float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0]))
+        else:
+            lam = float(eigh(G, M2, eigvals_only=True)[-1])
+        delta_c = lam * self.dt / 2.0
         delta = self.delta(t)
         if sampled:
             delta = max(delta, self.sampling_margin * delta_c)

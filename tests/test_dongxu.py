@@ -123,16 +123,16 @@ def test_chattering_below_the_sampling_threshold(dongxu):
     ref = _ref()
     q0 = ref(0.0).q
     runs = {}
-    for margin in (0.0, 1.5):
+    for margin in (0.0, 2.0):
         ctrl = DongXuRobust(dongxu, ref, 1e-3, rho=rho,
                             delta=RobustnessBound(delta0=0.01, alpha=1.0, floor=0.01),
                             sampling_margin=margin)
         res = mmrbd.simulate(plant, ctrl, q0, ref(0.0).nu, 1.5, 1e-3, control_period=1e-3)
         runs[margin] = np.abs(np.diff(res.tau[res.t >= 1.0], axis=0)).mean()
         if margin:
-            assert np.all(res.delta >= 1.5 * res.delta_c - 1e-12)
+            assert np.all(res.delta >= margin * res.delta_c - 1e-12)
     assert runs[0.0] > 1.0      # N m per sample: chattering
-    assert runs[1.5] < 0.05
+    assert runs[2.0] < 0.05
 
 
 def test_failure_modes_are_reported(dongxu):

@@ -16,7 +16,7 @@ Coulomb 0.3 N | N m (smoothed by tanh(q̇/0.01)) on every coordinate, plus a bou
 Gains (per axis; options ``kp``, ``k_ii``, ``mu`` = (μ1, μ2, μ3, k1)): Kp = 25, K_II = 5,
 μ1 = μ2 = 4 (the (e1, p) loop s² + μ2 s + μ1: double root −2), μ3 = 2, k1 = 10 (the (e2, e3)
 loop s² + μ3 s + k1 ω*²: roots −0.68, −1.32 at ω* = 0.3). δ(t) = e^{−t/2}, floor 0.05, and in
-the digital mode δ ≥ 1.5 δ_c (the sampling guard, ERRATA).
+the digital mode δ ≥ 2 δ_c (the sampling guard, ERRATA; δ_c from the generalised eigenvalue).
 """
 
 from __future__ import annotations
