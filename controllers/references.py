@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -78,7 +78,7 @@ class UnicycleReference:
     path: PlanarPath
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
-    _last_heading: float | None = None
+    _last_heading: float | None = field(default=None, init=False, repr=False)
 
     def __call__(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)

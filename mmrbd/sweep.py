@@ -44,7 +44,7 @@ class Perturbation:
     friction: float = 0.0
     disturbance: float = 0.0
     initial_state: float = 0.0
-    links: Sequence[str] | None = None  # default: every link with mass except the base's
+    links: Sequence[str] | None = None  # default: every link with mass (the base's included)
 
 
 @dataclass

@@ -68,7 +68,8 @@ class MeshcatServer:
         _SERVERS.append(self)
         self.zmq_url = self.web_url = ""
         deadline = time.monotonic() + timeout
-        assert self.proc.stdout is not None
+        if self.proc.stdout is None:  # pragma: no cover - Popen with stdout=PIPE
+            raise VizError("the meshcat server has no output pipe")
         while not (self.zmq_url and self.web_url):
             if time.monotonic() > deadline or self.proc.poll() is not None:
                 self.stop()
