@@ -44,10 +44,10 @@ def _rigatos_headline(res: Any) -> tuple[str, bool]:
             bool(np.all(rms <= 5e-3)))
 
 
-def _norm_headline(limit: float) -> Any:
-    def f(res: Any) -> tuple[str, bool]:
+def _norm_headline(limit: float | None) -> Any:
+    def f(res: Any) -> tuple[str, bool | None]:
         _, n = _tail_max(res, 2.0)
-        return f"max ‖q − q*‖ over the last 2 s: {n:.2e}", bool(n <= limit)
+        return f"max ‖q − q*‖ over the last 2 s: {n:.2e}", None if limit is None else n <= limit
     return f
 
 
@@ -61,7 +61,7 @@ DEMO: dict[str, tuple[str, Any]] = {
     "rigatos-4": ("test 4 (figure-eight): RMS ≤ 5 mm / 5 mrad", _rigatos_headline),
     "dongxu": ("Dong–Xu robust, 15–20 % mass errors, 1 kHz: ≤ 1e-2", _norm_headline(1e-2)),
     "dongxu-ct": ("computed-torque baseline on the same plant (for comparison)",
-                  _norm_headline(float("inf"))),
+                  _norm_headline(None)),
     "dongxu-panda": ("Dong–Xu robust on a Panda arm: ≤ 5e-2", _norm_headline(5e-2)),
 }
 
@@ -156,7 +156,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         rows.append((name, text, ok, claim, m["real_time_factor"]))
     print("\nheadline numbers (outputs in " + str(Path(args.out)) + "/<scenario>/)")
     for name, text, ok, claim, rtf in rows:
-        print(f"  {'meets' if ok else 'MISSES'}  {name:16s} {text}   [RTF {rtf:.1f}]")
+        status = "  -   " if ok is None else "meets " if ok else "MISSES"
+        print(f"  {status} {name:16s} {text}   [RTF {rtf:.1f}]")
         print(f"  {'':6s} {'':16s} claim: {claim}")
     return 0
 
