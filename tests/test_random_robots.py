@@ -3,6 +3,8 @@ axes, placements and physically consistent inertias, on random bases."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 from hypothesis import HealthCheck, given, settings
@@ -71,7 +73,9 @@ def robots(draw):
     return robot, q, rng.standard_normal(robot.n_reduced), rng.standard_normal(robot.n_inputs)
 
 
-SETTINGS = settings(max_examples=25, deadline=None,
+# derandomize: CI sees the same examples every run; MMRBD_HYPOTHESIS_EXAMPLES=500 explores more
+SETTINGS = settings(max_examples=int(os.environ.get("MMRBD_HYPOTHESIS_EXAMPLES", "25")),
+                    deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 

@@ -82,7 +82,8 @@ MUTATIONS = st.sampled_from([
 ])
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(MUTATIONS, min_size=1, max_size=3), st.integers(0, 3000))
 def test_random_malformed_urdfs_raise_mmrbd_errors(mutations, cut):
     xml = BASE
