@@ -65,7 +65,9 @@ def test_console_script_installed():
 
 
 @pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "examples").glob("*.py")))
-def test_examples_run_headless(script, capsys):
+def test_examples_run_headless(script, capsys, tmp_path, monkeypatch):
+    # the scripts read sys.argv[1] as their output folder: give them a temporary one
+    monkeypatch.setattr(sys, "argv", [script, str(tmp_path)])
     runpy.run_path(str(ROOT / "examples" / script), run_name="__main__")
     assert capsys.readouterr().out
 
