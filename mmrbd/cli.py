@@ -19,12 +19,9 @@ __all__ = ["main"]
 def _tail_max(res: Any, seconds: float) -> Any:
     import numpy as np
 
-    e = res.error.copy()
-    if "theta" in res.y_names:
-        from .angles import wrap_angle
+    from .metrics import tracking_error
 
-        i = res.y_names.index("theta")
-        e[:, i] = wrap_angle(e[:, i])
+    e = tracking_error(res)
     k = res.t >= res.t[-1] - seconds
     return np.abs(e[k]).max(axis=0), np.linalg.norm(e[k], axis=1).max()
 

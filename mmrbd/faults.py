@@ -214,9 +214,10 @@ def parse_fault(text: str, robot: Robot) -> Any:
     )
 
 
-def simulate_with_faults(setup: Any, faults: Sequence[Any], progress: bool | None = None,
+def simulate_with_faults(setup: Any, faults: Sequence[Any] = (), progress: bool | None = None,
                          meta: dict[str, Any] | None = None) -> SimulationResult:
-    """Run a :class:`~mmrbd.scenarios.ScenarioSetup` with faults applied (see module doc)."""
+    """Run a :class:`~mmrbd.scenarios.ScenarioSetup`, with faults applied if any (see module
+    doc). The one place that turns a setup into a :func:`mmrbd.simulate` call."""
     from .simulate import simulate
 
     controller = setup.controller
@@ -235,7 +236,7 @@ def simulate_with_faults(setup: Any, faults: Sequence[Any], progress: bool | Non
     kw = dict(control_period=setup.control_period, friction=setup.friction,
               outputs=setup.outputs, y_names=setup.y_names, record_every=setup.record_every,
               progress=progress, continuous=setup.continuous)
-    info = {**(meta or {}), "faults": [repr(f) for f in faults]}
+    info = {**(meta or {}), **({"faults": [repr(f) for f in faults]} if faults else {})}
     if not payloads:
         return simulate(setup.plant, controller, setup.q0, setup.nu0, setup.duration, setup.dt,
                         disturbance=disturbance, meta=info, **kw)

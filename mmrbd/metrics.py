@@ -6,9 +6,19 @@ from typing import Any
 
 import numpy as np
 
+from .angles import wrap_angle
 from .result import SimulationResult
 
-__all__ = ["compute_metrics", "saturation_report"]
+__all__ = ["compute_metrics", "saturation_report", "tracking_error"]
+
+
+def tracking_error(result: SimulationResult) -> np.ndarray:
+    """y − y_ref (N, k), with a ``theta`` (heading) column wrapped to [−π, π)."""
+    e = np.array(result.error, dtype=float)
+    if "theta" in result.y_names:
+        i = result.y_names.index("theta")
+        e[:, i] = wrap_angle(e[:, i])
+    return e
 
 
 def saturation_report(t: np.ndarray, tau: np.ndarray, names: tuple[str, ...],

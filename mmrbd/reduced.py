@@ -92,9 +92,7 @@ def reduced_acceleration(
     One CRBA and one RNEA: Sᵀ RNEA(q, Sν, Ṡν) = Sᵀ M Ṡ ν + Sᵀ C S ν + Sᵀ G.
     """
     q, nu, tau = robot.check_q(q), robot.check_nu(nu), robot.check_tau(tau)
-    gen = robot.input_matrix(q) @ tau
-    if f is not None:
-        gen = gen + as_array("f", f, (robot.nv,))
+    gen = _applied_force(robot, q, tau, f)
     w = robot._ws(ws)
     return _acceleration(robot, w.data, q, nu, gen)
 
@@ -113,6 +111,12 @@ def reduced_inverse_dynamics(
     w = robot._ws(ws)
     full = pin.rnea(robot.model, w.data, q, v, S @ nudot + Sd @ nu)
     return np.asarray(S.T @ (full + robot._K * (q - robot._rest) + robot._D * v))
+
+
+def _applied_force(robot: Robot, q: FloatArray, tau: FloatArray, f: Any) -> FloatArray:
+    """B(q) τ + f (nv,): the inputs' and any extra generalized force."""
+    gen = robot.input_matrix(q) @ tau
+    return gen if f is None else gen + as_array("f", f, (robot.nv,))
 
 
 def _acceleration(robot: Robot, data: pin.Data, q: FloatArray, nu: FloatArray,
@@ -138,9 +142,7 @@ def constraint_force(
     """
     q, nu, tau = robot.check_q(q), robot.check_nu(nu), robot.check_tau(tau)
     w = robot._ws(ws)
-    gen = robot.input_matrix(q) @ tau
-    if f is not None:
-        gen = gen + as_array("f", f, (robot.nv,))
+    gen = _applied_force(robot, q, tau, f)
     nud = _acceleration(robot, w.data, q, nu, gen)
     S, Sd = robot.null_space(q), robot.null_space_dot(q, nu)
     v = S @ nu

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from .angles import wrap_angle
 from .errors import MmrbdError, SimulationError
+from .metrics import tracking_error
 
 __all__ = ["Perturbation", "SweepResult", "run_sample", "sweep"]
 
@@ -118,8 +118,8 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
                budget_s: float = 600.0, index: int = 0) -> dict[str, Any]:
     """Run one perturbed sample of scenario ``name``; returns its row (never raises for a
     failing simulation: ``success`` False and ``reason`` say why)."""
+    from .faults import simulate_with_faults
     from .scenarios import scenario
-    from .simulate import simulate
 
     perturb = perturb or Perturbation()
     rng = np.random.default_rng(seed)
@@ -135,22 +135,14 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
         row["param_error_over_rho"] = err / ctrl.rho
     t0 = time.perf_counter()
     try:
-        res = simulate(setup.plant, _Budget(setup.controller, budget_s), setup.q0, setup.nu0,
-                       setup.duration, setup.dt, control_period=setup.control_period,
-                       friction=setup.friction, disturbance=setup.disturbance,
-                       outputs=setup.outputs, y_names=setup.y_names,
-                       record_every=setup.record_every, progress=False,
-                       continuous=setup.continuous)
+        setup.controller = _Budget(setup.controller, budget_s)
+        res = simulate_with_faults(setup, progress=False)
     except (MmrbdError, np.linalg.LinAlgError) as exc:
         row.update(success=False, converged=False, reason=f"{type(exc).__name__}: {exc}",
                    final_error=math.nan, rms_error=math.nan, peak_input=math.nan,
                    wall_time=time.perf_counter() - t0)
         return row
-    e = res.error.copy()
-    if "theta" in res.y_names:  # the heading error, on the robot's branch
-        i = res.y_names.index("theta")
-        e[:, i] = wrap_angle(e[:, i])
-    norm = np.linalg.norm(e, axis=1)
+    norm = np.linalg.norm(tracking_error(res), axis=1)
     tail = res.t >= res.t[-1] - 0.1 * (res.t[-1] - res.t[0])
     row.update(
         success=True, reason="",

@@ -16,7 +16,7 @@ from typing import Any
 from ..errors import ConfigurationError, UnknownNameError
 from ..result import SimulationResult
 from ..robot import Robot
-from ..simulate import Disturbance, Friction, Outputs, simulate
+from ..simulate import Disturbance, Friction, Outputs
 
 __all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario",
            "scenario", "scenario_robot"]
@@ -125,21 +125,10 @@ def run_scenario(name: str, *, progress: bool | None = None, faults: Sequence[An
             f"scenario {name!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
         )
     setup = sc.build(**overrides)
-    if faults:
-        from ..faults import simulate_with_faults
+    from ..faults import simulate_with_faults
 
-        result = simulate_with_faults(setup, faults, progress=progress,
-                                      meta={"scenario": name, "paper": sc.paper, **setup.meta})
-        if setup.post is not None:
-            setup.post(result)
-        return result
-    result = simulate(
-        setup.plant, setup.controller, setup.q0, setup.nu0, setup.duration, setup.dt,
-        control_period=setup.control_period, friction=setup.friction,
-        disturbance=setup.disturbance, outputs=setup.outputs, y_names=setup.y_names,
-        record_every=setup.record_every, progress=progress, continuous=setup.continuous,
-        meta={"scenario": name, "paper": sc.paper, **setup.meta},
-    )
+    result = simulate_with_faults(setup, faults, progress=progress,
+                                  meta={"scenario": name, "paper": sc.paper, **setup.meta})
     if setup.post is not None:
         setup.post(result)
     return result
