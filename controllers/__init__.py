@@ -9,7 +9,7 @@ Paper controllers: :class:`GPIFlatController` (Morales et al.), :class:`RigatosF
 baseline :class:`ComputedTorque`.
 """
 
-from .chained import ChainedForm, ThetaChain, XChain
+from .chained import CarLikeChain, ChainedForm, ThetaChain, XChain
 from .clutch import Clutch
 from .computed_torque import ComputedTorque
 from .dongxu import DongXuGains, DongXuRobust, RobustnessBound, chained_dynamics
@@ -28,6 +28,7 @@ from .rigatos import (
 from .tracking import ChainTracker
 
 __all__ = [
+    "CarLikeChain",
     "ChainTracker",
     "ChainedForm",
     "CirclePath",

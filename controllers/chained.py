@@ -6,7 +6,8 @@ Base q_I = [x, y, θ] (axle midpoint), ν_I = [v, ω]; one chain of length s = 3
 
 Two choices of z1 (``ThetaChain``, ``XChain``):
 
-* z1 = θ:  z = [θ, x sθ − y cθ, x cθ + y sθ],  u = [ω, v − z2 ω];  needs ω* ↛ 0.
+* z1 = θ:  z = [θ, x sθ − y cθ, x cθ + y sθ],  u = [ω, v − z2 ω];  needs ω* ↛ 0
+  ((x, y) relative to a chosen ``origin``).
 * z1 = x:  z = [x, y, tan θ],  u = [v cos θ, ω / cos²θ];  singular at θ = ±π/2.
 
 In both, ν_I = φ2(q_I) u and q̇_I = f(q_I) φ2(q_I) u = Ω_I(q_I) u, with f = S_b the base's
@@ -24,17 +25,25 @@ import numpy as np
 from mmrbd._checks import FloatArray
 from mmrbd.errors import ControllerError
 
-__all__ = ["ChainedForm", "ThetaChain", "XChain"]
+__all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain"]
 
 
 class ChainedForm(ABC):
-    """z = φ1(q_I), u = φ2(q_I)⁻¹ ν_I for a differential drive."""
+    """z = φ1(q_I), u = φ2(q_I)⁻¹ ν_I, for a base with q̇_I = f(q_I) ν_I (f = S_b, the base's
+    null-space basis). The default f is the differential drive's; :class:`CarLikeChain`
+    overrides it."""
 
     name: str = ""
+    #: length of q_I (3: x, y, θ; 4 with a steering angle)
+    n_base: int = 3
 
     @abstractmethod
     def z(self, qI: FloatArray) -> FloatArray:
-        """φ1(q_I), (3,)."""
+        """φ1(q_I), (n_base,)."""
+
+    @abstractmethod
+    def pose(self, z: FloatArray) -> FloatArray:
+        """φ1⁻¹(z) = q_I, (n_base,) (the inverse map; θ in the chain's branch)."""
 
     @abstractmethod
     def phi2(self, qI: FloatArray) -> FloatArray:
@@ -47,23 +56,33 @@ class ChainedForm(ABC):
     def check(self, qI: FloatArray, t: float | None = None) -> None:  # noqa: B027
         """Raise ControllerError near the chain's singularity (none by default)."""
 
+    def f(self, qI: FloatArray) -> FloatArray:
+        """f(q_I) = S_b, (n_base, 2): q̇_I = f ν_I (differential drive: ν_I = [v, ω])."""
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+
+    def f_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
+        """df/dt along q̇_I = f ν_I, (n_base, 2)."""
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        w = nuI[1]
+        return np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
+
     def u(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
         """u = φ2⁻¹ ν_I, (2,)."""
         return np.asarray(np.linalg.solve(self.phi2(qI), nuI))
 
+    def nu(self, qI: FloatArray, u: FloatArray) -> FloatArray:
+        """ν_I = φ2 u, (2,) (the inverse of :meth:`u`)."""
+        return np.asarray(self.phi2(qI) @ u)
+
     def omega(self, qI: FloatArray) -> FloatArray:
-        """Ω_I = f φ2, (3, 2): q̇_I = Ω_I u."""
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        f = np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
-        return f @ self.phi2(qI)
+        """Ω_I = f φ2, (n_base, 2): q̇_I = Ω_I u."""
+        return np.asarray(self.f(qI) @ self.phi2(qI))
 
     def omega_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
-        """dΩ_I/dt along q̇_I = f ν_I, (3, 2)."""
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        w = nuI[1]
-        f = np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
-        fd = np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
-        return fd @ self.phi2(qI) + f @ self.phi2_dot(qI, nuI)
+        """dΩ_I/dt along q̇_I = f ν_I, (n_base, 2)."""
+        return np.asarray(self.f_dot(qI, nuI) @ self.phi2(qI)
+                          + self.f(qI) @ self.phi2_dot(qI, nuI))
 
     def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -79,15 +98,31 @@ class ChainedForm(ABC):
 
 @dataclass(frozen=True)
 class ThetaChain(ChainedForm):
-    """z1 = θ. ``min_rate``: |u1*| = |ω*| below which the reference is refused."""
+    """z1 = θ, with (z2, z3) the position relative to ``origin`` [m] in the heading frame:
+    z3 along the heading, −z2 across it (z2 = Δx sθ − Δy cθ, z3 = Δx cθ + Δy sθ).
+
+    ``min_rate``: |u1*| = |ω*| below which the reference is refused.
+
+    ``origin`` is a design choice of the controller, not of the world frame: a heading error e1
+    moves the Cartesian position by about |Δp| e1, so the chain converges best about a point
+    the reference stays close to. For a circle, its centre gives z2* = ±R, z3* = 0 (constant);
+    a point on the circle makes |Δp| swing between 0 and 2R.
+    """
 
     min_rate: float = 1e-3
+    origin: tuple[float, float] = (0.0, 0.0)
     name = "theta"
 
     def z(self, qI: FloatArray) -> FloatArray:
-        x, y, th = qI[0], qI[1], qI[2]
+        x, y, th = qI[0] - self.origin[0], qI[1] - self.origin[1], qI[2]
         c, s = math.cos(th), math.sin(th)
         return np.array([th, x * s - y * c, x * c + y * s])
+
+    def pose(self, z: FloatArray) -> FloatArray:
+        th = z[0]
+        c, s = math.cos(th), math.sin(th)
+        return np.array([self.origin[0] + z[1] * s + z[2] * c,
+                         self.origin[1] - z[1] * c + z[2] * s, th])
 
     def phi2(self, qI: FloatArray) -> FloatArray:
         z2 = self.z(qI)[1]
@@ -117,6 +152,9 @@ class XChain(ChainedForm):
     def z(self, qI: FloatArray) -> FloatArray:
         return np.array([qI[0], qI[1], math.tan(qI[2])])
 
+    def pose(self, z: FloatArray) -> FloatArray:
+        return np.array([z[0], z[1], math.atan(z[2])])  # θ ∈ (−π/2, π/2)
+
     def phi2(self, qI: FloatArray) -> FloatArray:
         c = math.cos(qI[2])
         return np.array([[1.0 / c, 0.0], [0.0, c * c]])
@@ -125,3 +163,77 @@ class XChain(ChainedForm):
         c, s = math.cos(qI[2]), math.sin(qI[2])
         w = nuI[1]
         return np.array([[s * w / (c * c), 0.0], [0.0, -2.0 * c * s * w]])
+
+
+@dataclass(frozen=True)
+class CarLikeChain(ChainedForm):
+    """The car-like base's chain of length s1 = 4 (ERRATA, Dong–Xu general chains), on
+    :class:`mmrbd.CarLike`'s coordinates q_I = [x, y, θ, φ] (rear-axle midpoint, steering angle
+    φ) and ν_I = [v, φ̇], with q̇_I = S_b ν_I (ẋ = v cθ, ẏ = v sθ, θ̇ = v tan φ / L):
+
+        z = [x, y, tan θ, tan φ / (L cos³θ)],  ż1 = u1, ż2 = z3 u1, ż3 = z4 u1, ż4 = u2,
+        u1 = v cos θ,  u2 = φ̇ / (L cos²φ cos³θ) + 3 tan²φ sin θ v / (L² cos⁴θ).
+
+    Singular at θ = ±π/2 and φ = ±π/2 (``min_cos`` on both cosines). Kinematics only:
+    :class:`~mmrbd.controllers.DongXuRobust` takes the differential drive's s = 3 chain.
+    """
+
+    wheelbase: float
+    min_cos: float = 0.05
+    name = "car-x"
+    n_base = 4
+
+    def __post_init__(self) -> None:
+        if not self.wheelbase > 0:
+            from mmrbd.errors import ModelError
+
+            raise ModelError(f"wheelbase must be > 0 [m], got {self.wheelbase}")
+
+    def check(self, qI: FloatArray, t: float | None = None) -> None:
+        for what, ang in (("θ", qI[2]), ("φ", qI[3])):
+            if abs(math.cos(ang)) < self.min_cos:
+                raise ControllerError(
+                    f"car-like chained form is singular: |cos {what}| = {abs(math.cos(ang)):.3g}"
+                    f" < {self.min_cos} ({what} = {ang:.4g} rad, near ±π/2)")
+
+    def z(self, qI: FloatArray) -> FloatArray:
+        c = math.cos(qI[2])
+        return np.array([qI[0], qI[1], math.tan(qI[2]),
+                         math.tan(qI[3]) / (self.wheelbase * c**3)])
+
+    def pose(self, z: FloatArray) -> FloatArray:
+        th = math.atan(z[2])
+        return np.array([z[0], z[1], th,
+                         math.atan(z[3] * self.wheelbase * math.cos(th) ** 3)])
+
+    def f(self, qI: FloatArray) -> FloatArray:
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        return np.array([[c, 0.0], [s, 0.0], [math.tan(qI[3]) / self.wheelbase, 0.0],
+                         [0.0, 1.0]])
+
+    def f_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        L = self.wheelbase
+        thd = nuI[0] * math.tan(qI[3]) / L
+        return np.array([[-s * thd, 0.0], [c * thd, 0.0],
+                         [nuI[1] / (L * math.cos(qI[3]) ** 2), 0.0], [0.0, 0.0]])
+
+    def phi2(self, qI: FloatArray) -> FloatArray:
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        sp, cp = math.sin(qI[3]), math.cos(qI[3])
+        L = self.wheelbase
+        return np.array([[1.0 / c, 0.0],
+                         [-3.0 * sp * sp * s / (L * c * c), L * cp * cp * c**3]])
+
+    def phi2_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
+        c, s = math.cos(qI[2]), math.sin(qI[2])
+        sp, cp = math.sin(qI[3]), math.cos(qI[3])
+        L = self.wheelbase
+        thd = nuI[0] * math.tan(qI[3]) / L
+        phd = nuI[1]
+        s2p = 2.0 * sp * cp
+        return np.array([
+            [s * thd / (c * c), 0.0],
+            [-3.0 / L * (s2p * phd * s / (c * c) + sp * sp * thd * (1.0 / c + 2.0 * s * s / c**3)),
+             -L * (s2p * phd * c**3 + 3.0 * cp * cp * c * c * s * thd)],
+        ])

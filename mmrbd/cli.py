@@ -59,8 +59,19 @@ DEMO: dict[str, tuple[str, Any]] = {
     "dongxu": ("Dong–Xu robust, 15–20 % mass errors, 1 kHz: ≤ 1e-2", _norm_headline(1e-2)),
     "dongxu-ct": ("computed-torque baseline on the same plant (for comparison)",
                   _norm_headline(None)),
+    "dongxu-friction": ("Dong–Xu robust with friction and a disturbance: ≤ 5e-2",
+                        _norm_headline(5e-2)),
+    "dongxu-friction-ct": ("computed torque with the same friction (for comparison)",
+                           _norm_headline(None)),
     "dongxu-panda": ("Dong–Xu robust on a Panda arm: ≤ 5e-2", _norm_headline(5e-2)),
 }
+
+#: (robust scenario, its baseline, required factor): ``mmrbd demo`` checks the robust run's
+#: max ‖q − q*‖ over the last 2 s is at most 1/factor of the baseline's
+DEMO_RATIOS: tuple[tuple[str, str, float], ...] = (
+    ("dongxu", "dongxu-ct", 5.0),
+    ("dongxu-friction", "dongxu-friction-ct", 2.0),
+)
 
 
 def _cmd_list(_: argparse.Namespace) -> int:
@@ -144,17 +155,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .scenarios import run_scenario
 
     rows = []
+    tail: dict[str, float] = {}
     for name, (claim, headline) in DEMO.items():
         res = run_scenario(name, progress=not args.no_progress)
         out = Path(args.out) / name
         m = _write_outputs(name, res, out, plots=not args.no_plots, html=not args.no_html)
         print(_summary(m), flush=True)
         text, ok = headline(res)
-        rows.append((name, text, ok, claim, m["real_time_factor"]))
+        tail[name] = float(_tail_max(res, 2.0)[1])
+        rows.append((name, text, ok, claim, f"   [RTF {m['real_time_factor']:.1f}]"))
+    for robust, base, factor in DEMO_RATIOS:
+        if robust in tail and base in tail:
+            ratio = tail[base] / tail[robust] if tail[robust] > 0 else float("inf")
+            rows.append((f"{robust} / {base}", f"error ratio {ratio:.2f}", ratio >= factor,
+                         f"robust at most 1/{factor:g} of the baseline's max ‖q − q*‖", ""))
     print("\nheadline numbers (outputs in " + str(Path(args.out)) + "/<scenario>/)")
-    for name, text, ok, claim, rtf in rows:
+    for name, text, ok, claim, extra in rows:
         status = "  -   " if ok is None else "meets " if ok else "MISSES"
-        print(f"  {status} {name:16s} {text}   [RTF {rtf:.1f}]")
+        print(f"  {status} {name:16s} {text}{extra}")
         print(f"  {'':6s} {'':16s} claim: {claim}")
     return 0
 

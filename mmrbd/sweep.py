@@ -128,11 +128,11 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
     row: dict[str, Any] = {"index": index, "seed": int(seed), "scenario": name}
     row.update(_perturb(setup, perturb, rng))
     ctrl = setup.controller
-    if getattr(ctrl, "rho", 0) and hasattr(ctrl, "a0"):  # a robust law with a bound ‖a − a0‖ ≤ ρ
-        from .regressor import parameter_vector
+    if getattr(ctrl, "rho", 0) and hasattr(ctrl, "parameter_bound_ratio"):
+        from .regressor import parameter_vector  # a robust law with a bound on ‖a − a0‖
 
-        err = float(np.linalg.norm(parameter_vector(setup.plant, ctrl.bodies) - ctrl.a0))
-        row["param_error_over_rho"] = err / ctrl.rho
+        row["param_error_over_rho"] = ctrl.parameter_bound_ratio(
+            parameter_vector(setup.plant, ctrl.bodies))
     t0 = time.perf_counter()
     try:
         setup.controller = _Budget(setup.controller, budget_s)

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import mmrbd
-from mmrbd.controllers.chained import ThetaChain, XChain
+from mmrbd.controllers.chained import CarLikeChain, ThetaChain, XChain
 from mmrbd.controllers.dongxu import (
     DongXuGains,
     DongXuRobust,
     RobustnessBound,
+    _block_omega,
     chained_dynamics,
 )
 from mmrbd.controllers.references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
@@ -43,7 +44,8 @@ def test_regressor_parameter_error_of_a_perturbed_plant(dongxu):
     assert da[10 * bodies.index(5)] == pytest.approx(0.2 * 2.5)  # link2's mass, joint 5
 
 
-@pytest.mark.parametrize("chain", [ThetaChain(), XChain()], ids=["theta", "x"])
+@pytest.mark.parametrize("chain", [ThetaChain(), ThetaChain(origin=(0.3, -1.2)), XChain()],
+                         ids=["theta", "theta-shifted", "x"])
 def test_chained_form_kinematics(chain):
     rng = np.random.default_rng(31)
     for _ in range(20):
@@ -58,6 +60,46 @@ def test_chained_form_kinematics(chain):
         np.testing.assert_allclose(zd, [u[0], z[2] * u[0], u[1]], atol=1e-7)  # (10)
         Od = (chain.omega(qI + eps * qdot) - chain.omega(qI - eps * qdot)) / (2 * eps)
         np.testing.assert_allclose(chain.omega_dot(qI, nuI), Od, atol=1e-7)
+
+
+def test_chained_forms_invert():
+    """φ1⁻¹(φ1(q_I)) = q_I and φ2 φ2⁻¹ = I for every chain."""
+    rng = np.random.default_rng(33)
+    for chain in (ThetaChain(), ThetaChain(origin=(0.3, -1.2)), XChain(), CarLikeChain(0.6)):
+        for _ in range(10):
+            qI = np.array([*rng.uniform(-2, 2, 2), *rng.uniform(-1.2, 1.2, chain.n_base - 2)])
+            nuI = rng.standard_normal(2)
+            np.testing.assert_allclose(chain.pose(chain.z(qI)), qI, atol=1e-12)
+            np.testing.assert_allclose(chain.nu(qI, chain.u(qI, nuI)), nuI, atol=1e-12)
+
+
+def test_car_like_chain_kinematics():
+    """s1 = 4 on mmrbd's CarLike base: q̇_I = S_b ν = Ω u and ż = [u1, z3 u1, z4 u1, u2]."""
+    base = mmrbd.CarLike(wheelbase=0.6, wheel_radius=0.1)
+    chain = CarLikeChain(wheelbase=0.6)
+    rng = np.random.default_rng(34)
+    for _ in range(20):
+        qI = np.array([*rng.uniform(-2, 2, 2), *rng.uniform(-1.2, 1.2, 2)])
+        nuI = rng.standard_normal(2)
+        qdot = base.null_space(qI) @ nuI
+        np.testing.assert_allclose(chain.f(qI), base.null_space(qI), atol=1e-14)
+        np.testing.assert_allclose(chain.f_dot(qI, nuI), base.null_space_dot(qI, nuI),
+                                   atol=1e-12)
+        u = chain.u(qI, nuI)
+        np.testing.assert_allclose(chain.omega(qI) @ u, qdot, atol=1e-12)
+        eps = 1e-6
+        z = chain.z(qI)
+        zd = (chain.z(qI + eps * qdot) - chain.z(qI - eps * qdot)) / (2 * eps)
+        np.testing.assert_allclose(zd, [u[0], z[2] * u[0], z[3] * u[0], u[1]],
+                                   atol=1e-6 * max(1.0, np.abs(zd).max()))
+        Od = (chain.omega(qI + eps * qdot) - chain.omega(qI - eps * qdot)) / (2 * eps)
+        np.testing.assert_allclose(chain.omega_dot(qI, nuI), Od,
+                                   atol=1e-6 * max(1.0, np.abs(Od).max()))
+    q = np.array([0.0, 0.0, 0.2, math.pi / 2 - 0.01])
+    with pytest.raises(mmrbd.ControllerError, match="cos φ"):
+        chain.check(q)
+    with pytest.raises(mmrbd.ModelError, match="s = 3 chain"):
+        DongXuRobust(mmrbd.load_paper_robot("dongxu", geometry=False), _ref(), 1e-3, chain=chain)
 
 
 def test_chain_reference_derivative():
@@ -130,7 +172,7 @@ def test_chattering_below_the_sampling_threshold(dongxu):
         res = mmrbd.simulate(plant, ctrl, q0, ref(0.0).nu, 1.5, 1e-3, control_period=1e-3)
         runs[margin] = np.abs(np.diff(res.tau[res.t >= 1.0], axis=0)).mean()
         if margin:
-            assert np.all(res.delta >= margin * res.delta_c - 1e-12)
+            assert np.all(res.delta > res.delta_c)
     assert runs[0.0] > 1.0      # N m per sample: chattering
     assert runs[2.0] < 0.05
 
@@ -163,3 +205,187 @@ def test_robustness_bound_forms():
 def test_needs_differential_drive(rigatos):
     with pytest.raises(mmrbd.ModelError, match="differential-drive"):
         DongXuRobust(rigatos, _ref(), 1e-3)
+
+
+def test_theta_chain_origin_is_a_translation():
+    """z about (x0, y0) is z of the translated pose; z2*, z3* are R, 0 about a circle's centre."""
+    shifted = ThetaChain(origin=(0.7, -0.4))
+    rng = np.random.default_rng(35)
+    for _ in range(5):
+        qI = rng.uniform(-2, 2, 3)
+        np.testing.assert_allclose(shifted.z(qI), ThetaChain().z(qI - [0.7, -0.4, 0.0]))
+    ref = UnicycleReference(CirclePath(1.5, 0.3), SinusoidJoints([0.0], [0.0], [0.0]))
+    about_centre = ThetaChain(origin=(0.0, 1.5))
+    for t in np.linspace(0.0, 20.0, 7):
+        np.testing.assert_allclose(about_centre.z(ref(t).q[:3])[1:], [1.5, 0.0], atol=1e-12)
+
+
+def _split_controller(robot, plant, c1=0.0, c2=0.0, **kw):
+    from mmrbd.scenarios.dongxu import _body_link_names
+
+    bodies = inertial_bodies(robot)
+    da = parameter_vector(plant, bodies) - parameter_vector(robot, bodies)
+    rho_bodies = {n: float(np.linalg.norm(da[10 * k:10 * k + 10]))
+                  for k, n in enumerate(_body_link_names(robot, bodies))}
+    return DongXuRobust(robot, _ref(), 1e-3, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
+                        **kw), rho_bodies
+
+
+def _chained_sample(robot, ctrl, rng):
+    q, nu = random_state(robot, rng)
+    Om, _ = _block_omega(ctrl.chain, q, nu, ctrl.n2)
+    u = np.concatenate((ctrl.chain.u(q[:3], nu[:2]), nu[2:]))
+    qdot = Om @ u
+    xi, xid = rng.standard_normal(robot.nv), rng.standard_normal(robot.nv)
+    Y2 = Om.T @ slotine_li_regressor(robot, q, qdot, xi, xid)
+    M2 = Om.T @ robot.mass_matrix(q) @ Om
+    return Om, qdot, Y2, M2
+
+
+@pytest.mark.parametrize("form", ["paper", "split"])
+def test_robust_terms_bound_the_lyapunov_derivative(dongxu, form):
+    """The step of the proof: for every a with ‖a_k − a0_k‖ ≤ ρ_k and every disturbance with
+    |F_j + D_j| ≤ c1_j + c2_j |q̇_j|, ũᵀ [Y2 (a − a0) + Ωᵀ (F + D) + robust terms] ≤ the δ
+    budget — (ρ + 1) δ in the paper's form, Σ ρ_k δ_k + Σ δ_i in the split form. The worst
+    a and disturbance are taken in closed form, and, as a check of χ, on the box's vertices."""
+    plant = dongxu.with_parameters(masses={"base_link": 1.2, "link1": 0.85, "link2": 1.15,
+                                           "link3": 1.2})
+    c1, c2 = 0.8, 0.5
+    if form == "paper":
+        bodies = inertial_bodies(dongxu)
+        rho = float(np.linalg.norm(parameter_vector(plant, bodies)
+                                   - parameter_vector(dongxu, bodies)))
+        ctrl = DongXuRobust(dongxu, _ref(), 1e-3, rho=rho, c1=math.sqrt(6) * c1, c2=c2)
+    else:
+        ctrl, rho_bodies = _split_controller(dongxu, plant, c1=c1, c2=c2)
+        assert len(rho_bodies) == 4 and all(r > 0 for r in rho_bodies.values())
+    rng = np.random.default_rng(36)
+    vertices = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
+    exceeded = 0
+    for _ in range(40):
+        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        ut = rng.standard_normal(5) * 10.0 ** rng.uniform(-4, 0)
+        delta = 10.0 ** rng.uniform(-2, 0)
+        if form == "paper":
+            rhs, d_used, _, chi1 = ctrl._paper_terms(Y2, ut, Om, qdot, M2, delta, False)
+            worst = ctrl.rho * np.linalg.norm(Y2.T @ ut) + chi1 * np.linalg.norm(ut)
+            budget = (ctrl.rho + 1.0) * d_used
+            dist = Om.T @ (vertices * (c1 + c2 * np.abs(qdot))).T
+            assert np.linalg.norm(dist, axis=0).max() <= chi1 * (1 + 1e-12)
+        else:
+            rhs, _, _, _ = ctrl._split_terms(Y2, ut, Om, qdot, M2, delta, False)
+            chi = np.abs(Om).T @ (c1 + c2 * np.abs(qdot))
+            worst = sum(r * np.linalg.norm(Y2[:, cols].T @ ut) for cols, r in ctrl._groups)
+            worst += float(chi @ np.abs(ut))
+            budget = float(sum(r for _, r in ctrl._groups) * delta + np.count_nonzero(chi)
+                           * delta)
+            np.testing.assert_allclose(ctrl._deltas, delta)  # unguarded: δ(t) everywhere
+            dist = Om.T @ (vertices * (c1 + c2 * np.abs(qdot))).T
+            assert np.all(np.abs(dist).max(axis=1) <= chi * (1 + 1e-12))
+            assert np.all(np.isclose(np.abs(dist).max(axis=1), chi))  # χ_i is attained
+        robust = rhs - Y2 @ ctrl.a0
+        assert worst + ut @ robust <= budget * (1 + 1e-9)
+        exceeded += worst > budget  # without the robust terms the bound would not hold
+    assert exceeded >= 10
+
+
+@pytest.mark.parametrize("form", ["paper", "split"])
+def test_sampling_guard_holds_the_held_loop_at_the_margin(dongxu, form):
+    """Sampled: δ (each δ_k = s λ_k in the split form, one s) puts the held loop, Kp plus the
+    robust terms' gain G/δ, at T λmax(Kp + Σ G/δ, M2)/2 = 1/margin; δ_c puts it at 1."""
+    from scipy.linalg import eigh
+
+    plant = dongxu.with_parameters(masses={"base_link": 1.2, "link2": 1.15, "link3": 1.2})
+    small = RobustnessBound(1e-6, 1.0, floor=1e-6)
+    gains = DongXuGains(Kp=[25.0, 25.0, 25.0, 25.0, 6.0])
+    if form == "split":
+        ctrl, _ = _split_controller(dongxu, plant, c1=0.8, c2=0.5, delta=small, gains=gains)
+    else:
+        bodies = inertial_bodies(dongxu)
+        rho = float(np.linalg.norm(parameter_vector(plant, bodies)
+                                   - parameter_vector(dongxu, bodies)))
+        ctrl = DongXuRobust(dongxu, _ref(), 1e-3, rho=rho, c1=2.0, c2=0.5, delta=small,
+                            gains=gains)
+    Kp = np.diag(ctrl.Kp)
+    rng = np.random.default_rng(37)
+    for _ in range(5):
+        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        ut = rng.standard_normal(5)
+        if form == "split":
+            _, _, delta_c, _ = ctrl._split_terms(Y2, ut, Om, qdot, M2, 1e-6, True)
+            chi = np.abs(Om).T @ (0.8 + 0.5 * np.abs(qdot))
+            Gs = [r * Y2[:, cols] @ Y2[:, cols].T for cols, r in ctrl._groups]
+            Gs += [np.diag(np.where(np.arange(5) == i, chi[i] ** 2, 0.0)) for i in range(5)]
+            held = sum(G / d for G, d in zip(Gs, ctrl._deltas, strict=True))
+            lam_k = np.array([eigh(G, M2, eigvals_only=True)[-1] for G in Gs])
+            np.testing.assert_allclose(ctrl._deltas / lam_k, ctrl._deltas[0] / lam_k[0])
+            assert ctrl._deltas.min() > 1e-6  # every term guarded, none left at δ(t)
+            at_limit = sum(G / (d * delta_c / ctrl._deltas.max())
+                           for G, d in zip(Gs, ctrl._deltas, strict=True))
+        else:
+            _, delta, delta_c, chi1 = ctrl._paper_terms(Y2, ut, Om, qdot, M2, 1e-6, True)
+            G = ctrl.rho * Y2 @ Y2.T + chi1**2 * np.eye(5)
+            held, at_limit = G / delta, G / delta_c
+            assert delta > delta_c > 1e-6
+        lam = eigh(Kp + held, M2, eigvals_only=True)[-1]
+        assert ctrl.dt * lam / 2 == pytest.approx(1.0 / ctrl.sampling_margin, rel=1e-5)
+        lam_c = eigh(Kp + at_limit, M2, eigvals_only=True)[-1]
+        assert ctrl.dt * lam_c / 2 == pytest.approx(1.0, rel=1e-5)
+
+
+def test_sampling_guard_refuses_a_kp_too_stiff_for_the_rate(dongxu):
+    """Kp alone past the margin (the Dong–Xu wrist at 200 Hz): a ControllerError, not chatter."""
+    plant = dongxu.with_parameters(masses={"link2": 1.15})
+    ctrl, _ = _split_controller(dongxu, plant, gains=DongXuGains(Kp=25.0))
+    ctrl.dt = 5e-3
+    ref = _ref()
+    with pytest.raises(mmrbd.ControllerError, match=r"t = 0 s: Kp is too stiff for the period "
+                                                    r"T = 0.005 s"):
+        mmrbd.simulate(plant, ctrl, ref(0.0).q, ref(0.0).nu, 0.1, 1e-3, control_period=5e-3)
+
+
+def test_split_form_input_errors(dongxu):
+    with pytest.raises(mmrbd.UnknownNameError, match="link2"):
+        DongXuRobust(dongxu, _ref(), 1e-3, form="split", rho_bodies={"elbow": 0.1})
+    with pytest.raises(mmrbd.ModelError, match="rho_bodies"):
+        DongXuRobust(dongxu, _ref(), 1e-3, form="split", rho=1.0)
+    with pytest.raises(mmrbd.ModelError, match="form='split'"):
+        DongXuRobust(dongxu, _ref(), 1e-3, rho_bodies={"link2": 0.1})
+    with pytest.raises(mmrbd.ModelError, match="per-coordinate"):
+        DongXuRobust(dongxu, _ref(), 1e-3, c1=np.ones(6))
+    with pytest.raises(mmrbd.ModelError, match="'paper' or 'split'"):
+        DongXuRobust(dongxu, _ref(), 1e-3, form="matrix")
+    with pytest.raises(mmrbd.ConfigurationError, match="chain_origin"):
+        mmrbd.run_scenario("dongxu", duration=0.01, chain_origin="middle")
+
+
+@pytest.mark.parametrize(("robust", "baseline", "limit", "factor"),
+                         [("dongxu", "dongxu-ct", 1e-2, 5.0),
+                          ("dongxu-friction", "dongxu-friction-ct", 5e-2, 2.0)])
+def test_robust_law_beats_computed_torque_by_the_required_factor(robust, baseline, limit,
+                                                                  factor):
+    """The issue's targets, 30 s at 1 kHz: max ‖q − q*‖ over the last 2 s."""
+    tails = {}
+    for name in (robust, baseline):
+        res = mmrbd.run_scenario(name)
+        n = np.linalg.norm(mmrbd.metrics.tracking_error(res), axis=1)
+        tails[name] = n[res.t >= res.t[-1] - 2.0].max()
+        assert np.abs(np.diff(res.tau[res.t >= res.t[-1] - 5.0], axis=0)).mean() < 0.1
+    assert tails[robust] <= limit
+    assert tails[baseline] >= factor * tails[robust]
+
+
+def test_parameter_bound_ratio(dongxu):
+    plant = dongxu.with_parameters(masses={"link2": 1.15, "link3": 1.2})
+    a = parameter_vector(plant, inertial_bodies(dongxu))
+    ctrl, rho_bodies = _split_controller(dongxu, plant)
+    assert set(k for k, r in rho_bodies.items() if r > 0) == {"link2", "link3"}
+    assert ctrl.parameter_bound_ratio(a) == pytest.approx(1.0)  # ρ_k = ‖a_k − a0_k‖ exactly
+    heavier = parameter_vector(dongxu.with_parameters(masses={"link2": 1.3}), inertial_bodies(
+        dongxu))
+    assert ctrl.parameter_bound_ratio(heavier) == pytest.approx(2.0)  # 30 % against 15 %
+    base_off = parameter_vector(dongxu.with_parameters(masses={"base_link": 1.01}),
+                                inertial_bodies(dongxu))
+    assert ctrl.parameter_bound_ratio(base_off) == math.inf  # no ρ_k for the chassis
+    paper = DongXuRobust(dongxu, _ref(), 1e-3, rho=2.0 * float(np.linalg.norm(a - ctrl.a0)))
+    assert paper.parameter_bound_ratio(a) == pytest.approx(0.5)

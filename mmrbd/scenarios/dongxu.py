@@ -8,15 +8,23 @@ Start off the reference: Δq0 = [−0.2 m, 0.2 m, 0.15, 0.2, 0.1, −0.1] rad, a
 30 s, plant RK4 at dt = 1 ms.
 
 Plant mass errors (within 15–20 %): chassis (base_link) +20 %, link1 −15 %, link2 +15 %,
-link3 +20 % (mass and rotational inertia scaled together), and ρ = 1.1 ‖a − a0‖ over the
-Slotine–Li parameters. Friction (the ``-friction`` scenarios): viscous 0.5 N s/m | N m s/rad and
-Coulomb 0.3 N | N m (smoothed by tanh(q̇/0.01)) on every coordinate, plus a bounded disturbance
-0.5 sin(t + i) on coordinate i; c1 = ‖F_c‖ + ‖D‖_max, c2 = c_v.
+link3 +20 % (mass and rotational inertia scaled together). Friction (the ``-friction``
+scenarios): viscous 0.5 N s/m | N m s/rad and Coulomb 0.3 N | N m (smoothed by tanh(q̇/0.01)) on
+every coordinate, plus a bounded disturbance 0.5 sin(t + i) on coordinate i.
 
-Gains (per axis; options ``kp``, ``k_ii``, ``mu`` = (μ1, μ2, μ3, k1)): Kp = 25, K_II = 5,
+Controller (option ``form``):
+* "split" (default): one ρ-term per body, ρ_k = 1.1 ‖a_k − a0_k‖, and one χ-term per axis with
+  c1_j = 0.3 + 0.5 (Coulomb + disturbance), c2_j = 0.5 (viscous).
+* "paper": the printed law, ρ = 1.1 ‖a − a0‖, c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖, c2 = 0.5.
+The z1 = θ chain is taken about the world origin, the circle's start point (option
+``chain_origin``: "start", "centre" = the circle's centre (0, 1.5) m, or (x0, y0) [m]).
+
+Gains (per axis; options ``kp``, ``k_ii``, ``mu`` = (μ1, μ2, μ3, k1)): Kp_i = min(25,
+100/s × M2_ii(q0)) (:func:`bandwidth_kp`; Dong–Xu: [25, 25, 25, 25, 6.2]), K_II = 5,
 μ1 = μ2 = 4 (the (e1, p) loop s² + μ2 s + μ1: double root −2), μ3 = 2, k1 = 10 (the (e2, e3)
-loop s² + μ3 s + k1 ω*²: roots −0.68, −1.32 at ω* = 0.3). δ(t) = e^{−t/2}, floor 0.05, and in
-the digital mode δ ≥ 2 δ_c (the sampling guard, ERRATA; δ_c from the generalised eigenvalue).
+loop s² + μ3 s + k1 ω*²: roots −0.68, −1.32 at ω* = 0.3). δ(t) = e^{−t/2}, floor 5e-4, and each
+δ ≥ 2 δ_c (the sampling guard, ERRATA; δ_c from the generalised eigenvalue) with T the control
+period (digital, ``control_rate``) or the integration step (``continuous=True``).
 """
 
 from __future__ import annotations
@@ -27,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..paper_robots import load_paper_robot, urdf_path
-from ..regressor import parameter_vector
+from ..regressor import inertial_bodies, parameter_vector
 from ..robot import Robot
 from .registry import ScenarioSetup, register
 
@@ -36,33 +44,101 @@ MASSES = {"base_link": 1.2, "link1": 0.85, "link2": 1.15, "link3": 1.2}
 C_VISCOUS, C_COULOMB, D_AMP = 0.5, 0.3, 0.5
 
 
+RADIUS, RATE = 1.5, 0.3
+
+
 def _reference(n2: int, offsets: np.ndarray, amps: np.ndarray, freqs: np.ndarray) -> Any:
     from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
 
-    return UnicycleReference(CirclePath(radius=1.5, rate=0.3),
+    return UnicycleReference(CirclePath(radius=RADIUS, rate=RATE),
                              SinusoidJoints(offsets[:n2], amps[:n2], freqs[:n2]))
+
+
+def _chain(chain_origin: str | tuple[float, float]) -> Any:
+    """The z1 = θ chain about the world origin, the circle's start point ("start"), the
+    circle's centre (0, R) ("centre"), or any (x0, y0) [m]."""
+    from mmrbd.controllers.chained import ThetaChain
+
+    from ..errors import ConfigurationError
+
+    if chain_origin == "centre":
+        return ThetaChain(origin=(0.0, RADIUS))
+    if chain_origin == "start":
+        return ThetaChain()
+    try:
+        x0, y0 = (float(v) for v in chain_origin)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"chain_origin must be 'centre', 'start' or (x0, y0) [m], got "
+                                 f"{chain_origin!r}") from None
+    return ThetaChain(origin=(x0, y0))
+
+
+def _body_link_names(robot: Robot, bodies: tuple[int, ...]) -> list[str]:
+    """The URDF link that names each Pinocchio body (the first BODY frame on its joint)."""
+    import pinocchio as pin
+
+    out = []
+    for j in bodies:
+        out.append(next(f.name for f in robot.model.frames
+                        if f.type == pin.FrameType.BODY and f.parentJoint == j))
+    return out
+
+
+def bandwidth_kp(robot: Robot, chain: Any, q0: np.ndarray, kp_max: float = 25.0,
+                 bandwidth: float = 100.0) -> np.ndarray:
+    """Per-axis Kp = min(kp_max, bandwidth × M2_ii(q0)) [N m s/rad | N s/m …]: one loop rate
+    Kp/M2 ≈ 100/s on the light axes instead of, with a uniform Kp = 25, 400/s on the Dong–Xu
+    wrist (M2 ≈ 0.06 kg m²) or 3400/s on the Panda's (≈ 0.007): those loops leave a 1 kHz
+    sample no room for the robust terms (T λmax(Kp, M2)/2 reaches 0.5 on the Dong–Xu arm)."""
+    from mmrbd.controllers.dongxu import chained_dynamics
+
+    M2 = chained_dynamics(robot, chain, q0, np.zeros(robot.n_reduced))[0]
+    return np.asarray(np.minimum(kp_max, bandwidth * np.diag(M2)))
 
 
 def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration: float,
            dt: float, control_rate: float, continuous: bool, delta_floor: float,
-           dq0: np.ndarray, ref: Any, extra: dict[str, Any], kp: float | np.ndarray = 25.0,
-           k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0)
+           dq0: np.ndarray, ref: Any, extra: dict[str, Any],
+           kp: float | np.ndarray | None = None,
+           k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
+           form: str = "split", chain_origin: str | tuple[float, float] = "start"
            ) -> ScenarioSetup:
     from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust, RobustnessBound
 
-    bodies = __import__("mmrbd.regressor", fromlist=["inertial_bodies"]).inertial_bodies(nominal)
-    a_err = float(np.linalg.norm(parameter_vector(plant, bodies) - parameter_vector(nominal,
-                                                                                   bodies)))
-    rho = 1.1 * a_err if robust else 0.0
+    bodies = inertial_bodies(nominal)
+    da = parameter_vector(plant, bodies) - parameter_vector(nominal, bodies)
+    a_err = float(np.linalg.norm(da))
     nv = nominal.nv
-    c1 = (math.sqrt(nv) * (C_COULOMB + D_AMP)) if (robust and friction) else 0.0
-    c2 = C_VISCOUS if (robust and friction) else 0.0
-    T = 1.0 / control_rate
-    ctrl = DongXuRobust(
-        nominal, ref, T, rho=rho, c1=c1, c2=c2,
+    # digital: the control period; continuous: the integration step (DongXuRobust.step_guard)
+    T = dt if continuous else 1.0 / control_rate
+    chain = _chain(chain_origin)
+    if kp is None:
+        kp = bandwidth_kp(nominal, chain, ref(0.0).q + dq0)
+    common: dict[str, Any] = dict(
         delta=RobustnessBound(delta0=1.0, alpha=0.5, kind="exp", floor=delta_floor),
         gains=DongXuGains(mu1=mu[0], mu2=mu[1], mu3=mu[2], k1=mu[3], K_II=k_ii, Kp=kp),
-    )
+        chain=chain)
+    if not robust:
+        rho, c1, c2 = 0.0, 0.0, 0.0
+        ctrl = DongXuRobust(nominal, ref, T, **common)
+    elif form not in ("paper", "split"):
+        from ..errors import ConfigurationError
+
+        raise ConfigurationError(f"form must be 'paper' or 'split', got {form!r}")
+    elif form == "paper":
+        rho = 1.1 * a_err
+        c1 = math.sqrt(nv) * (C_COULOMB + D_AMP) if friction else 0.0
+        c2 = C_VISCOUS if friction else 0.0
+        ctrl = DongXuRobust(nominal, ref, T, rho=rho, c1=c1, c2=c2, **common)
+    else:
+        names = _body_link_names(nominal, bodies)
+        rho_bodies = {n: 1.1 * float(np.linalg.norm(da[10 * k:10 * k + 10]))
+                      for k, n in enumerate(names)}
+        c1 = (C_COULOMB + D_AMP) if friction else 0.0
+        c2 = C_VISCOUS if friction else 0.0
+        ctrl = DongXuRobust(nominal, ref, T, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
+                            **common)
+        rho = ctrl.rho
     s0 = ref(0.0)
     q0 = s0.q + dq0
     nu0 = np.zeros(nominal.n_reduced)
@@ -83,31 +159,35 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
     meta = {"rho": rho, "param_error_norm": a_err, "c1": c1, "c2": c2,
             "control_rate_hz": None if continuous else control_rate,
             "mode": "continuous" if continuous else "digital", "delta_floor": delta_floor,
-            "plant_mass_factors": extra.get("masses", MASSES), "robust": robust}
+            "plant_mass_factors": extra.get("masses", MASSES), "robust": robust,
+            "form": form if robust else None, "chain_origin": list(ctrl.chain.origin)}
     return ScenarioSetup(plant, ctrl, q0, nu0, duration, dt, outputs, nominal.velocity_names,
                          control_period=None if continuous else T, friction=fric,
                          disturbance=dist, meta=meta, continuous=continuous, record_every=1)
 
 
 def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
-            continuous: bool, delta_floor: float, kp: float, k_ii: float,
-            mu: tuple[float, float, float, float]) -> ScenarioSetup:
+            continuous: bool, delta_floor: float, kp: float | np.ndarray | None, k_ii: float,
+            mu: tuple[float, float, float, float], form: str,
+            chain_origin: str | tuple[float, float]) -> ScenarioSetup:
     nominal = load_paper_robot("dongxu", geometry=False)
     plant = nominal.with_parameters(masses=MASSES)
     ref = _reference(3, np.array([0.0, -0.5, 0.8]), np.array([0.4, 0.3, 0.3]),
                      np.array([0.5, 0.4, 0.6]))
     dq0 = np.array([-0.2, 0.2, 0.15, 0.2, 0.1, -0.1])
     return _setup(nominal, plant, robust, friction, duration, dt, control_rate, continuous,
-                  delta_floor, dq0, ref, {}, kp, k_ii, mu)
+                  delta_floor, dq0, ref, {}, kp, k_ii, mu, form, chain_origin)
 
 
 def _register(name: str, robust: bool, friction: bool, what: str) -> None:
     def build(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
-              continuous: bool = False, delta_floor: float = 0.05, kp: float = 25.0,
-              k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0)
+              continuous: bool = False, delta_floor: float = 5e-4,
+              kp: float | np.ndarray | None = None,
+              k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
+              form: str = "split", chain_origin: str | tuple[float, float] = "start"
               ) -> ScenarioSetup:
         return _dongxu(robust, friction, duration, dt, control_rate, continuous, delta_floor,
-                       kp, k_ii, mu)
+                       kp, k_ii, mu, form, chain_origin)
 
     register(name, what, PAPER)(build)
 
@@ -140,7 +220,8 @@ def panda_urdf() -> str:
           "Dong–Xu robust law on a Panda (example-robot-data, fingers locked) mounted on the "
           "Dong–Xu base, with ±15 % link-mass errors", PAPER)
 def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
-                 continuous: bool = False, delta_floor: float = 0.05) -> ScenarioSetup:
+                 continuous: bool = False, delta_floor: float = 5e-4, form: str = "split",
+                 chain_origin: str | tuple[float, float] = "start") -> ScenarioSetup:
     from ..load import load_robot
 
     nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(), mount="arm_mount",
@@ -157,12 +238,6 @@ def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float =
     dq0 = np.zeros(nominal.nq)
     dq0[:3] = [-0.2, 0.2, 0.15]
     dq0[3:10] = 0.1
-    # per-axis Kp: 25 where the axis is heavy, else 100/s × its inertia (the Panda's wrist,
-    # M2 ≈ 0.007 kg m², would otherwise get a 3400/s loop that a 1 kHz sample cannot hold)
-    from mmrbd.controllers.chained import ThetaChain
-    from mmrbd.controllers.dongxu import chained_dynamics
-
-    M2 = chained_dynamics(nominal, ThetaChain(), ref(0.0).q + dq0, np.zeros(nominal.n_reduced))[0]
-    kp = np.minimum(25.0, 100.0 * np.diag(M2))
     return _setup(nominal, plant, True, False, duration, dt, control_rate, continuous,
-                  delta_floor, dq0, ref, {"masses": masses}, kp=kp)
+                  delta_floor, dq0, ref, {"masses": masses}, form=form,
+                  chain_origin=chain_origin)
