@@ -133,6 +133,25 @@ def bench_allocation() -> None:
     print(f"  allocation, bounds active (QP)    : {t_sat:8.1f} µs   ({t_sat / t_pinv:.1f}×)")
 
 
+def bench_dongxu_step() -> None:
+    """One Dong–Xu control step: computed torque (baseline), the paper's robust form, the
+    split form (per-body ρ, per-axis χ, each guarded), all at the same state."""
+    from mmrbd.scenarios import scenario
+
+    times = {}
+    for label, kw in (("computed torque (ρ = χ = 0)", {"name": "dongxu-ct"}),
+                      ("paper form, guarded", {"name": "dongxu-friction", "form": "paper"}),
+                      ("split form, guarded", {"name": "dongxu-friction", "form": "split"})):
+        name = kw.pop("name")
+        setup = scenario(name).build(duration=0.01, **kw)
+        ctrl, q, nu = setup.controller, setup.q0, setup.nu0 + 0.1
+        times[label] = per_call_us(lambda c=ctrl, q=q, nu=nu: c(0.5, q, nu), 300)
+    base = times["computed torque (ρ = χ = 0)"]
+    print("\nDong–Xu control step (Dong–Xu robot, chained form + regressor + guard)")
+    for label, t in times.items():
+        print(f"  {label:32s}: {t:8.1f} µs   ({t / base:.2f}× computed torque)")
+
+
 def bench_sweep() -> None:
     from distributed import Client, LocalCluster
 
@@ -157,4 +176,5 @@ def bench_sweep() -> None:
 if __name__ == "__main__":
     main()
     bench_allocation()
+    bench_dongxu_step()
     bench_sweep()

@@ -32,6 +32,14 @@ With ``rho = 0`` and ``c1 = c2 = 0`` the law is the certainty-equivalence comput
 Two ways to run it: digital (``__call__``: sampled, the internal state p advanced by Euler over
 the control period) and continuous (``initial_state`` / ``evaluate``, integrated with the plant by
 ``mmrbd.simulate(..., continuous=True)``, as the paper's analysis assumes).
+
+Sampling guard (mmrbd's addition; ERRATA's "sampling matters"): near ũ = 0 the robust terms act
+as the gain G/δ (G = ρ Y2 Y2ᵀ + χ1² I in the paper's form), on top of Kp. Held over a period T
+the loop M2 ũ̇ = −(Kp + G/δ) ũ is forward Euler, stable only while T λmax(Kp + G/δ, M2)/2 < 1,
+i.e. for δ > δ_c. Each step δ is raised to where that number is 1/``sampling_margin`` (T is the
+control period, or the integration step in the continuous mode). Measured on the ``dongxu``
+scenario, the paper's form chatters just below δ_c (at 0.7 δ_c) and not at δ_c, at
+0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1²) T/(2 λmin(M2)) is 3.8 × δ_c there.
 """
 
 from __future__ import annotations
@@ -339,7 +347,9 @@ class DongXuRobust:
                    + ut @ M2 @ ut)
         self._log = {"V": V, "p": p, "e_chain": e.copy(), "u_tilde": ut.copy(), "eta": eta.copy(),
                      "eta_dot": eta_dot.copy(),
-                     "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy()}
+                     "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
+                     "qdot": qdot.copy(),
+                     "qdot_ref": np.concatenate((chain.f(ref.q[:3]) @ ref.nu[:2], ref.nu[2:]))}
         return np.asarray(tau), np.array([pdot])
 
     def _lam(self, G: FloatArray, M2: FloatArray) -> float:

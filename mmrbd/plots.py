@@ -111,6 +111,29 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
             axes[-1].set_xlabel("t [s]")
             paths.append(_save(fig, out / fname))
 
+    # velocity errors q̇ − q̇* (Dong–Xu Figs. 2-3 plot q − q* and q̇ − q̇*), when logged
+    if "qdot" in result.logs and "qdot_ref" in result.logs and result.velocity_names:
+        ed = np.asarray(result.logs["qdot"]) - np.asarray(result.logs["qdot_ref"])
+        names = result.velocity_names
+        fig, axes = _grid(len(names), f"{name}: velocity errors q̇ − q̇*")
+        for i, (ax, n) in enumerate(zip(axes, names)):
+            ax.plot(t, ed[:, i], "k", lw=1.0)
+            ax.set_ylabel(f"ė_{n} [{unit_of(n)}/s]")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / "velocity_errors.png"))
+    # a Lyapunov function, when the controller logs one
+    if "V" in result.logs:
+        V = np.asarray(result.logs["V"], dtype=float)
+        fig = Figure(figsize=(9, 3.6), constrained_layout=True)
+        ax = fig.add_subplot()
+        ax.semilogy(t, np.maximum(V, 1e-300), "k", lw=1.0)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("V")
+        ax.grid(alpha=0.3, which="both")
+        ax.set_title(f"{name}: Lyapunov function V(t)")
+        paths.append(_save(fig, out / "lyapunov.png"))
+
     # end-effector path against its reference (top view and height)
     if "ee" in result.logs and "ee_ref" in result.logs:
         ee, er = np.asarray(result.logs["ee"]), np.asarray(result.logs["ee_ref"])

@@ -389,3 +389,19 @@ def test_parameter_bound_ratio(dongxu):
     assert ctrl.parameter_bound_ratio(base_off) == math.inf  # no ρ_k for the chassis
     paper = DongXuRobust(dongxu, _ref(), 1e-3, rho=2.0 * float(np.linalg.norm(a - ctrl.a0)))
     assert paper.parameter_bound_ratio(a) == pytest.approx(0.5)
+
+
+def test_dongxu_figures_show_velocity_errors_and_v(tmp_path):
+    """Figs. 2-3 of the paper plot q − q* and q̇ − q̇*: the logged q̇ is the plant's S(q) ν and
+    q̇* the derivative of q*; plot_result writes them and V(t)."""
+    from mmrbd.plots import plot_result
+
+    res = mmrbd.run_scenario("dongxu", duration=1.0)
+    robot = mmrbd.load_paper_robot("dongxu", geometry=False)
+    qd, qd_ref = np.asarray(res.logs["qdot"]), np.asarray(res.logs["qdot_ref"])
+    for k in (0, 250, 999):
+        np.testing.assert_allclose(qd[k], robot.velocity(res.q[k], res.nu[k]), atol=1e-12)
+    fd = np.gradient(res.y_ref, res.t, axis=0)
+    np.testing.assert_allclose(qd_ref[5:-5], fd[5:-5], atol=1e-5)
+    names = {p.name for p in plot_result(res, tmp_path)}
+    assert {"errors.png", "velocity_errors.png", "lyapunov.png", "inputs.png"} <= names
