@@ -225,6 +225,7 @@ class DongXuRobust:
         if self.rho < 0 or np.any(np.asarray(self.c1) < 0) or np.any(np.asarray(self.c2) < 0):
             raise ModelError(f"need ρ, c1, c2 ≥ 0; got rho={rho}, c1={c1}, c2={c2}")
         self._ws = model.workspace()
+        self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
         self.reset()
 
     def _body_groups(self, rho: float, rho_bodies: Mapping[str, float] | None
