@@ -7,6 +7,7 @@ Uses matplotlib's object-oriented API with the Agg canvas (headless; no pyplot s
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,20 @@ def _grid(n: int, title: str, width: float = 9.0) -> tuple[Figure, list]:
     return fig, list(axes)
 
 
+def _channels(t: np.ndarray, series: list[tuple[np.ndarray, str, float]],
+              labels: Sequence[str], title: str, path: Path) -> Path:
+    """One panel per channel against t: each ``(data (N, k), line style, line width)`` drawn in
+    order, panel i labelled ``labels[i]``; saved to ``path``."""
+    fig, axes = _grid(len(labels), title)
+    for i, (ax, label) in enumerate(zip(axes, labels)):
+        for data, style, lw in series:
+            ax.plot(t, data[:, i], style, lw=lw)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
 def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
                 title: str | None = None) -> list[Path]:
     """Write the figures of ``result`` as PNG files into ``out_dir``; returns their paths."""
@@ -73,14 +88,10 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
             ax.set_title(f"{name}: path of the base in the plane")
             paths.append(_save(fig, out / "path.png"))
         # outputs against references
-        fig, axes = _grid(len(ynames), f"{name}: tracked outputs (blue) and references (red)")
-        for i, (ax, n) in enumerate(zip(axes, ynames)):
-            ax.plot(t, result.y_ref[:, i], "r--", lw=1.2)
-            ax.plot(t, result.y[:, i], "b", lw=1.0)
-            ax.set_ylabel(f"{n} [{unit_of(n)}]")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "outputs.png"))
+        paths.append(_channels(t, [(result.y_ref, "r--", 1.2), (result.y, "b", 1.0)],
+                               [f"{n} [{unit_of(n)}]" for n in ynames],
+                               f"{name}: tracked outputs (blue) and references (red)",
+                               out / "outputs.png"))
         # tracking errors, linear and logarithmic
         fig = Figure(figsize=(11, 1.9 * len(ynames) + 0.8), constrained_layout=True)
         axes2 = fig.subplots(len(ynames), 2, sharex=True, squeeze=False)
@@ -103,25 +114,16 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
         (result.tau, result.input_names, "tau", "inputs", "g", "inputs.png"),
     ):
         if names:
-            fig, axes = _grid(len(names), f"{name}: {title}")
-            for i, (ax, n) in enumerate(zip(axes, names)):
-                ax.plot(t, data[:, i], color, lw=1.0)
-                ax.set_ylabel(f"{n} [{unit_of(n, kind)}]")
-                ax.grid(alpha=0.3)
-            axes[-1].set_xlabel("t [s]")
-            paths.append(_save(fig, out / fname))
+            paths.append(_channels(t, [(data, color, 1.0)],
+                                   [f"{n} [{unit_of(n, kind)}]" for n in names],
+                                   f"{name}: {title}", out / fname))
 
     # velocity errors q̇ − q̇* (Dong–Xu Figs. 2-3 plot q − q* and q̇ − q̇*), when logged
     if "qdot" in result.logs and "qdot_ref" in result.logs and result.velocity_names:
         ed = np.asarray(result.logs["qdot"]) - np.asarray(result.logs["qdot_ref"])
-        names = result.velocity_names
-        fig, axes = _grid(len(names), f"{name}: velocity errors q̇ − q̇*")
-        for i, (ax, n) in enumerate(zip(axes, names)):
-            ax.plot(t, ed[:, i], "k", lw=1.0)
-            ax.set_ylabel(f"ė_{n} [{unit_of(n)}/s]")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "velocity_errors.png"))
+        paths.append(_channels(t, [(ed, "k", 1.0)],
+                               [f"ė_{n} [{unit_of(n)}/s]" for n in result.velocity_names],
+                               f"{name}: velocity errors q̇ − q̇*", out / "velocity_errors.png"))
     # a Lyapunov function, when the controller logs one
     if "V" in result.logs:
         V = np.asarray(result.logs["V"], dtype=float)
@@ -177,24 +179,15 @@ def plot_result(result: SimulationResult, out_dir: str | os.PathLike[str],
     # disturbances and their estimates
     if "d" in result.logs and "d_hat" in result.logs:
         d, dh = np.asarray(result.logs["d"]), np.asarray(result.logs["d_hat"])
-        k = d.shape[1]
-        fig, axes = _grid(k, f"{name}: disturbances d (blue) and estimates d̂ (green)")
-        for i, ax in enumerate(axes):
-            ax.plot(t, d[:, i], "b", lw=1.0)
-            ax.plot(t, dh[:, i], "g--", lw=1.0)
-            ax.set_ylabel(f"d{i + 1}")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "disturbances.png"))
+        paths.append(_channels(t, [(d, "b", 1.0), (dh, "g--", 1.0)],
+                               [f"d{i + 1}" for i in range(d.shape[1])],
+                               f"{name}: disturbances d (blue) and estimates d̂ (green)",
+                               out / "disturbances.png"))
     elif "phi_hat" in result.logs:
         ph = np.asarray(result.logs["phi_hat"])
         labels = [f"φ̂_{n}" for n in ynames] if len(ynames) == ph.shape[1] else \
             [f"φ̂{i}" for i in range(ph.shape[1])]
-        fig, axes = _grid(ph.shape[1], f"{name}: lumped-disturbance estimates of the observers")
-        for i, ax in enumerate(axes):
-            ax.plot(t, ph[:, i], "g", lw=1.0)
-            ax.set_ylabel(labels[i])
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        paths.append(_save(fig, out / "disturbance_estimates.png"))
+        paths.append(_channels(t, [(ph, "g", 1.0)], labels,
+                               f"{name}: lumped-disturbance estimates of the observers",
+                               out / "disturbance_estimates.png"))
     return paths
