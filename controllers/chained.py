@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mmrbd._checks import FloatArray
-from mmrbd.errors import ControllerError
+from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
+from mmrbd.errors import ControllerError, ModelError
 
 __all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain"]
 
@@ -58,14 +59,11 @@ class ChainedForm(ABC):
 
     def f(self, qI: FloatArray) -> FloatArray:
         """f(q_I) = S_b, (n_base, 2): q̇_I = f ν_I (differential drive: ν_I = [v, ω])."""
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+        return unicycle_null_space(qI)
 
     def f_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
         """df/dt along q̇_I = f ν_I, (n_base, 2)."""
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        w = nuI[1]
-        return np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
+        return unicycle_null_space_dot(qI, nuI)
 
     def u(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
         """u = φ2⁻¹ ν_I, (2,)."""
@@ -167,9 +165,9 @@ class XChain(ChainedForm):
 
 @dataclass(frozen=True)
 class CarLikeChain(ChainedForm):
-    """The car-like base's chain of length s1 = 4 (ERRATA, Dong–Xu general chains), on
-    :class:`mmrbd.CarLike`'s coordinates q_I = [x, y, θ, φ] (rear-axle midpoint, steering angle
-    φ) and ν_I = [v, φ̇], with q̇_I = S_b ν_I (ẋ = v cθ, ẏ = v sθ, θ̇ = v tan φ / L):
+    """The car-like base's chain of length s1 = 4 (ERRATA, Dong–Xu general chains), on a
+    :class:`mmrbd.CarLike` ``base``: q_I = [x, y, θ, φ] (rear-axle midpoint, steering angle φ),
+    ν_I = [v, φ̇], q̇_I = S_b ν_I (ẋ = v cθ, ẏ = v sθ, θ̇ = v tan φ / L; f = the base's S_b):
 
         z = [x, y, tan θ, tan φ / (L cos³θ)],  ż1 = u1, ż2 = z3 u1, ż3 = z4 u1, ż4 = u2,
         u1 = v cos θ,  u2 = φ̇ / (L cos²φ cos³θ) + 3 tan²φ sin θ v / (L² cos⁴θ).
@@ -178,16 +176,19 @@ class CarLikeChain(ChainedForm):
     :class:`~mmrbd.controllers.DongXuRobust` takes the differential drive's s = 3 chain.
     """
 
-    wheelbase: float
+    base: CarLike
     min_cos: float = 0.05
     name = "car-x"
     n_base = 4
 
     def __post_init__(self) -> None:
-        if not self.wheelbase > 0:
-            from mmrbd.errors import ModelError
+        if not isinstance(self.base, CarLike):
+            raise ModelError(f"CarLikeChain needs a CarLike base, got {self.base!r}")
 
-            raise ModelError(f"wheelbase must be > 0 [m], got {self.wheelbase}")
+    @property
+    def wheelbase(self) -> float:
+        """L [m], the base's."""
+        return self.base.wheelbase
 
     def check(self, qI: FloatArray, t: float | None = None) -> None:
         for what, ang in (("θ", qI[2]), ("φ", qI[3])):
@@ -207,16 +208,10 @@ class CarLikeChain(ChainedForm):
                          math.atan(z[3] * self.wheelbase * math.cos(th) ** 3)])
 
     def f(self, qI: FloatArray) -> FloatArray:
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        return np.array([[c, 0.0], [s, 0.0], [math.tan(qI[3]) / self.wheelbase, 0.0],
-                         [0.0, 1.0]])
+        return self.base.null_space(qI)
 
     def f_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
-        c, s = math.cos(qI[2]), math.sin(qI[2])
-        L = self.wheelbase
-        thd = nuI[0] * math.tan(qI[3]) / L
-        return np.array([[-s * thd, 0.0], [c * thd, 0.0],
-                         [nuI[1] / (L * math.cos(qI[3]) ** 2), 0.0], [0.0, 0.0]])
+        return self.base.null_space_dot(qI, nuI)
 
     def phi2(self, qI: FloatArray) -> FloatArray:
         c, s = math.cos(qI[2]), math.sin(qI[2])

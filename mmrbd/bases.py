@@ -92,6 +92,20 @@ class BaseModel(ABC):
         S[:nq, :nu], Sd[:nq, :nu], B[:nq, :ni] = self.blocks(qb, nub)
 
 
+def unicycle_null_space(qb: FloatArray) -> FloatArray:
+    """S_b of the unicycle kinematics q̇_b = [v cθ, v sθ, ω] (q_b = [x, y, θ, …], ν_b = [v, ω]),
+    shape (3, 2); it does not depend on the wheel radius or track."""
+    c, s = math.cos(qb[2]), math.sin(qb[2])
+    return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+
+
+def unicycle_null_space_dot(qb: FloatArray, nub: FloatArray) -> FloatArray:
+    """dS_b/dt of :func:`unicycle_null_space` along the motion, shape (3, 2)."""
+    c, s = math.cos(qb[2]), math.sin(qb[2])
+    w = nub[1]
+    return np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
+
+
 @dataclass(frozen=True)
 class DifferentialDrive(BaseModel):
     """Two coaxial driven wheels; x, y are the axle midpoint O (the no-slip point), θ the heading.
@@ -136,13 +150,10 @@ class DifferentialDrive(BaseModel):
         return np.array([[math.sin(th), -math.cos(th), 0.0]])
 
     def null_space(self, qb: FloatArray) -> FloatArray:
-        c, s = math.cos(qb[2]), math.sin(qb[2])
-        return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+        return unicycle_null_space(qb)
 
     def null_space_dot(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
-        c, s = math.cos(qb[2]), math.sin(qb[2])
-        w = nub[1]
-        return np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
+        return unicycle_null_space_dot(qb, nub)
 
     def input_matrix(self, qb: FloatArray) -> FloatArray:
         c, s = math.cos(qb[2]), math.sin(qb[2])

@@ -65,7 +65,8 @@ def test_chained_form_kinematics(chain):
 def test_chained_forms_invert():
     """φ1⁻¹(φ1(q_I)) = q_I and φ2 φ2⁻¹ = I for every chain."""
     rng = np.random.default_rng(33)
-    for chain in (ThetaChain(), ThetaChain(origin=(0.3, -1.2)), XChain(), CarLikeChain(0.6)):
+    for chain in (ThetaChain(), ThetaChain(origin=(0.3, -1.2)), XChain(),
+                  CarLikeChain(mmrbd.CarLike(wheelbase=0.6, wheel_radius=0.1))):
         for _ in range(10):
             qI = np.array([*rng.uniform(-2, 2, 2), *rng.uniform(-1.2, 1.2, chain.n_base - 2)])
             nuI = rng.standard_normal(2)
@@ -76,7 +77,7 @@ def test_chained_forms_invert():
 def test_car_like_chain_kinematics():
     """s1 = 4 on mmrbd's CarLike base: q̇_I = S_b ν = Ω u and ż = [u1, z3 u1, z4 u1, u2]."""
     base = mmrbd.CarLike(wheelbase=0.6, wheel_radius=0.1)
-    chain = CarLikeChain(wheelbase=0.6)
+    chain = CarLikeChain(base)
     rng = np.random.default_rng(34)
     for _ in range(20):
         qI = np.array([*rng.uniform(-2, 2, 2), *rng.uniform(-1.2, 1.2, 2)])
