@@ -55,8 +55,13 @@ from scipy.linalg import eigh
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
-from mmrbd.errors import ControllerError, ModelError
-from mmrbd.regressor import inertial_bodies, parameter_vector, slotine_li_regressor
+from mmrbd.errors import ControllerError, ModelError, UnknownNameError
+from mmrbd.regressor import (
+    inertial_bodies,
+    link_bodies,
+    parameter_vector,
+    slotine_li_regressor,
+)
 from mmrbd.robot import Robot
 
 from .chained import ChainedForm, ThetaChain
@@ -231,24 +236,19 @@ class DongXuRobust:
     def _body_groups(self, rho: float, rho_bodies: Mapping[str, float] | None
                      ) -> list[tuple[NDArray[np.intp], float]]:
         """[(columns of Y for one body, ρ_k)] from ``{link name: ρ_k}`` (split form)."""
-        import pinocchio as pin
-
         if rho > 0:
             raise ModelError("form='split' takes its bounds per body: pass rho_bodies="
                              "{link name: ρ_k} (ρ_k ≥ ‖a_k − a0_k‖), not rho")
         if rho_bodies is None:
             return []
-        model = self.model.model
-        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+        carried = link_bodies(self.model)
         per_joint: dict[int, float] = {}
         for name, r in rho_bodies.items():
-            if name not in links:
-                from mmrbd.errors import UnknownNameError
-
-                raise UnknownNameError("link", name, links)
+            if name not in carried:
+                raise UnknownNameError("link", name, list(carried))
             if not r >= 0:
                 raise ModelError(f"rho_bodies[{name!r}] must be ≥ 0, got {r}")
-            j = model.frames[model.getFrameId(name, pin.FrameType.BODY)].parentJoint
+            j = carried[name]
             if j not in self.bodies:
                 raise ModelError(f"link {name!r} carries no mass (its body has no inertial "
                                  f"parameters to be uncertain about)")
@@ -262,8 +262,6 @@ class DongXuRobust:
         paper's ‖a − a0‖/ρ, or max_k ‖a_k − a0_k‖/ρ_k in the split form (∞ if a body without a
         ρ_k differs from a0). ≤ 1: the hypothesis of the proof holds."""
         da = np.asarray(a, float) - self.a0
-        if self.form == "paper":
-            return float(np.linalg.norm(da) / self.rho) if self.rho > 0 else math.inf
         covered = np.zeros(da.size, bool)
         worst = 0.0
         for cols, r in self._groups:
@@ -359,35 +357,43 @@ class DongXuRobust:
             return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
         return float(eigh(G, M2, eigvals_only=True)[-1])
 
-    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float, raise_: bool
-                    ) -> float:
-        """x ≥ 0 with λmax(Kp + x A, M2) = ``limit`` [1/s] (A ⪰ 0: the robust terms' held
-        gain per unit 1/δ). λmax is convex and increasing in x, so Newton's method started
-        right of the root (x0 = limit/λmax(A, M2)) decreases monotonically onto it. 0 when Kp
-        alone reaches the limit (then a ``ControllerError`` if ``raise_``)."""
+    def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
+                     ) -> tuple[float, float | None]:
+        """(x_c, x_g), x ≥ 0 with λmax(Kp + x A, M2) = 2/T (x_c: the held loop's stability
+        limit) and = 2/(T·margin) (x_g: the guard; None unless ``guarded`` and margin > 0).
+        A ⪰ 0 is the robust terms' held gain per unit 1/δ. λmax is convex and increasing in x,
+        so Newton's method started right of the root (x0 = limit/λmax(A, M2)) decreases
+        monotonically onto it. x = 0 when Kp alone reaches the limit; for the guard that is a
+        ``ControllerError``."""
         Kp = np.diag(self.Kp)
         lam_kp = float(eigh(Kp, M2, eigvals_only=True)[-1])
-        if lam_kp >= limit:
-            if raise_:
-                T = 2.0 / (limit * self.sampling_margin)
-                raise ControllerError(
-                    f"Kp is too stiff for the period T = {T:g} s: T λmax(Kp, M2)/2 = "
-                    f"{T * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
-                    f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()});"
-                    f" lower Kp on the light axes, raise the control rate, or lower "
-                    f"sampling_margin")
-            return 0.0
         lam_a = float(eigh(A, M2, eigvals_only=True)[-1])
-        if lam_a <= 0:
-            return math.inf
-        x = limit / lam_a
-        for _ in range(30):
-            w, V = eigh(Kp + x * A, M2)
-            f, v = float(w[-1]), V[:, -1]
-            if f - limit <= 1e-6 * limit:
-                break
-            x -= (f - limit) / float(v @ A @ v)
-        return x
+
+        def solve(limit: float) -> float:
+            if lam_kp >= limit:
+                return 0.0
+            if lam_a <= 0:
+                return math.inf
+            x = limit / lam_a
+            for _ in range(30):
+                w, V = eigh(Kp + x * A, M2)
+                f, v = float(w[-1]), V[:, -1]
+                if f - limit <= 1e-6 * limit:
+                    break
+                x -= (f - limit) / float(v @ A @ v)
+            return x
+
+        x_c = solve(2.0 / self.dt)
+        if not (guarded and self.sampling_margin > 0):
+            return x_c, None
+        x_g = solve(2.0 / (self.dt * self.sampling_margin))
+        if x_g == 0.0:
+            raise ControllerError(
+                f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
+                f"{self.dt * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
+                f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()}); "
+                f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
+        return x_c, x_g
 
     def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
                      M2: FloatArray, delta: float, sampled: bool
@@ -406,10 +412,10 @@ class DongXuRobust:
             if sampled:
                 delta = max(delta, self.sampling_margin * delta_c)
         elif self.rho > 0 or chi1 > 0:
-            delta_c = _inv(self._gain_scale(G, M2, 2.0 / self.dt, False))
-            if sampled and self.sampling_margin > 0:
-                x = self._gain_scale(G, M2, 2.0 / (self.dt * self.sampling_margin), True)
-                delta = max(delta, _inv(x))
+            x_c, x_g = self._gain_scales(G, M2, sampled)
+            delta_c = _inv(x_c)
+            if x_g is not None:
+                delta = max(delta, _inv(x_g))
         else:
             delta_c = 0.0
         rhs = Y2 @ self.a0
@@ -467,9 +473,9 @@ class DongXuRobust:
                 scale_c = self._lam(A, M2) * self.dt / 2.0
                 scale = self.sampling_margin * scale_c
             else:
-                scale_c = _inv(self._gain_scale(A, M2, 2.0 / self.dt, False))
-                scale = (_inv(self._gain_scale(A, M2, 2.0 / (self.dt * self.sampling_margin),
-                                               True)) if self.sampling_margin > 0 else 0.0)
+                x_c, x_g = self._gain_scales(A, M2, sampled)
+                scale_c = _inv(x_c)
+                scale = 0.0 if x_g is None else _inv(x_g)
             delta_c = float(scale_c * lam_k.max())
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)

@@ -24,7 +24,8 @@ from ._checks import FloatArray, as_array
 if TYPE_CHECKING:
     from .robot import Robot, Workspace
 
-__all__ = ["PARAMETER_NAMES", "inertial_bodies", "parameter_vector", "slotine_li_regressor"]
+__all__ = ["PARAMETER_NAMES", "inertial_bodies", "link_bodies", "parameter_vector",
+           "slotine_li_regressor"]
 
 PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
@@ -36,6 +37,13 @@ def inertial_bodies(robot: Robot) -> tuple[int, ...]:
         if np.any(np.abs(robot.model.inertias[j].toDynamicParameters()) > 0):
             out.append(j)
     return tuple(out)
+
+
+def link_bodies(robot: Robot) -> dict[str, int]:
+    """{URDF link name: joint index (1-based, Pinocchio) of the body that carries it}; links
+    on fixed joints share their parent's body, in URDF order."""
+    return {str(f.name): int(f.parentJoint) for f in robot.model.frames
+            if f.type == pin.FrameType.BODY}
 
 
 def parameter_vector(robot: Robot, bodies: tuple[int, ...] | None = None) -> FloatArray:

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..paper_robots import load_paper_robot, urdf_path
-from ..regressor import inertial_bodies, parameter_vector
+from ..regressor import inertial_bodies, link_bodies, parameter_vector
 from ..robot import Robot
 from .registry import ScenarioSetup, register
 
@@ -74,14 +74,9 @@ def _chain(chain_origin: str | tuple[float, float]) -> Any:
 
 
 def _body_link_names(robot: Robot, bodies: tuple[int, ...]) -> list[str]:
-    """The URDF link that names each Pinocchio body (the first BODY frame on its joint)."""
-    import pinocchio as pin
-
-    out = []
-    for j in bodies:
-        out.append(next(f.name for f in robot.model.frames
-                        if f.type == pin.FrameType.BODY and f.parentJoint == j))
-    return out
+    """The URDF link that names each Pinocchio body (the first link carried by it)."""
+    carried = link_bodies(robot)
+    return [next(name for name, j in carried.items() if j == b) for b in bodies]
 
 
 def bandwidth_kp(robot: Robot, chain: Any, q0: np.ndarray, kp_max: float = 25.0,
