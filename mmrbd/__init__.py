@@ -2,6 +2,7 @@
 
 from .angles import wrap_angle
 from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
+from .check import CheckReport, CheckResult, check_robot
 from .errors import (
     ConfigurationError,
     ControllerError,
@@ -34,6 +35,8 @@ __version__ = "0.1.0"
 __all__ = [
     "BaseModel",
     "CarLike",
+    "CheckReport",
+    "CheckResult",
     "ConfigurationError",
     "Controller",
     "ControllerError",
@@ -52,6 +55,7 @@ __all__ = [
     "UnknownNameError",
     "Workspace",
     "__version__",
+    "check_robot",
     "compute_metrics",
     "constraint_force",
     "inertial_bodies",
