@@ -454,3 +454,35 @@ class Robot:
         if self.composed.locked_wheels:
             lines.append(f"locked wheel joints: {list(self.composed.locked_wheels)}")
         return "\n".join(lines)
+
+    # ---------------------------------------------------------------- ROS joint names
+    # (thin delegates to mmrbd.joint_states, whose module docstring says which names appear)
+    def joint_positions(self, q: Any) -> dict[str, float]:
+        """``{URDF joint name: position}`` of the coordinate joints at q: see
+        :func:`mmrbd.joint_states.joint_positions`."""
+        from .joint_states import joint_positions
+
+        return joint_positions(self, q)
+
+    def q_from_joint_positions(self, mapping: Mapping[str, float], *,
+                               base_pose: Any = None) -> FloatArray:
+        """q (nq,) from ``{joint name: position}`` and ``base_pose=(x, y, θ)``: see
+        :func:`mmrbd.joint_states.q_from_joint_positions`."""
+        from .joint_states import q_from_joint_positions
+
+        return q_from_joint_positions(self, mapping, base_pose=base_pose)
+
+    def joint_velocities(self, q: Any, nu: Any) -> dict[str, float]:
+        """``{joint name: rate}`` from q̇ = S(q) ν (wheels included when known): see
+        :func:`mmrbd.joint_states.joint_velocities`."""
+        from .joint_states import joint_velocities
+
+        return joint_velocities(self, q, nu)
+
+    def nu_from_joint_velocities(self, q: Any, mapping: Mapping[str, float], *,
+                                 base_twist: Any = None) -> FloatArray:
+        """ν (m,) from ``{joint name: rate}`` and ``base_twist`` (or the wheel rates): see
+        :func:`mmrbd.joint_states.nu_from_joint_velocities`."""
+        from .joint_states import nu_from_joint_velocities
+
+        return nu_from_joint_velocities(self, q, mapping, base_twist=base_twist)
