@@ -48,7 +48,7 @@ import pinocchio as pin
 
 from . import reduced as _reduced
 from ._checks import FloatArray
-from .errors import ConfigurationError
+from .errors import ConfigurationError, SimulationError
 from .robot import PassiveJoint, Robot
 from .simulate import simulate
 
@@ -96,6 +96,18 @@ class CheckReport:
     def failed(self) -> list[CheckResult]:
         """The checks that failed."""
         return [c for c in self.checks if not c.passed]
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as JSON-serialisable data (a non-finite value becomes None)."""
+        def num(x: float) -> float | None:
+            return x if math.isfinite(x) else None
+
+        return {
+            "robot": self.robot_name, "ok": self.ok, "samples": self.samples, "seed": self.seed,
+            "checks": [{"name": c.name, "value": num(c.value), "limit": c.limit,
+                        "passed": c.passed, "detail": c.detail} for c in self.checks],
+            "notes": list(self.notes),
+        }
 
     def format(self) -> str:
         """A human-readable report: one line per check, then the notes and the verdict."""
@@ -311,15 +323,20 @@ def _drift(plant: Robot, q0: FloatArray, nu0: FloatArray, duration: float,
 
 
 def _energy(robot: Robot, seed: int, duration: float, dt: float) -> tuple[float, str]:
-    """Relative energy drift; a run over the limit is repeated once at dt/4 (RK4's energy error
-    then falls ~256×, a non-conservative model term does not), and that run is reported."""
+    """Relative energy drift. A run over the limit, or one that diverges, is repeated once at
+    dt/4 (RK4's energy error then falls ~256×, a non-conservative model term does not), and that
+    run is reported."""
     plant = conservative(robot)
     rng = np.random.default_rng(seed + 1)
     q0 = sample_configuration(plant, rng)
     nu0 = 0.5 * rng.standard_normal(plant.n_reduced)
-    drift, t_max = _drift(plant, q0, nu0, duration, dt)
     step = dt
-    if drift > LIMITS["energy conserved, unforced"] * max(t_max, 1e-300):
+    try:
+        drift, t_max = _drift(plant, q0, nu0, duration, step)
+        retry = drift > LIMITS["energy conserved, unforced"] * max(t_max, 1e-300)
+    except SimulationError:
+        retry = True
+    if retry:
         step = dt / 4
         drift, t_max = _drift(plant, q0, nu0, duration, step)
     what = "damping zeroed, " if plant is not robot else ""

@@ -88,6 +88,24 @@ def test_energy_check_zeroes_damping_and_says_so(gpi_damped, monkeypatch):
     assert not res.passed and res.value > 1e-3
 
 
+def test_energy_check_refines_the_step_for_a_stiff_spring(gpi):
+    """k = 1000 N m/rad on GPI's elbow: RK4 at 1 ms drifts 3e-5 (integration, not the model);
+    at dt/4 the drift falls ~1000× (RK4: h⁵ over a fixed time) and the check passes."""
+    stiff = gpi.with_passive({"theta2": mmrbd.PassiveJoint(stiffness=1000.0)})
+    res = _result(mmrbd.check_robot(stiff, samples=1), "energy conserved, unforced")
+    assert res.passed and "dt = 0.00025 s" in res.detail
+
+
+def test_report_as_dict_is_json(dongxu, monkeypatch):
+    import json
+
+    data = json.loads(json.dumps(mmrbd.check_robot(dongxu, samples=1).as_dict()))
+    assert data["ok"] is True and [c["name"] for c in data["checks"]] == list(CHECK_NAMES)
+    monkeypatch.setattr(mmrbd.Robot, "constraint_jacobian", lambda self, q: 1 / 0)
+    data = json.loads(json.dumps(mmrbd.check_robot(dongxu, samples=1).as_dict()))
+    assert data["ok"] is False and data["checks"][4]["value"] is None
+
+
 def test_notes(gpi, panda_on_base, tiago, carlike):
     for robot in (gpi, panda_on_base, tiago, carlike):
         notes = mmrbd.check_robot(robot, samples=1).notes
