@@ -49,10 +49,10 @@ import pinocchio as pin
 from . import reduced as _reduced
 from ._checks import FloatArray
 from .errors import ConfigurationError, SimulationError
-from .robot import PassiveJoint, Robot
+from .robot import PassiveJoint, Robot, Workspace
 from .simulate import simulate
 
-__all__ = ["LIMITS", "CheckReport", "CheckResult", "check_robot", "conservative",
+__all__ = ["LIMITS", "CheckReport", "CheckResult", "check_robot", "conservative", "robot_notes",
            "sample_configuration"]
 
 _FD_STEP = 1e-5  # central-difference step [m or rad] along a unit-∞-norm direction
@@ -185,10 +185,11 @@ def _norm(a: Any) -> float:
 
 
 def _mass_symmetric(robot: Robot, states: list[_State]) -> tuple[float, str]:
-    model, data = robot.model, robot.model.createData()
+    ws = robot.workspace()
+    model, data = robot.model, ws.data
     worst = 0.0
     for s in states:
-        M = robot.mass_matrix(s.q)
+        M = robot.mass_matrix(s.q, ws)
         zero = np.zeros(robot.nv)
         g = pin.rnea(model, data, s.q, zero, zero).copy()
         cols = [pin.rnea(model, data, s.q, zero, e) - g for e in np.eye(robot.nv)]
@@ -198,9 +199,9 @@ def _mass_symmetric(robot: Robot, states: list[_State]) -> tuple[float, str]:
 
 
 def _mass_definite(robot: Robot, states: list[_State]) -> tuple[float, str]:
-    worst, lam_min = 1.0, math.inf
+    worst, lam_min, ws = 1.0, math.inf, robot.workspace()
     for s in states:
-        M = robot.mass_matrix(s.q)
+        M = robot.mass_matrix(s.q, ws)
         lam = np.linalg.eigvalsh(0.5 * (M + M.T))
         lam_min = min(lam_min, float(lam[0]))
         worst = max(worst, float(lam[-1] / lam[0]) if lam[0] > 0 else math.inf)
@@ -208,22 +209,23 @@ def _mass_definite(robot: Robot, states: list[_State]) -> tuple[float, str]:
 
 
 def _skew(robot: Robot, states: list[_State]) -> tuple[float, str]:
-    worst = 0.0
+    worst, ws = 0.0, robot.workspace()
     for s in states:
-        Mdot = _fd(robot.mass_matrix, s.q, s.v)
-        A = Mdot - 2.0 * robot.coriolis_matrix(s.q, s.v)
-        worst = max(worst, _norm(A + A.T) / _norm(robot.mass_matrix(s.q)))
+        Mdot = _fd(lambda q: robot.mass_matrix(q, ws), s.q, s.v)
+        A = Mdot - 2.0 * robot.coriolis_matrix(s.q, s.v, ws)
+        worst = max(worst, _norm(A + A.T) / _norm(robot.mass_matrix(s.q, ws)))
     return worst, "Ṁ by central differences along a random q̇ (‖q̇‖∞ = 1)"
 
 
 def _coriolis_force(robot: Robot, states: list[_State]) -> tuple[float, str]:
-    model, data = robot.model, robot.model.createData()
+    ws = robot.workspace()
+    model, data = robot.model, ws.data
     worst = 0.0
     for s in states:
         ref = pin.nonLinearEffects(model, data, s.q, s.v) - pin.computeGeneralizedGravity(
             model, data, s.q)
-        err = robot.coriolis_matrix(s.q, s.v) @ s.v - ref
-        worst = max(worst, _norm(err) / _norm(robot.mass_matrix(s.q)))
+        err = robot.coriolis_matrix(s.q, s.v, ws) @ s.v - ref
+        worst = max(worst, _norm(err) / _norm(robot.mass_matrix(s.q, ws)))
     return worst, "vs Pinocchio's nonLinearEffects − gravity (catches a transposed C)"
 
 
@@ -259,9 +261,9 @@ def _sdot(robot: Robot, states: list[_State]) -> tuple[float, str]:
     return worst, "central differences of S along q̇ = S ν"
 
 
-def _kkt(robot: Robot, s: _State) -> tuple[FloatArray, FloatArray]:
+def _kkt(robot: Robot, s: _State, ws: Workspace) -> tuple[FloatArray, FloatArray]:
     """(q̈, λ) from the constrained equations of motion, by the KKT system (module docstring)."""
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, ws.data
     q, qd = s.q, robot.velocity(s.q, s.nu)
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
@@ -277,12 +279,12 @@ def _kkt(robot: Robot, s: _State) -> tuple[FloatArray, FloatArray]:
 
 
 def _reduced_kkt(robot: Robot, states: list[_State]) -> tuple[float, str]:
-    worst = 0.0
+    worst, ws = 0.0, robot.workspace()
     for s in states:
-        qdd_ref, _ = _kkt(robot, s)
-        nud = _reduced.reduced_acceleration(robot, s.q, s.nu, s.tau)
+        qdd_ref, _ = _kkt(robot, s, ws)
+        nud = _reduced.reduced_acceleration(robot, s.q, s.nu, s.tau, ws=ws)
         qdd = robot.null_space(s.q) @ nud + robot.null_space_dot(s.q, s.nu) @ s.nu
-        M = robot.mass_matrix(s.q)
+        M = robot.mass_matrix(s.q, ws)
         e = qdd - qdd_ref
         err, ref = float(e @ M @ e), float(qdd_ref @ M @ qdd_ref)
         worst = max(worst, math.sqrt(max(err, 0.0) / max(ref, 1e-300)))
@@ -292,10 +294,10 @@ def _reduced_kkt(robot: Robot, states: list[_State]) -> tuple[float, str]:
 def _multiplier(robot: Robot, states: list[_State]) -> tuple[float, str]:
     if robot.base_model.n_constraints == 0:
         return 0.0, "no constraint (holonomic base)"
-    worst = 0.0
+    worst, ws = 0.0, robot.workspace()
     for s in states:
-        _, lam_ref = _kkt(robot, s)
-        lam = _reduced.constraint_force(robot, s.q, s.nu, s.tau)
+        _, lam_ref = _kkt(robot, s, ws)
+        lam = _reduced.constraint_force(robot, s.q, s.nu, s.tau, ws=ws)
         worst = max(worst, _norm(lam - lam_ref) / max(_norm(lam_ref), 1e-300))
     return worst, "mmrbd.constraint_force vs the KKT multiplier"
 
@@ -315,10 +317,11 @@ def _drift(plant: Robot, q0: FloatArray, nu0: FloatArray, duration: float,
                    record_every=max(1, round(0.01 / dt)), progress=False)
     E: list[float] = []
     T: list[float] = []
+    ws = plant.workspace()
     for q, nu in zip(res.q, res.nu):
         v = plant.velocity(q, nu)
-        T.append(plant.kinetic_energy(q, v))
-        E.append(plant.energy(q, v))
+        T.append(plant.kinetic_energy(q, v, ws))
+        E.append(plant.energy(q, v, ws))
     return float(np.max(np.abs(np.array(E) - E[0]))), float(np.max(T))
 
 
@@ -368,7 +371,9 @@ def _link_inertias(robot: Robot) -> Iterator[tuple[str, float, FloatArray]]:
         yield link.name, float(inertial.mass or 0.0), np.linalg.eigvalsh(0.5 * (I3 + I3.T))
 
 
-def _notes(robot: Robot) -> list[str]:
+def robot_notes(robot: Robot) -> list[str]:
+    """The notes of :func:`check_robot` (masses, inertias near the limits, missing effort
+    limits, unactuated joints, locked wheels, mimic joints, unmodelled URDF dynamics)."""
     masses = robot.link_masses()
     notes = [f"total mass {sum(masses.values()):.4g} kg over {len(masses)} links with "
              "<inertial>",
@@ -481,4 +486,4 @@ def check_robot(robot: Robot, *, samples: int = 5, seed: int = 0,
         "link inertias physical": lambda: _inertia_violation(robot),
     }
     checks = [_run(name, fn) for name, fn in fns.items()]
-    return CheckReport(robot.name, checks, _notes(robot), int(samples), seed)
+    return CheckReport(robot.name, checks, robot_notes(robot), int(samples), seed)

@@ -107,19 +107,20 @@ def test_report_as_dict_is_json(dongxu, monkeypatch):
 
 
 def test_notes(gpi, panda_on_base, tiago, carlike):
+    assert mmrbd.check_robot(gpi, samples=1).notes == chk.robot_notes(gpi)
     for robot in (gpi, panda_on_base, tiago, carlike):
-        notes = mmrbd.check_robot(robot, samples=1).notes
+        notes = chk.robot_notes(robot)
         total = float(re.match(r"total mass ([0-9.e+-]+) kg", notes[0]).group(1))
         assert total == pytest.approx(pin.computeTotalMass(robot.model), rel=1e-3)
-    text = "\n".join(mmrbd.check_robot(gpi, samples=1).notes)
+    text = "\n".join(chk.robot_notes(gpi))
     assert "unactuated (passive) joints: theta2 (K = 1" in text
     assert "inputs without an effort limit (treated as unbounded): ['wheel_right'" in text
     assert "locked wheel joints" in text
-    text = "\n".join(mmrbd.check_robot(panda_on_base, samples=1).notes)
+    text = "\n".join(chk.robot_notes(panda_on_base))
     assert "panda_finger_joint2 = 1 × panda_finger_joint1 + 0" in text
     assert "unactuated joints: none" in text
     assert "not modelled" in text  # the Panda's <dynamics damping>
-    text = "\n".join(mmrbd.check_robot(tiago, samples=1).notes)
+    text = "\n".join(chk.robot_notes(tiago))
     assert "near the physical limit" in text and "base_antenna_left_link" in text
 
 
@@ -141,12 +142,15 @@ def _break(monkeypatch, method: str, wrap):
     monkeypatch.setattr(mmrbd.Robot, method, wrap(orig))
 
 
-def _fails(robot, name, samples=2) -> mmrbd.CheckResult:
+def _fails(robot, *names, samples=2) -> mmrbd.CheckResult:
+    """Run the checks once; each of ``names`` must fail. Returns the first one's result."""
     report = mmrbd.check_robot(robot, samples=samples)
-    res = _result(report, name)
-    assert not report.ok and not res.passed, res
-    assert f"[FAIL] {name}" in report.format()
-    return res
+    assert not report.ok
+    for name in names:
+        res = _result(report, name)
+        assert not res.passed, res
+        assert f"[FAIL] {name}" in report.format()
+    return _result(report, names[0])
 
 
 def test_asymmetric_mass_matrix_fails(dongxu, monkeypatch):
@@ -181,8 +185,8 @@ def test_wrong_sign_coriolis_fails_skew(request, name, monkeypatch):
     robot = request.getfixturevalue(name)
     _break(monkeypatch, "coriolis_matrix",
            lambda orig: lambda self, q, v, ws=None: -orig(self, q, v))
-    assert _fails(robot, "Ṁ − 2C skew").value > 1e3 * chk.LIMITS["Ṁ − 2C skew"]
-    _fails(robot, "C q̇ = Coriolis force (RNEA)")
+    res = _fails(robot, "Ṁ − 2C skew", "C q̇ = Coriolis force (RNEA)")
+    assert res.value > 1e3 * chk.LIMITS["Ṁ − 2C skew"]
 
 
 def test_non_skew_coriolis_perturbation_fails(dongxu, monkeypatch):
