@@ -49,6 +49,7 @@ import pinocchio as pin
 from . import reduced as _reduced
 from ._checks import FloatArray
 from .errors import ConfigurationError, SimulationError
+from .joint_states import joint_names
 from .robot import PassiveJoint, Robot, Workspace
 from .simulate import simulate
 
@@ -371,13 +372,7 @@ def _link_inertias(robot: Robot) -> Iterator[tuple[str, float, FloatArray]]:
         yield link.name, float(inertial.mass or 0.0), np.linalg.eigvalsh(0.5 * (I3 + I3.T))
 
 
-def robot_notes(robot: Robot) -> list[str]:
-    """The notes of :func:`check_robot` (masses, inertias near the limits, missing effort
-    limits, unactuated joints, locked wheels, mimic joints, unmodelled URDF dynamics)."""
-    masses = robot.link_masses()
-    notes = [f"total mass {sum(masses.values()):.4g} kg over {len(masses)} links with "
-             "<inertial>",
-             "link masses [kg]: " + ", ".join(f"{n} {m:.4g}" for n, m in masses.items())]
+def _inertia_note(robot: Robot) -> list[str]:
     near = []
     for name, mass, lam in _link_inertias(robot):
         if mass <= 0.0 or lam[2] <= 0.0:
@@ -386,12 +381,12 @@ def robot_notes(robot: Robot) -> list[str]:
             near.append(f"{name} (principal moments {lam[0]:.2g}, {lam[1]:.2g}, {lam[2]:.2g})")
         elif lam[0] + lam[1] - lam[2] < 1e-3 * lam[2]:
             near.append(f"{name} (I1 + I2 − I3 = {lam[0] + lam[1] - lam[2]:.2g} kg m²)")
-    if near:
-        notes.append("inertias near the physical limit (a rod, a plate, or a placeholder?): "
-                     + "; ".join(near))
-    missing = [n for n, lim in zip(robot.input_names, robot.input_limits) if not np.isfinite(lim)]
-    if missing:
-        notes.append(f"inputs without an effort limit (treated as unbounded): {missing}")
+    return (["inertias near the physical limit (a rod, a plate, or a placeholder?): "
+             + "; ".join(near)] if near else [])
+
+
+def _joint_notes(robot: Robot) -> list[str]:
+    notes = []
     if robot.passive:
         notes.append("unactuated (passive) joints: " + ", ".join(
             f"{n} (K = {p.stiffness:g}, rest = {p.rest:g}, D = {p.damping:g})"
@@ -401,12 +396,12 @@ def robot_notes(robot: Robot) -> list[str]:
     if robot.composed.locked_wheels:
         notes.append(f"locked wheel joints (rigid with the base, spin inertia not modelled): "
                      f"{list(robot.composed.locked_wheels)}")
-    mimic = [f"{j.name} = {j.mimic.multiplier or 1.0:g} × {j.mimic.joint} + "
-             f"{j.mimic.offset or 0.0:g}"
-             for j in robot.composed.robot.joints if j.mimic is not None]
+    mimic = joint_names(robot).mimic
     if mimic:
+        rules = [f"{n} = {mult:g} × {leader} + {offset:g}"
+                 for n, (leader, mult, offset) in mimic.items()]
         notes.append("mimic joints (independent coordinates in mmrbd, not enforced): "
-                     + "; ".join(mimic))
+                     + "; ".join(rules))
     dyn = [j.name for j in robot.composed.robot.joints
            if j.type != "fixed" and j.dynamics is not None
            and ((j.dynamics.damping or 0.0) != 0.0 or (j.dynamics.friction or 0.0) != 0.0)]
@@ -414,6 +409,20 @@ def robot_notes(robot: Robot) -> list[str]:
         notes.append(f"URDF <dynamics damping/friction> not modelled (use PassiveJoint or "
                      f"friction=): {dyn}")
     return notes
+
+
+def robot_notes(robot: Robot) -> list[str]:
+    """The notes of :func:`check_robot` (masses, inertias near the limits, missing effort
+    limits, unactuated joints, locked wheels, mimic joints, unmodelled URDF dynamics)."""
+    masses = robot.link_masses()
+    notes = [f"total mass {sum(masses.values()):.4g} kg over {len(masses)} links with "
+             "<inertial>",
+             "link masses [kg]: " + ", ".join(f"{n} {m:.4g}" for n, m in masses.items()),
+             *_inertia_note(robot)]
+    missing = [n for n, lim in zip(robot.input_names, robot.input_limits) if not np.isfinite(lim)]
+    if missing:
+        notes.append(f"inputs without an effort limit (treated as unbounded): {missing}")
+    return notes + _joint_notes(robot)
 
 
 # --------------------------------------------------------------------------------------------
