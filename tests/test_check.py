@@ -4,12 +4,14 @@ when the quantity it covers is broken on purpose (the way to show a check can fa
 from __future__ import annotations
 
 import copy
+import os
 import re
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 import mmrbd
 import mmrbd.check as chk
@@ -17,6 +19,7 @@ import mmrbd.reduced as red
 from mmrbd.paper_robots import urdf_path
 
 from .conftest import ALL_ROBOTS
+from .test_random_robots import robots as random_robots
 
 CHECK_NAMES = (
     "M symmetric, = RNEA columns", "M positive definite", "Ṁ − 2C skew",
@@ -293,3 +296,16 @@ def test_a_check_that_raises_is_a_failure(dongxu, monkeypatch):
     monkeypatch.setattr(mmrbd.Robot, "constraint_jacobian", boom)
     res = _fails(dongxu, "J S = 0")
     assert np.isnan(res.value) and "LinAlgError: singular" in res.detail
+
+
+# ---------------------------------------------------------------------------- random robots
+
+
+@settings(max_examples=int(os.environ.get("MMRBD_HYPOTHESIS_EXAMPLES", "10")), deadline=None,
+          derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(random_robots())
+def test_check_passes_on_random_robots(sample):
+    """No false alarm on random serial and branched arms on random bases (test_random_robots)."""
+    robot = sample[0]
+    report = mmrbd.check_robot(robot, samples=2, energy_duration=0.5)
+    assert report.ok, report.format()
