@@ -16,6 +16,11 @@ C q̇ = Coriolis force (RNEA)           ‖C q̇ − (RNEA(q, q̇, 0) − G)‖ 
 J S = 0                               ‖J S‖ / (‖J‖ ‖S‖)                                      1e-12
 S spans null(J)                       condition number of [S/‖S‖, Jᵀ/‖J‖] (nv × nv)          1e8
 Ṡ = dS/dt                             ‖Ṡ − (S(q + h q̇) − S(q − h q̇))/2h‖ / (‖S‖ ‖q̇‖∞)        1e-6
+base model = URDF wheels              differential drive with URDF wheels: ‖B_w − J_wᵀ        1e-9
+                                      (cos θ, sin θ, 0)/R‖ / ‖·‖ per wheel (J_w the wheel
+                                      centre's Jacobian; checks b and O, R is the model's),
+                                      and the wheel centres' velocity along their axles /
+                                      their speed (0 when not applicable)
 reduced ν̇ = KKT solution              ‖q̈ − q̈_kkt‖_M / ‖q̈_kkt‖_M, q̈ = S ν̇ + Ṡ ν               1e-8
 constraint force λ = KKT multiplier   ‖λ − λ_kkt‖ / ‖λ_kkt‖                                  1e-7
 energy conserved, unforced            max_t |E(t) − E(0)| / max_t T(t) over a short run      1e-6
@@ -48,8 +53,9 @@ import pinocchio as pin
 
 from . import reduced as _reduced
 from ._checks import FloatArray
+from .bases import DifferentialDrive
 from .errors import ConfigurationError, SimulationError
-from .joint_states import joint_names
+from .joint_states import joint_names, locked_axis
 from .robot import PassiveJoint, Robot, Workspace
 from .simulate import simulate
 
@@ -262,6 +268,36 @@ def _sdot(robot: Robot, states: list[_State]) -> tuple[float, str]:
     return worst, "central differences of S along q̇ = S ν"
 
 
+def _wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
+    """A differential drive against its URDF wheels: B's wheel columns are the virtual work of a
+    forward force τ/R at each wheel centre, J_wᵀ (cos θ, sin θ, 0)/R (this checks b and O; R is
+    the base model's own); and q̇ = S ν moves no wheel centre along its axle (O on the axle)."""
+    base = robot.base_model
+    if not (isinstance(base, DifferentialDrive)
+            and all(w in robot.composed.locked_wheels for w in base.wheel_names)):
+        return 0.0, "not checked: no URDF wheel joints known for this base model"
+    ws = robot.workspace()
+    model, data = robot.model, ws.data
+    axes = [locked_axis(robot, w) for w in base.wheel_names]
+    worst_b = worst_slip = 0.0
+    for s in states:
+        c, sn = math.cos(s.q[2]), math.sin(s.q[2])
+        qd = robot.velocity(s.q, s.nu)
+        B = robot.input_matrix(s.q)
+        pin.computeJointJacobians(model, data, s.q)
+        pin.updateFramePlacements(model, data)
+        for col, (w, a) in enumerate(zip(base.wheel_names, axes)):
+            Jw = pin.getFrameJacobian(model, data, robot.frame_id(w), pin.LOCAL_WORLD_ALIGNED)[:3]
+            ref = Jw.T @ np.array([c, sn, 0.0]) / base.wheel_radius
+            worst_b = max(worst_b, _norm(B[:, col] - ref) / _norm(ref))
+            vel = Jw @ qd
+            axle = np.array([c * a[0] - sn * a[1], sn * a[0] + c * a[1], a[2]])
+            worst_slip = max(worst_slip, abs(float(vel @ axle)) / max(_norm(vel), 1e-300))
+    wheels = ", ".join(base.wheel_names)
+    return max(worst_b, worst_slip), (f"B vs wheel forces {worst_b:.1e}, lateral slip of the "
+                                      f"wheel centres {worst_slip:.1e} ({wheels})")
+
+
 def _kkt(robot: Robot, s: _State, ws: Workspace) -> tuple[FloatArray, FloatArray]:
     """(q̈, λ) from the constrained equations of motion, by the KKT system (module docstring)."""
     model, data = robot.model, ws.data
@@ -437,6 +473,7 @@ LIMITS = {
     "J S = 0": 1e-12,
     "S spans null(J)": 1e8,
     "Ṡ = dS/dt": 1e-6,
+    "base model = URDF wheels": 1e-9,
     "reduced ν̇ = KKT solution": 1e-8,
     "constraint force λ = KKT multiplier": 1e-7,
     "energy conserved, unforced": 1e-6,
@@ -489,6 +526,7 @@ def check_robot(robot: Robot, *, samples: int = 5, seed: int = 0,
         "J S = 0": lambda: _null_space(robot, states),
         "S spans null(J)": lambda: _spans(robot, states),
         "Ṡ = dS/dt": lambda: _sdot(robot, states),
+        "base model = URDF wheels": lambda: _wheels(robot, states),
         "reduced ν̇ = KKT solution": lambda: _reduced_kkt(robot, states),
         "constraint force λ = KKT multiplier": lambda: _multiplier(robot, states),
         "energy conserved, unforced": lambda: _energy(robot, seed, energy_duration, dt),

@@ -44,6 +44,7 @@ __all__ = [
     "joint_names",
     "joint_positions",
     "joint_velocities",
+    "locked_axis",
     "nu_from_joint_velocities",
     "q_from_joint_positions",
 ]
@@ -103,16 +104,20 @@ def _build(robot: Robot) -> JointNames:
     signs: tuple[float, ...] = ()
     base = robot.base_model
     if isinstance(base, DifferentialDrive) and all(w in locked for w in base.wheel_names):
-        axes = [_axis_in_base(robot, joints[w]) for w in base.wheel_names]
+        axes = [locked_axis(robot, w) for w in base.wheel_names]
         if all(abs(a[1]) > 0.99 for a in axes):
             wheels, signs = tuple(base.wheel_names), tuple(math.copysign(1.0, a[1]) for a in axes)
     return JointNames(coords, mimic, locked, wheels, signs)
 
 
-def _axis_in_base(robot: Robot, joint: Any) -> FloatArray:
-    """A locked joint's axis (unit) in the base frame, from its Pinocchio frame's placement."""
+def locked_axis(robot: Robot, name: str) -> FloatArray:
+    """The axis (3,) of a locked joint (a wheel) in the base frame: the URDF ``<axis>`` turned by
+    the placement of the joint's Pinocchio frame. UnknownNameError if it is not locked."""
+    if name not in robot.composed.locked_wheels:
+        raise UnknownNameError("locked joint", name, robot.composed.locked_wheels)
+    (joint,) = [j for j in robot.composed.robot.joints if j.name == name]
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, float)
-    frame = robot.model.frames[robot.frame_id(joint.name)]
+    frame = robot.model.frames[robot.frame_id(name)]
     a = np.asarray(frame.placement.rotation) @ axis
     return np.asarray(a / np.linalg.norm(a))
 

@@ -24,6 +24,7 @@ from .test_random_robots import robots as random_robots
 CHECK_NAMES = (
     "M symmetric, = RNEA columns", "M positive definite", "Ṁ − 2C skew",
     "C q̇ = Coriolis force (RNEA)", "J S = 0", "S spans null(J)", "Ṡ = dS/dt",
+    "base model = URDF wheels",
     "reduced ν̇ = KKT solution", "constraint force λ = KKT multiplier",
     "energy conserved, unforced", "link inertias physical",
 )
@@ -279,6 +280,26 @@ def test_energy_not_matching_the_dynamics_fails(dongxu, monkeypatch):
         return lambda self, q, v, ws=None: orig(self, q, v) + 0.01 * self.kinetic_energy(q, v)
     _break(monkeypatch, "energy", wrap)
     _fails(dongxu, "energy conserved, unforced")
+
+
+@pytest.mark.parametrize("dd", [
+    mmrbd.DifferentialDrive(0.1, 0.3, wheel_names=("wheel_right", "wheel_left")),  # b is 0.25
+    mmrbd.DifferentialDrive(0.1, 0.25, axle_midpoint=(0.05, 0.0),  # O is on the axle at x = 0
+                            wheel_names=("wheel_right", "wheel_left")),
+    mmrbd.DifferentialDrive(0.1, 0.25, axle_midpoint=(0.0, 0.02),  # O is midway, y = 0
+                            wheel_names=("wheel_right", "wheel_left")),
+])
+def test_base_model_not_matching_the_wheels_fails(dd):
+    """A hand-written base model with a wrong half-track or no-slip point: the other checks pass
+    (the model is self-consistent), the wheel check does not. (The radius is the base model's:
+    the URDF's wheel geometry is not authoritative.)"""
+    robot = mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=urdf_path("dongxu_arm.urdf"),
+                             mount="arm_mount", base_model=dd, geometry=False)
+    report = mmrbd.check_robot(robot, samples=2)
+    assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
+    right = mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=urdf_path("dongxu_arm.urdf"),
+                             mount="arm_mount", geometry=False)
+    assert mmrbd.check_robot(right, samples=2).ok
 
 
 def test_non_physical_inertia_fails(gpi):
