@@ -222,10 +222,14 @@ def q_from_joint_positions(robot: Robot, mapping: Mapping[str, float], *,
 def _base_nu(robot: Robot, q: FloatArray, twist: Any) -> FloatArray:
     """ν_b from a base twist given as ν_b (base_model.nu,) or as q̇_b (n_base,)."""
     base = robot.base_model
-    arr = np.asarray(twist, dtype=float) if not isinstance(twist, str) else np.zeros(0)
-    if arr.shape == (base.nu,):
-        return as_array("base_twist", arr, (base.nu,))
-    qd_b = as_array("base_twist", arr, (robot.n_base,))
+    shape = np.shape(twist)
+    if shape == (base.nu,):
+        return as_array("base_twist", twist, (base.nu,))
+    if shape != (robot.n_base,):
+        raise ConfigurationError(
+            f"base_twist must be {base.reduced_names} (shape ({base.nu},)) or the rates of "
+            f"{base.coordinate_names} (shape ({robot.n_base},)), received shape {shape}")
+    qd_b = as_array("base_twist", twist, (robot.n_base,))
     S_b = robot.null_space(q)[: robot.n_base, : base.nu]
     nu_b, *_ = np.linalg.lstsq(S_b, qd_b, rcond=None)
     resid = float(np.linalg.norm(S_b @ nu_b - qd_b))
@@ -261,8 +265,9 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
             are given; when both are given they must agree.
 
     Raises:
-        UnknownNameError, ConfigurationError (missing joints or twist, disagreement,
-        constraint violated), ShapeError.
+        UnknownNameError: a name that is not a joint of the model (valid names listed).
+        ConfigurationError: missing joints or twist, a twist of the wrong length, wheel rates
+            that disagree with it, a twist violating the rolling constraint, non-finite values.
     """
     q = robot.check_q(q)
     names = joint_names(robot)

@@ -34,6 +34,12 @@ def ur5_carlike(erd) -> mmrbd.Robot:
 
 
 @pytest.fixture(scope="module")
+def ur5_holonomic(erd) -> mmrbd.Robot:
+    return mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=erd / UR5, mount="arm_mount",
+                            base_model=mmrbd.Holonomic(), geometry=False)
+
+
+@pytest.fixture(scope="module")
 def mimic_arm(tmp_path_factory) -> mmrbd.Robot:
     """The Dong–Xu arm with joint3 mimicking joint2 (×−2, +0.1) and joint1 continuous."""
     xml = urdf_path("dongxu_arm.urdf").read_text()
@@ -93,7 +99,8 @@ def _relative(model: pin.Model, q: np.ndarray, root: str, tip: str) -> pin.SE3:
 # ---------------------------------------------------------------------------- positions
 
 
-@pytest.mark.parametrize("name", ["tiago", "ur5", "ur5_carlike", "panda_on_base", "mimic_arm"])
+@pytest.mark.parametrize("name", ["tiago", "ur5", "ur5_carlike", "ur5_holonomic", "panda_on_base",
+                                  "mimic_arm"])
 def test_positions_round_trip_exactly(request, name):
     robot = request.getfixturevalue(name)
     rng = np.random.default_rng(1)
@@ -251,8 +258,13 @@ def test_refusals(ur5, ur5_carlike):
         ur5.nu_from_joint_velocities(q, vel)
     with pytest.raises(mmrbd.ConfigurationError, match="violates the base's rolling constraint"):
         ur5.nu_from_joint_velocities(q, vel, base_twist=(0.0, 1.0, 0.0))  # sideways at θ = 0
-    with pytest.raises(mmrbd.ShapeError, match="base_twist must have shape"):
+    with pytest.raises(mmrbd.ConfigurationError,
+                       match=r"base_twist must be \('v', 'omega'\) \(shape \(2,\)\) or the "
+                             r"rates of \('x', 'y', 'theta'\) \(shape \(3,\)\), received "
+                             r"shape \(1,\)"):
         ur5.nu_from_joint_velocities(q, vel, base_twist=(1.0,))
+    with pytest.raises(mmrbd.ConfigurationError, match="base_twist must be an array of numbers"):
+        ur5.nu_from_joint_velocities(q, vel, base_twist=("a", "b"))
     with pytest.raises(mmrbd.ConfigurationError, match="disagree"):
         ur5.nu_from_joint_velocities(q, {**vel, "wheel_right": 1.0, "wheel_left": 1.0},
                                      base_twist=(0.0, 0.0))
