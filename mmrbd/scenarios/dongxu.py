@@ -20,7 +20,8 @@ The z1 = θ chain is taken about the world origin, the circle's start point (opt
 ``chain_origin``: "start", "centre" = the circle's centre (0, 1.5) m, or (x0, y0) [m]).
 
 Gains (per axis; options ``kp``, ``k_ii``, ``mu`` = (μ1, μ2, μ3, k1)): Kp_i = min(25,
-100/s × M2_ii(q0)) (:func:`bandwidth_kp`; Dong–Xu: [25, 25, 25, 25, 6.2]), K_II = 5,
+100/s × M2_ii(q0)) (:func:`mmrbd.controllers.gains.bandwidth_kp`; Dong–Xu: [25, 25, 25, 25,
+6.2]), K_II = 5,
 μ1 = μ2 = 4 (the (e1, p) loop s² + μ2 s + μ1: double root −2), μ3 = 2, k1 = 10 (the (e2, e3)
 loop s² + μ3 s + k1 ω*²: roots −0.68, −1.32 at ω* = 0.3). δ(t) = e^{−t/2}, floor 5e-4, and each
 δ ≥ 2 δ_c (the sampling guard, ERRATA; δ_c from the generalised eigenvalue) with T the control
@@ -79,18 +80,6 @@ def _body_link_names(robot: Robot, bodies: tuple[int, ...]) -> list[str]:
     return [next(name for name, j in carried.items() if j == b) for b in bodies]
 
 
-def bandwidth_kp(robot: Robot, chain: Any, q0: np.ndarray, kp_max: float = 25.0,
-                 bandwidth: float = 100.0) -> np.ndarray:
-    """Per-axis Kp = min(kp_max, bandwidth × M2_ii(q0)) [N m s/rad | N s/m …]: one loop rate
-    Kp/M2 ≈ 100/s on the light axes instead of, with a uniform Kp = 25, 400/s on the Dong–Xu
-    wrist (M2 ≈ 0.06 kg m²) or 3400/s on the Panda's (≈ 0.007): those loops leave a 1 kHz
-    sample no room for the robust terms (T λmax(Kp, M2)/2 reaches 0.5 on the Dong–Xu arm)."""
-    from mmrbd.controllers.dongxu import chained_dynamics
-
-    M2 = chained_dynamics(robot, chain, q0, np.zeros(robot.n_reduced))[0]
-    return np.asarray(np.minimum(kp_max, bandwidth * np.diag(M2)))
-
-
 def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration: float,
            dt: float, control_rate: float, continuous: bool, delta_floor: float,
            dq0: np.ndarray, ref: Any, extra: dict[str, Any],
@@ -99,6 +88,7 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
            form: str = "split", chain_origin: str | tuple[float, float] = "start"
            ) -> ScenarioSetup:
     from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust, RobustnessBound
+    from mmrbd.controllers.gains import bandwidth_kp
 
     bodies = inertial_bodies(nominal)
     da = parameter_vector(plant, bodies) - parameter_vector(nominal, bodies)
