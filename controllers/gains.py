@@ -178,7 +178,7 @@ def dongxu_gains(robot: Robot, chain: ChainedForm, reference: Reference, q0: Flo
     kp = kp * _within_budget(kp, M2, control_period, loop_budget)
     wh, wb = heading_bandwidth, base_bandwidth
     return DongXuGains(mu1=wh**2, mu2=2.0 * wh, mu3=2.0 * wb, k1=wb**2 / w_star**2,
-                       K_II=bandwidth, Kp=kp)
+                       K_II=bandwidth, Kp=kp.tolist())
 
 
 # ------------------------------------------------------------------------------ bounds
@@ -293,15 +293,20 @@ def _spec(kind: str) -> dict[str, tuple[Any, str]]:
     return _OPTIONS[kind]
 
 
-def _positive(opts: Mapping[str, Any], key: str) -> float:
+def _positive(opts: Mapping[str, Any], key: str, strict: bool = True) -> float:
     v = opts[key]
     try:
         x = float(v)
     except (TypeError, ValueError):
         raise ConfigurationError(f"controller option {key!r} must be a number, got {v!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise ConfigurationError(f"controller option {key!r} must be finite and > 0, got {v!r}")
+    if not (math.isfinite(x) and (x > 0 if strict else x >= 0)):
+        raise ConfigurationError(f"controller option {key!r} must be finite and "
+                                 f"{'>' if strict else '≥'} 0, got {v!r}")
     return x
+
+
+def _nonnegative(opts: Mapping[str, Any], key: str) -> float:
+    return _positive(opts, key, strict=False)
 
 
 def _vector(opts: Mapping[str, Any], key: str, n: int) -> FloatArray | None:
@@ -373,8 +378,8 @@ def _computed_torque(robot: Robot, reference: Reference, T: float, q0: FloatArra
     s = opts["kp_scale"]
     kp = _vector(opts, "kp", n)
     kd = _vector(opts, "kd", n)
-    return ComputedTorque(robot, reference, kp=(g.kp if kp is None else kp) * s,
-                          kd=(g.kd if kd is None else kd) * math.sqrt(s),
+    return ComputedTorque(robot, reference, kp=((g.kp if kp is None else kp) * s).tolist(),
+                          kd=((g.kd if kd is None else kd) * math.sqrt(s)).tolist(),
                           lookahead=g.lookahead)
 
 
@@ -415,13 +420,13 @@ def _dongxu(robot: Robot, reference: Reference, T: float, q0: FloatArray,
     else:
         mu1, mu2, mu3, k1 = g.mu1, g.mu2, g.mu3, g.k1
     gains = DongXuGains(mu1=mu1, mu2=mu2, mu3=mu3, k1=k1,
-                        K_II=g.K_II if k_ii is None else k_ii,
-                        Kp=(np.asarray(g.Kp) if kp is None else kp) * opts["kp_scale"])
+                        K_II=g.K_II if k_ii is None else k_ii.tolist(),
+                        Kp=((np.asarray(g.Kp) if kp is None else kp) * opts["kp_scale"]).tolist())
     delta = RobustnessBound(delta0=_positive(opts, "delta0"),
                             alpha=_positive(opts, "delta_rate"), kind="exp",
-                            floor=float(_vector(opts, "delta_floor", 1)[0]))  # type: ignore[index]
+                            floor=_nonnegative(opts, "delta_floor"))
     return DongXuRobust(robot, reference, T, chain=chain, delta=delta, gains=gains,
-                        sampling_margin=float(_vector(opts, "sampling_margin", 1)[0]),  # type: ignore[index]
+                        sampling_margin=_nonnegative(opts, "sampling_margin"),
                         form="split", rho_bodies=rho_bodies(robot, opts["rho_fraction"]),
-                        c1=friction_bounds(robot, opts["c1"]),
-                        c2=friction_bounds(robot, opts["c2"]))
+                        c1=friction_bounds(robot, opts["c1"]).tolist(),
+                        c2=friction_bounds(robot, opts["c2"]).tolist())
