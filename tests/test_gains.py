@@ -256,3 +256,20 @@ def test_ur5_on_my_base_tracks_with_default_gains(ur5, kind):
     assert e[-500:].max() < e[0] / 2
     assert e[-1] < e[-1000]
     assert res.meta["inputs_over_limit"] == []
+
+
+@pytest.mark.parametrize("f, ratio", [(0.25, 0.8), (0.1, 2.0)])
+def test_dongxu_scenario_with_a_priori_bounds(f, ratio):
+    """ρ_l = f ‖a0_l‖ set without the plant: the plant's links are 15–20 % off (mass and inertia
+    scaled together, so Δa = 0.2 a0 on link3, the worst body), so the true error lies inside the
+    ball at f = 0.25 (ratio 0.2/0.25) and outside it at f = 0.1 (0.2/0.1)."""
+    from mmrbd.regressor import parameter_vector
+    from mmrbd.scenarios.registry import scenario
+
+    setup = scenario("dongxu").build(duration=1.0, rho_fraction=f)
+    nominal = setup.controller.model
+    assert setup.controller.parameter_bound_ratio(
+        parameter_vector(setup.plant, inertial_bodies(nominal))) == pytest.approx(ratio)
+    assert setup.meta["parameter_bound_ratio"] == pytest.approx(ratio)
+    a = link_parameters(nominal)
+    assert setup.controller.rho == pytest.approx(sum(f * np.linalg.norm(v) for v in a.values()))

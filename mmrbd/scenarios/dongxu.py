@@ -13,9 +13,12 @@ scenarios): viscous 0.5 N s/m | N m s/rad and Coulomb 0.3 N | N m (smoothed by t
 every coordinate, plus a bounded disturbance 0.5 sin(t + i) on coordinate i.
 
 Controller (option ``form``):
-* "split" (default): one ρ-term per body, ρ_k = 1.1 ‖a_k − a0_k‖, and one χ-term per axis with
+* "split" (default): one ρ-term per body, ρ_k = 1.1 ‖a_k − a0_k‖ (or, with option
+  ``rho_fraction`` f, a priori: ρ_l = f ‖a0_l‖ per link, :func:`mmrbd.controllers.gains.rho_bodies`;
+  ``meta["parameter_bound_ratio"]`` then says whether the true error lies inside the ball), and
+  one χ-term per axis with
   c1_j = 0.3 + 0.5 (Coulomb + disturbance), c2_j = 0.5 (viscous).
-* "paper": the printed law, ρ = 1.1 ‖a − a0‖, c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖, c2 = 0.5.
+* "paper": the printed law, ρ = 1.1 ‖a − a0‖ (or f ‖a0‖), c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖, c2 = 0.5.
 The z1 = θ chain is taken about the world origin, the circle's start point (option
 ``chain_origin``: "start", "centre" = the circle's centre (0, 1.5) m, or (x0, y0) [m]).
 
@@ -85,10 +88,10 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
            dq0: np.ndarray, ref: Any, extra: dict[str, Any],
            kp: float | np.ndarray | None = None,
            k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
-           form: str = "split", chain_origin: str | tuple[float, float] = "start"
-           ) -> ScenarioSetup:
+           form: str = "split", chain_origin: str | tuple[float, float] = "start",
+           rho_fraction: float | None = None) -> ScenarioSetup:
     from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust, RobustnessBound
-    from mmrbd.controllers.gains import bandwidth_kp
+    from mmrbd.controllers.gains import bandwidth_kp, rho_bodies
 
     bodies = inertial_bodies(nominal)
     da = parameter_vector(plant, bodies) - parameter_vector(nominal, bodies)
@@ -111,17 +114,19 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
 
         raise ConfigurationError(f"form must be 'paper' or 'split', got {form!r}")
     elif form == "paper":
-        rho = 1.1 * a_err
+        rho = (1.1 * a_err if rho_fraction is None
+               else float(rho_fraction) * float(np.linalg.norm(parameter_vector(nominal, bodies))))
         c1 = math.sqrt(nv) * (C_COULOMB + D_AMP) if friction else 0.0
         c2 = C_VISCOUS if friction else 0.0
         ctrl = DongXuRobust(nominal, ref, T, rho=rho, c1=c1, c2=c2, **common)
     else:
         names = _body_link_names(nominal, bodies)
-        rho_bodies = {n: 1.1 * float(np.linalg.norm(da[10 * k:10 * k + 10]))
-                      for k, n in enumerate(names)}
+        rho_b = ({n: 1.1 * float(np.linalg.norm(da[10 * k:10 * k + 10]))
+                  for k, n in enumerate(names)} if rho_fraction is None
+                 else rho_bodies(nominal, rho_fraction))  # a priori: f ‖a0_l‖ per link
         c1 = (C_COULOMB + D_AMP) if friction else 0.0
         c2 = C_VISCOUS if friction else 0.0
-        ctrl = DongXuRobust(nominal, ref, T, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
+        ctrl = DongXuRobust(nominal, ref, T, form="split", rho_bodies=rho_b, c1=c1, c2=c2,
                             **common)
         rho = ctrl.rho
     s0 = ref(0.0)
@@ -145,7 +150,10 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
             "control_rate_hz": None if continuous else control_rate,
             "mode": "continuous" if continuous else "digital", "delta_floor": delta_floor,
             "plant_mass_factors": extra.get("masses", MASSES), "robust": robust,
-            "form": form if robust else None, "chain_origin": list(ctrl.chain.origin)}
+            "form": form if robust else None, "chain_origin": list(ctrl.chain.origin),
+            "rho_fraction": rho_fraction,
+            "parameter_bound_ratio": ctrl.parameter_bound_ratio(
+                parameter_vector(plant, bodies)) if robust else None}
     return ScenarioSetup(plant, ctrl, q0, nu0, duration, dt, outputs, nominal.velocity_names,
                          control_period=None if continuous else T, friction=fric,
                          disturbance=dist, meta=meta, continuous=continuous, record_every=1)
@@ -154,14 +162,15 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
 def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
             continuous: bool, delta_floor: float, kp: float | np.ndarray | None, k_ii: float,
             mu: tuple[float, float, float, float], form: str,
-            chain_origin: str | tuple[float, float]) -> ScenarioSetup:
+            chain_origin: str | tuple[float, float], rho_fraction: float | None
+            ) -> ScenarioSetup:
     nominal = load_paper_robot("dongxu", geometry=False)
     plant = nominal.with_parameters(masses=MASSES)
     ref = _reference(3, np.array([0.0, -0.5, 0.8]), np.array([0.4, 0.3, 0.3]),
                      np.array([0.5, 0.4, 0.6]))
     dq0 = np.array([-0.2, 0.2, 0.15, 0.2, 0.1, -0.1])
     return _setup(nominal, plant, robust, friction, duration, dt, control_rate, continuous,
-                  delta_floor, dq0, ref, {}, kp, k_ii, mu, form, chain_origin)
+                  delta_floor, dq0, ref, {}, kp, k_ii, mu, form, chain_origin, rho_fraction)
 
 
 def _register(name: str, robust: bool, friction: bool, what: str) -> None:
@@ -169,10 +178,10 @@ def _register(name: str, robust: bool, friction: bool, what: str) -> None:
               continuous: bool = False, delta_floor: float = 5e-4,
               kp: float | np.ndarray | None = None,
               k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
-              form: str = "split", chain_origin: str | tuple[float, float] = "start"
-              ) -> ScenarioSetup:
+              form: str = "split", chain_origin: str | tuple[float, float] = "start",
+              rho_fraction: float | None = None) -> ScenarioSetup:
         return _dongxu(robust, friction, duration, dt, control_rate, continuous, delta_floor,
-                       kp, k_ii, mu, form, chain_origin)
+                       kp, k_ii, mu, form, chain_origin, rho_fraction)
 
     register(name, what, PAPER)(build)
 
@@ -206,7 +215,8 @@ def panda_urdf() -> str:
           "Dong–Xu base, with ±15 % link-mass errors", PAPER)
 def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float = 1000.0,
                  continuous: bool = False, delta_floor: float = 5e-4, form: str = "split",
-                 chain_origin: str | tuple[float, float] = "start") -> ScenarioSetup:
+                 chain_origin: str | tuple[float, float] = "start",
+                 rho_fraction: float | None = None) -> ScenarioSetup:
     from ..load import load_robot
 
     nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(), mount="arm_mount",
@@ -225,4 +235,4 @@ def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float =
     dq0[3:10] = 0.1
     return _setup(nominal, plant, True, False, duration, dt, control_rate, continuous,
                   delta_floor, dq0, ref, {"masses": masses}, form=form,
-                  chain_origin=chain_origin)
+                  chain_origin=chain_origin, rho_fraction=rho_fraction)
