@@ -18,7 +18,8 @@ Controller (option ``form``):
   ``meta["parameter_bound_ratio"]`` then says whether the true error lies inside the ball), and
   one χ-term per axis with
   c1_j = 0.3 + 0.5 (Coulomb + disturbance), c2_j = 0.5 (viscous).
-* "paper": the printed law, ρ = 1.1 ‖a − a0‖ (or f ‖a0‖), c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖, c2 = 0.5.
+* "paper": the printed law, ρ = 1.1 ‖a − a0‖ (or f ‖a0‖), c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖,
+  c2 = 0.5.
 The z1 = θ chain is taken about the world origin, the circle's start point (option
 ``chain_origin``: "start", "centre" = the circle's centre (0, 1.5) m, or (x0, y0) [m]).
 
