@@ -273,3 +273,23 @@ def test_dongxu_scenario_with_a_priori_bounds(f, ratio):
     assert setup.meta["parameter_bound_ratio"] == pytest.approx(ratio)
     a = link_parameters(nominal)
     assert setup.controller.rho == pytest.approx(sum(f * np.linalg.norm(v) for v in a.values()))
+
+
+def test_computed_torque_on_a_holonomic_base(rigatos):
+    """The same rule on a holonomic base: (x, y, θ) get ω_b, the arm ω; 3 s from an offset."""
+    from mmrbd.controllers import RefSample
+
+    amp, w = np.array([1.0, 0.5, 0.3, 0.4, 0.3]), np.array([0.3, 0.3, 0.2, 0.5, 0.7])
+
+    def ref(t: float) -> RefSample:
+        return RefSample(amp * np.sin(w * t), amp * w * np.cos(w * t),
+                         -amp * w * w * np.sin(w * t))
+
+    q0 = ref(0.0).q + 0.1
+    ctrl = build_controller("computed-torque", rigatos, ref, control_period=1e-3, q0=q0)
+    n_arm = len(rigatos.arm_joint_names)
+    np.testing.assert_allclose(ctrl.kp, [4.0] * 3 + [225.0] * n_arm)
+    res = mmrbd.simulate(rigatos, ctrl, q0, ref(0.0).nu, 3.0, 1e-3,
+                         outputs=lambda t, q, nu: (q, ref(t).q), progress=False)
+    e = np.linalg.norm(res.y - res.y_ref, axis=1)
+    assert e[-1] < 0.1 * e[0]
