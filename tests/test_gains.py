@@ -243,7 +243,7 @@ def test_options_reach_the_controller(ur5):
 def test_ur5_on_my_base_tracks_with_default_gains(ur5, kind):
     """4 s of the README's case (plant arm masses +15 %, start off the reference): the error
     falls below half the start's within 3.5 s and still falls, and no input passes its effort
-    limit (the 30 s targets: examples/track_your_arm.py)."""
+    limit (the 30 s targets: bench/track_your_arm.py)."""
     arm_links = [n for n, j in link_bodies(ur5).items() if j >= 4]
     plant = ur5.with_parameters(masses=dict.fromkeys(arm_links, 1.15))
     ref = circle(6)

@@ -1,4 +1,6 @@
-"""Track a trajectory with an arm of your choice on a base of your own, with default gains.
+"""Track a trajectory with an arm of your choice on a base of your own, with default gains
+(the measurement behind the README's table; in bench/, not examples/, because its 30 s runs
+take minutes).
 
 Any example-robot-data arm on examples/robots/my_base.urdf (or the Dong–Xu paper robot), with
 ``mmrbd.controllers.build_controller`` and no hand tuning. The plant's arm links are 15 %
@@ -10,7 +12,7 @@ and the paper robot: a non-singular pose within their joint limits, see POSES). 
 Digital control at 1 kHz, RK4 at 1 ms. Prints, over the last 5 s, max ‖q − q*‖ and the peak
 |τ|/limit per input.
 
-Run: python examples/track_your_arm.py [--robot ur5|panda|jaco|dongxu|all]
+Run: python bench/track_your_arm.py [--robot ur5|panda|jaco|dongxu|all]
          [--kind dongxu|computed-torque|all] [--duration 30] [--kp-scale 1]
 (needs example-robot-data; a 30 s run takes 0.5–3 min).
 """
@@ -28,8 +30,7 @@ import mmrbd
 from mmrbd.controllers import CirclePath, SinusoidJoints, UnicycleReference, build_controller
 from mmrbd.scenarios.dongxu import panda_urdf
 
-HERE = Path(__file__).resolve().parent
-BASE = HERE / "robots" / "my_base.urdf"
+BASE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "my_base.urdf"
 ARMS = {"ur5": "ur_description/urdf/ur5_robot.urdf", "panda": "panda_description/urdf/panda.urdf",
         "jaco": "kinova_description/robots/kinova.urdf"}
 POSES = {"ur5": None, "jaco": None, "panda": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
