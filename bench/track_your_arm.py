@@ -14,6 +14,7 @@ Digital control at 1 kHz, RK4 at 1 ms. Prints, over the last 5 s, max ‖q − q
 
 Run: python bench/track_your_arm.py [--robot ur5|panda|jaco|dongxu|all]
          [--kind dongxu|computed-torque|all] [--duration 30] [--kp-scale 1]
+         [--rho-fraction 0.2]
 (needs example-robot-data; a 30 s run takes 0.5–3 min).
 """
 
@@ -53,7 +54,7 @@ def load(name: str) -> tuple[mmrbd.Robot, list[str]]:
     return robot, links
 
 
-def run(name: str, kind: str, duration: float, kp_scale: float = 1.0) -> dict[str, float]:
+def run(name: str, kind: str, duration: float, options: dict[str, float]) -> dict[str, float]:
     robot, arm_links = load(name)
     plant = robot.with_parameters(masses=dict.fromkeys(arm_links, 1.15))
     n2 = robot.nv - 3
@@ -65,8 +66,7 @@ def run(name: str, kind: str, duration: float, kp_scale: float = 1.0) -> dict[st
     dq0[0] = -0.05
     q0 = s0.q + dq0
     T = 1e-3
-    ctrl = build_controller(kind, robot, ref, control_period=T, q0=q0,
-                            options={"kp_scale": kp_scale})
+    ctrl = build_controller(kind, robot, ref, control_period=T, q0=q0, options=options)
     wall = time.perf_counter()
     res = mmrbd.simulate(plant, ctrl, q0, s0.nu, duration, 1e-3, control_period=T,
                          outputs=lambda t, q, nu: (q, ref(t).q), y_names=robot.velocity_names)
@@ -76,7 +76,7 @@ def run(name: str, kind: str, duration: float, kp_scale: float = 1.0) -> dict[st
     peak = np.abs(res.tau).max(axis=0) / np.asarray(robot.input_limits, float)
     over = res.meta["inputs_over_limit"]
     ok = err <= TARGETS[kind] and not over
-    print(f"{name:7s} {kind:16s} kp×{kp_scale:g} max‖q−q*‖ last {TAIL:g} s = {err:.2e} "
+    print(f"{name:7s} {kind:16s} {options or ''} max‖q−q*‖ last {TAIL:g} s = {err:.2e} "
           f"(target {TARGETS[kind]:.0e}) peak |τ|/limit = {peak.max():.2f} "
           f"({robot.input_names[int(peak.argmax())]}) over limit: {over or 'none'} "
           f"{'OK' if ok else 'MISSED'}  [{wall:.0f} s wall]", flush=True)
@@ -92,12 +92,17 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--kp-scale", type=float, default=1.0,
                     help="multiplies the default Kp (computed torque: kp, kd by its root)")
+    ap.add_argument("--rho-fraction", type=float, default=None,
+                    help="Dong–Xu's a priori parameter bound f (default 0.2)")
     a = ap.parse_args()
     robots = list(POSES) if a.robot == "all" else [a.robot]
     kinds = list(TARGETS) if a.kind == "all" else [a.kind]
     for name in robots:
         for kind in kinds:
-            run(name, kind, a.duration, a.kp_scale)
+            opts = {} if a.kp_scale == 1.0 else {"kp_scale": a.kp_scale}
+            if a.rho_fraction is not None and kind == "dongxu":
+                opts["rho_fraction"] = a.rho_fraction
+            run(name, kind, a.duration, opts)
 
 
 if __name__ == "__main__":
