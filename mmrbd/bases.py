@@ -29,11 +29,25 @@ import numpy as np
 
 from ._checks import FloatArray, as_positive
 
-__all__ = ["BaseModel", "CarLike", "DifferentialDrive", "Holonomic"]
+__all__ = [
+    "BaseModel",
+    "CarLike",
+    "DifferentialDrive",
+    "Holonomic",
+    "fill_unicycle",
+    "unicycle_null_space",
+    "unicycle_null_space_dot",
+]
 
 
 class BaseModel(ABC):
-    """Interface of a planar base. Subclasses are frozen dataclasses (immutable, hashable)."""
+    """Interface of a planar base. Subclasses are frozen dataclasses (immutable, hashable).
+
+    A subclass writes each formula once: S_b and Ṡ_b in :meth:`fill_null_space`, B_b in
+    :meth:`fill_input_matrix`, J_b in :meth:`constraint_jacobian`. The allocating accessors
+    (:meth:`null_space`, :meth:`null_space_dot`, :meth:`input_matrix`, :meth:`blocks`) are built
+    on the fills here, so the evaluator's hot path and the accessors share one formula.
+    """
 
     #: names of the base coordinates in q (world frame)
     coordinate_names: tuple[str, ...] = ("x", "y", "theta")
@@ -65,45 +79,73 @@ class BaseModel(ABC):
         """J_b(q_b), shape (k, nq): the constraint is J_b q̇_b = 0."""
 
     @abstractmethod
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
+        """Write S_b(q_b) and Ṡ_b(q_b, ν_b) (= dS_b/dt along q̇_b = S_b ν_b) into the top-left
+        (nq, nu) blocks of S and Sd, every entry that can be non-zero; the entries that are
+        always zero are left as they are (pass zeroed arrays)."""
+
+    @abstractmethod
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
+        """Write B_b(q_b) (generalized forces on q_b per unit input) into the top-left
+        (nq, n_inputs) block of B, every entry that can be non-zero."""
+
     def null_space(self, qb: FloatArray) -> FloatArray:
         """S_b(q_b), shape (nq, nu), with J_b S_b = 0 and full column rank."""
+        return self._null_space_pair(qb, np.zeros(self.nu))[0]
 
-    @abstractmethod
     def null_space_dot(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
         """Ṡ_b(q_b, ν_b) = dS_b/dt along q̇_b = S_b ν_b, shape (nq, nu)."""
+        return self._null_space_pair(qb, nub)[1]
 
-    @abstractmethod
+    def _null_space_pair(self, qb: FloatArray, nub: FloatArray) -> tuple[FloatArray, FloatArray]:
+        S, Sd = np.zeros((self.nq, self.nu)), np.zeros((self.nq, self.nu))
+        self.fill_null_space(qb, nub, S, Sd)
+        return S, Sd
+
     def input_matrix(self, qb: FloatArray) -> FloatArray:
         """B_b(q_b), shape (nq, n_inputs): generalized forces on q_b per unit input."""
+        B = np.zeros((self.nq, len(self.input_names)))
+        self.fill_input_matrix(qb, B)
+        return B
 
     def blocks(self, qb: FloatArray, nub: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(S_b, Ṡ_b, B_b) in one call: the simulator's hot path. Subclasses may fuse it."""
-        return self.null_space(qb), self.null_space_dot(qb, nub), self.input_matrix(qb)
+        """(S_b, Ṡ_b, B_b) in one call, freshly allocated."""
+        return (*self._null_space_pair(qb, nub), self.input_matrix(qb))
 
     def fill_blocks(
         self, qb: FloatArray, nub: FloatArray, S: FloatArray, Sd: FloatArray, B: FloatArray
     ) -> None:
-        """Write S_b, Ṡ_b, B_b into the base blocks of preallocated S (nv, m), Ṡ, B (nv, n_in).
+        """Write S_b, Ṡ_b, B_b into the base blocks of preallocated S (nv, m), Ṡ, B (nv, n_in)."""
+        self.fill_null_space(qb, nub, S, Sd)
+        self.fill_input_matrix(qb, B)
 
-        Subclasses may write only the entries that change with q_b, ν_b (the simulator fills
-        the constant ones once from :meth:`blocks` at a neutral configuration).
-        """
-        nq, nu, ni = self.nq, self.nu, len(self.input_names)
-        S[:nq, :nu], Sd[:nq, :nu], B[:nq, :ni] = self.blocks(qb, nub)
+
+def fill_unicycle(qb: FloatArray, nub: FloatArray, S: FloatArray, Sd: FloatArray) -> None:
+    """S_b, Ṡ_b of the unicycle kinematics q̇_b = [v cθ, v sθ, ω] (q_b = [x, y, θ, …],
+    ν_b = [v, ω]) into the top-left (3, 2) blocks of S, Sd; independent of wheel radius and
+    track:  S_b = [[cθ, 0], [sθ, 0], [0, 1]],  Ṡ_b = ω [[−sθ, 0], [cθ, 0], [0, 0]]."""
+    c, s = math.cos(qb[2]), math.sin(qb[2])
+    w = nub[1]
+    S[0, 0] = c
+    S[1, 0] = s
+    S[2, 1] = 1.0
+    Sd[0, 0] = -s * w
+    Sd[1, 0] = c * w
 
 
 def unicycle_null_space(qb: FloatArray) -> FloatArray:
-    """S_b of the unicycle kinematics q̇_b = [v cθ, v sθ, ω] (q_b = [x, y, θ, …], ν_b = [v, ω]),
-    shape (3, 2); it does not depend on the wheel radius or track."""
-    c, s = math.cos(qb[2]), math.sin(qb[2])
-    return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+    """S_b of :func:`fill_unicycle`, shape (3, 2)."""
+    S = np.zeros((3, 2))
+    fill_unicycle(qb, (0.0, 0.0), S, np.zeros((3, 2)))
+    return S
 
 
 def unicycle_null_space_dot(qb: FloatArray, nub: FloatArray) -> FloatArray:
-    """dS_b/dt of :func:`unicycle_null_space` along the motion, shape (3, 2)."""
-    c, s = math.cos(qb[2]), math.sin(qb[2])
-    w = nub[1]
-    return np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]])
+    """Ṡ_b of :func:`fill_unicycle` along the motion, shape (3, 2)."""
+    Sd = np.zeros((3, 2))
+    fill_unicycle(qb, nub, np.zeros((3, 2)), Sd)
+    return Sd
 
 
 @dataclass(frozen=True)
@@ -149,38 +191,17 @@ class DifferentialDrive(BaseModel):
         th = qb[2]
         return np.array([[math.sin(th), -math.cos(th), 0.0]])
 
-    def null_space(self, qb: FloatArray) -> FloatArray:
-        return unicycle_null_space(qb)
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
+        fill_unicycle(qb, nub, S, Sd)
 
-    def null_space_dot(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
-        return unicycle_null_space_dot(qb, nub)
-
-    def input_matrix(self, qb: FloatArray) -> FloatArray:
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
         c, s = math.cos(qb[2]), math.sin(qb[2])
         r, b = self.wheel_radius, self.half_track
-        return np.array([[c, c], [s, s], [b, -b]]) / r
-
-    def blocks(self, qb: FloatArray, nub: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        c, s = math.cos(qb[2]), math.sin(qb[2])
-        w = nub[1]
-        r, b = self.wheel_radius, self.half_track
-        return (
-            np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]]),
-            np.array([[-s * w, 0.0], [c * w, 0.0], [0.0, 0.0]]),
-            np.array([[c / r, c / r], [s / r, s / r], [b / r, -b / r]]),
-        )
-
-    def fill_blocks(
-        self, qb: FloatArray, nub: FloatArray, S: FloatArray, Sd: FloatArray, B: FloatArray
-    ) -> None:
-        c, s = math.cos(qb[2]), math.sin(qb[2])
-        w, r = nub[1], self.wheel_radius
-        S[0, 0] = c
-        S[1, 0] = s
-        Sd[0, 0] = -s * w
-        Sd[1, 0] = c * w
         B[0, 0] = B[0, 1] = c / r
         B[1, 0] = B[1, 1] = s / r
+        B[2, 0] = b / r
+        B[2, 1] = -b / r
 
     def wheel_rates(self, nub: FloatArray) -> FloatArray:
         """Wheel angular rates [φ̇_right, φ̇_left] [rad/s] for ν_b = [v, ω]: (v ± b ω)/R."""
@@ -233,35 +254,19 @@ class CarLike(BaseModel):
             ]
         )
 
-    def null_space(self, qb: FloatArray) -> FloatArray:
-        th, ph = qb[2], qb[3]
-        return np.array(
-            [
-                [math.cos(th), 0.0],
-                [math.sin(th), 0.0],
-                [math.tan(ph) / self.wheelbase, 0.0],
-                [0.0, 1.0],
-            ]
-        )
-
-    def null_space_dot(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
         th, ph = qb[2], qb[3]
         v, phd = nub[0], nub[1]
         L = self.wheelbase
-        thd = v * math.tan(ph) / L
-        return np.array(
-            [
-                [-math.sin(th) * thd, 0.0],
-                [math.cos(th) * thd, 0.0],
-                [phd / (L * math.cos(ph) ** 2), 0.0],
-                [0.0, 0.0],
-            ]
-        )
+        c, s, tp = math.cos(th), math.sin(th), math.tan(ph)
+        thd = v * tp / L
+        S[0, 0], S[1, 0], S[2, 0], S[3, 1] = c, s, tp / L, 1.0
+        Sd[0, 0], Sd[1, 0], Sd[2, 0] = -s * thd, c * thd, phd / (L * math.cos(ph) ** 2)
 
-    def input_matrix(self, qb: FloatArray) -> FloatArray:
-        c, s = math.cos(qb[2]), math.sin(qb[2])
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
         r = self.wheel_radius
-        return np.array([[c / r, 0.0], [s / r, 0.0], [0.0, 0.0], [0.0, 1.0]])
+        B[0, 0], B[1, 0], B[3, 1] = math.cos(qb[2]) / r, math.sin(qb[2]) / r, 1.0
 
 
 @dataclass(frozen=True)
@@ -282,11 +287,9 @@ class Holonomic(BaseModel):
     def constraint_jacobian(self, qb: FloatArray) -> FloatArray:
         return np.zeros((0, 3))
 
-    def null_space(self, qb: FloatArray) -> FloatArray:
-        return np.eye(3)
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
+        S[0, 0] = S[1, 1] = S[2, 2] = 1.0
 
-    def null_space_dot(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
-        return np.zeros((3, 3))
-
-    def input_matrix(self, qb: FloatArray) -> FloatArray:
-        return np.eye(3)
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
+        B[0, 0] = B[1, 1] = B[2, 2] = 1.0

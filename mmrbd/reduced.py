@@ -1,34 +1,44 @@
-"""Reduced (constraint-projected) dynamics of a nonholonomic mobile manipulator.
+"""Reduced (projected) dynamics of a nonholonomic mobile manipulator: ONE evaluator for any basis.
 
-With q̇ = S(q) ν and q̈ = S ν̇ + Ṡ ν, pre-multiplying the constrained equations of motion by Sᵀ
-eliminates the constraint force (Sᵀ Jᵀ = 0)  (Dong–Xu (6)-(7); Morales et al. (17)):
+With q̇ = T(q) w for a velocity basis T (nv, m) and q̈ = T ẇ + Ṫ w, pre-multiplying the
+constrained equations of motion by Tᵀ eliminates the constraint force (Tᵀ Jᵀ = 0 whenever the
+columns of T span the null space of J)  (Dong–Xu (6)-(7), (12); Morales et al. (17)):
 
-    M̄(q) ν̇ + C̄(q, ν) ν + Ḡ(q) = B̄(q) τ + Sᵀ (f − D q̇)
+    Tᵀ (M T ẇ + (M Ṫ + C T) w + G + K (q − q_rest) + D q̇) = Tᵀ (B τ + f)
 
-    M̄ = Sᵀ M S                (m, m)     symmetric positive definite
-    C̄ = Sᵀ M Ṡ + Sᵀ C S       (m, m)     M̄̇ − 2 C̄ is skew-symmetric (C Christoffel)
-    Ḡ = Sᵀ (G + K (q − q_rest))   (m,)   gravity and springs
-    B̄ = Sᵀ B                  (m, n_inputs)
+    M̄ = Tᵀ M T                (m, m)     symmetric positive definite
+    C̄ = Tᵀ M Ṫ + Tᵀ C T       (m, m)     M̄̇ − 2 C̄ is skew-symmetric (C Christoffel)
+    Ḡ = Tᵀ (G + K (q − q_rest))   (m,)   gravity and springs
+    B̄ = Tᵀ B                  (m, n_inputs)
 
-The multiplier follows from the full equations:
+T = S(q), the constraint's null-space basis (w = ν), is the default; a chained form's
+Ω(q) = blkdiag(f φ2, I) (``controllers/chained.py``, w = u) is another. Every reduced quantity
+of mmrbd (the simulator's right-hand side, :func:`reduced_dynamics`, :func:`reduced_acceleration`,
+:func:`reduced_inverse_dynamics`, :func:`constraint_force`, the Dong–Xu chained dynamics) comes
+from :class:`ProjectedDynamics`. The multiplier follows from the full equations:
 
     Jᵀ λ = M q̈ + C q̇ + G + K (q − q_rest) + D q̇ − B τ − f.
+
+This module does not import :mod:`mmrbd.robot` (``robot.py`` imports it): it uses only the
+robot's public methods, typed by :class:`Mechanism`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from ._checks import FloatArray, as_array
-
-if TYPE_CHECKING:
-    from .robot import Robot, Workspace
+from .errors import SimulationError
 
 __all__ = [
+    "Basis",
+    "Mechanism",
+    "ProjectedDynamics",
     "ReducedDynamics",
     "constraint_force",
     "reduced_acceleration",
@@ -37,17 +47,58 @@ __all__ = [
 ]
 
 
+class Mechanism(Protocol):
+    """What the evaluator needs of a robot (:class:`mmrbd.Robot` provides it)."""
+
+    model: pin.Model
+    base_model: Any
+    passive: Any
+
+    @property
+    def nv(self) -> int: ...
+    @property
+    def n_base(self) -> int: ...
+    @property
+    def n_reduced(self) -> int: ...
+    @property
+    def n_inputs(self) -> int: ...
+    def neutral(self) -> FloatArray: ...
+    def null_space(self, q: Any) -> FloatArray: ...
+    def input_matrix(self, q: Any) -> FloatArray: ...
+    def constraint_jacobian(self, q: Any) -> FloatArray: ...
+    def passive_forces(self, q: Any, v: Any, *, add_to: FloatArray | None = None
+                       ) -> FloatArray: ...
+    def check_q(self, q: Any, name: str = "q") -> FloatArray: ...
+    def check_nu(self, nu: Any, name: str = "nu") -> FloatArray: ...
+    def check_tau(self, tau: Any, name: str = "tau") -> FloatArray: ...
+    def reduced(self, q: Any, nu: Any, ws: Any = None) -> ReducedDynamics: ...
+
+
+class Basis(Protocol):
+    """A velocity basis T(q) other than S (e.g. a chained form's Ω), given on the robot's state.
+
+    ``columns`` is m_T. :meth:`fill` writes T(q) (nv, m_T) and Ṫ(q, ν) (its time derivative
+    along q̇ = S(q) ν) into zeroed arrays, every entry that can be non-zero; :meth:`coordinates`
+    gives w with T(q) w = S(q) ν.
+    """
+
+    columns: int
+
+    def fill(self, q: FloatArray, nu: FloatArray, T: FloatArray, Td: FloatArray) -> None: ...
+    def coordinates(self, q: FloatArray, nu: FloatArray) -> FloatArray: ...
+
+
 @dataclass(frozen=True)
 class ReducedDynamics:
-    """The reduced terms at one (q, ν). ``C @ nu`` is the reduced velocity-dependent force.
+    """The reduced terms at one (q, ν). ``C @ w`` is the reduced velocity-dependent force.
 
     Attributes:
-        M: Sᵀ M S, (m, m).
-        C: Sᵀ M Ṡ + Sᵀ C S, (m, m).
-        G: Sᵀ (G + K (q − q_rest)), (m,).
-        B: Sᵀ B, (m, n_inputs), columns in ``robot.input_names`` order.
-        S: S(q), (nv, m).
-        Sdot: Ṡ(q, ν), (nv, m).
+        M: Tᵀ M T, (m, m).
+        C: Tᵀ M Ṫ + Tᵀ C T, (m, m).
+        G: Tᵀ (G + K (q − q_rest)), (m,).
+        B: Tᵀ B, (m, n_inputs), columns in ``robot.input_names`` order.
+        S: T(q), (nv, m) (S(q) for the constraint basis).
+        Sdot: Ṫ(q, ν), (nv, m).
     """
 
     M: FloatArray
@@ -58,47 +109,144 @@ class ReducedDynamics:
     Sdot: FloatArray
 
     def acceleration(self, nu: Any, tau: Any, f_reduced: Any = None) -> FloatArray:
-        """ν̇ = M̄⁻¹ (B̄ τ + f̄ − C̄ ν − Ḡ), (m,); ``f_reduced`` is an extra Sᵀ f (m,)."""
+        """ẇ = M̄⁻¹ (B̄ τ + f̄ − C̄ w − Ḡ), (m,); ``f_reduced`` is an extra Tᵀ f (m,).
+
+        The damper force Tᵀ D q̇ is not in these terms: pass it in ``f_reduced``."""
         rhs = self.B @ np.asarray(tau, float) - self.C @ np.asarray(nu, float) - self.G
         if f_reduced is not None:
             rhs = rhs + np.asarray(f_reduced, float)
         return np.asarray(np.linalg.solve(self.M, rhs))
 
 
-def reduced_dynamics(robot: Robot, q: Any, nu: Any, ws: Workspace | None = None) -> ReducedDynamics:
-    """M̄, C̄, Ḡ, B̄ of ``robot`` at (q, ν); see the module docstring."""
-    q, nu = robot.check_q(q), robot.check_nu(nu)
-    S = robot.null_space(q)
-    Sd = robot.null_space_dot(q, nu)
-    v = S @ nu
-    M = robot.mass_matrix(q, ws)
-    C = robot.coriolis_matrix(q, v, ws)
-    G = robot.potential_forces(q, ws)
-    return ReducedDynamics(
-        M=S.T @ M @ S,
-        C=S.T @ M @ Sd + S.T @ C @ S,
-        G=S.T @ G,
-        B=S.T @ robot.input_matrix(q),
-        S=S,
-        Sdot=Sd,
-    )
+class ProjectedDynamics:
+    """Preallocated evaluator of Tᵀ(M T ẇ + (M Ṫ + C T) w + G + K(q − q_rest) + D q̇) for one
+    robot and one basis (``basis=None``: T = S, w = ν). Holds its own ``pin.Data`` and scratch
+    arrays: use one per thread. Inputs are not checked (the public functions check them).
+
+    Hot path (the simulator): ``v, gen = applied(q, nu, tau)`` (q̇ = S ν and the generalized
+    force B τ − K(q − q_rest) − D q̇, into which the caller may add its hooks), then
+    ``acceleration(q, nu, v, gen)`` → ẇ (one RNEA, one CRBA, one Cholesky solve).
+    """
+
+    def __init__(self, robot: Mechanism, basis: Basis | None = None) -> None:
+        q0 = robot.neutral()
+        self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
+        self.base, self.nb, self.mb = robot.base_model, robot.n_base, robot.base_model.nu
+        self.S = robot.null_space(q0)  # arm block (identity) constant; base block refilled
+        self.Sd = np.zeros_like(self.S)
+        self.B = robot.input_matrix(q0)  # arm block constant; base block refilled
+        self.basis = basis
+        if basis is None:
+            self.T, self.Td = self.S, self.Sd
+        else:
+            self.T = np.zeros((robot.nv, basis.columns))
+            self.Td = np.zeros_like(self.T)
+        self.passive = bool(robot.passive)
+        self.w = np.zeros(self.T.shape[1])
+
+    def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w."""
+        nb = self.nb
+        self.base.fill_null_space(q[:nb], nu[: self.mb], self.S, self.Sd)
+        self.base.fill_input_matrix(q[:nb], self.B)
+        if self.basis is None:
+            return nu
+        self.basis.fill(q, nu, self.T, self.Td)
+        return self.basis.coordinates(q, nu)
+
+    def applied(self, q: FloatArray, nu: FloatArray, tau: FloatArray
+                ) -> tuple[FloatArray, FloatArray]:
+        """(q̇, B τ − K(q − q_rest) − D q̇), both (nv,) and new arrays; refreshes the blocks."""
+        self.w = self._fill(q, nu)
+        # ndarray.dot is about twice as fast as @ on these tiny operands
+        v = self.S.dot(nu)
+        gen = self.B.dot(tau)
+        if self.passive:
+            self.robot.passive_forces(q, v, add_to=gen)
+        return v, gen
+
+    def acceleration(self, q: FloatArray, v: FloatArray, gen: FloatArray,
+                     t: float | None = None) -> FloatArray:
+        """ẇ (m,) for the applied force ``gen`` from :meth:`applied` (plus any hooks), at the
+        (q, ν) of the last :meth:`applied`. ``t`` only labels a SimulationError."""
+        T = self.T
+        gen -= pin.rnea(self.model, self.data, q, v, self.Td.dot(self.w))
+        Tt = T.T
+        _, wd, info = _dposv(Tt.dot(pin.crba(self.model, self.data, q)).dot(T), Tt.dot(gen))
+        if info != 0:
+            raise SimulationError(
+                f"reduced mass matrix TᵀMT is not positive definite (LAPACK dposv info {info})",
+                t, "M",
+            )
+        return np.asarray(wd)
+
+    def terms(self, q: FloatArray, nu: FloatArray) -> ReducedDynamics:
+        """M̄, C̄, Ḡ, B̄, T, Ṫ at (q, ν) (new arrays)."""
+        self._fill(q, nu)
+        T, Td = self.T, self.Td
+        model, data = self.model, self.data
+        v = self.S.dot(nu)
+        M = pin.crba(model, data, q)
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        G = pin.computeGeneralizedGravity(model, data, q)
+        if self.passive:
+            G -= self.robot.passive_forces(q, np.zeros_like(v))
+        Tt = T.T
+        MT = M.dot(T)
+        return ReducedDynamics(M=Tt.dot(MT), C=Tt.dot(M.dot(Td)) + Tt.dot(C.dot(T)),
+                               G=Tt.dot(G), B=Tt.dot(self.B), S=T.copy(), Sdot=Td.copy())
+
+    def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:
+        """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,): one RNEA."""
+        w = self._fill(q, nu)
+        v = self.S.dot(nu)
+        full = pin.rnea(self.model, self.data, q, v, self.T.dot(wdot) + self.Td.dot(w))
+        if self.passive:
+            full -= self.robot.passive_forces(q, v)
+        return np.asarray(self.T.T.dot(full))
+
+    def multiplier(self, q: FloatArray, nu: FloatArray, tau: FloatArray,
+                   f: FloatArray | None) -> FloatArray:
+        """λ (k,) with Jᵀ λ = M q̈ + C q̇ + G + K(q − q_rest) + D q̇ − B τ − f (T must be S)."""
+        v, gen = self.applied(q, nu, tau)
+        if f is not None:
+            gen += f
+        ext = gen.copy()  # B τ + f − K(q − q_rest) − D q̇
+        nud = self.acceleration(q, v, gen)
+        qdd = self.S.dot(nud) + self.Sd.dot(nu)
+        J = self.robot.constraint_jacobian(q)
+        if J.shape[0] == 0:
+            return np.zeros(0)
+        lam, *_ = np.linalg.lstsq(J.T, pin.rnea(self.model, self.data, q, v, qdd) - ext,
+                                  rcond=None)
+        return np.asarray(lam)
+
+
+def reduced_dynamics(robot: Mechanism, q: Any, nu: Any, ws: Any = None) -> ReducedDynamics:
+    """M̄, C̄, Ḡ, B̄ of ``robot`` at (q, ν) in the basis S; see the module docstring.
+    (Same as ``robot.reduced(q, nu)``; ``ws`` is accepted for compatibility and unused.)"""
+    return robot.reduced(q, nu, ws)
 
 
 def reduced_acceleration(
-    robot: Robot, q: Any, nu: Any, tau: Any, f: Any = None, ws: Workspace | None = None
+    robot: Mechanism, q: Any, nu: Any, tau: Any, f: Any = None, ws: Any = None
 ) -> FloatArray:
     """ν̇ (m,) for inputs τ (n_inputs,) and an extra generalized force f (nv,) [N, N m].
 
-    One CRBA and one RNEA: Sᵀ RNEA(q, Sν, Ṡν) = Sᵀ M Ṡ ν + Sᵀ C S ν + Sᵀ G.
+    One CRBA and one RNEA: Sᵀ RNEA(q, Sν, Ṡν) = Sᵀ M Ṡ ν + Sᵀ C S ν + Sᵀ G; damper and springs
+    included. ``ws`` is accepted for compatibility and unused.
     """
     q, nu, tau = robot.check_q(q), robot.check_nu(nu), robot.check_tau(tau)
-    gen = _applied_force(robot, q, tau, f)
-    w = robot._ws(ws)
-    return _acceleration(robot, w.data, q, nu, gen)
+    f = None if f is None else as_array("f", f, (robot.nv,))
+    ev = _evaluator(robot)
+    v, gen = ev.applied(q, nu, tau)
+    if f is not None:
+        gen += f
+    return ev.acceleration(q, v, gen)
 
 
 def reduced_inverse_dynamics(
-    robot: Robot, q: Any, nu: Any, nudot: Any, ws: Workspace | None = None
+    robot: Mechanism, q: Any, nu: Any, nudot: Any, ws: Any = None
 ) -> FloatArray:
     """M̄ ν̇ + C̄ ν + Ḡ + Sᵀ D q̇, (m,): the reduced generalized force that produces ν̇ at (q, ν).
 
@@ -106,33 +254,11 @@ def reduced_inverse_dynamics(
     """
     q, nu = robot.check_q(q), robot.check_nu(nu)
     nudot = as_array("nudot", nudot, (robot.n_reduced,))
-    S, Sd = robot.null_space(q), robot.null_space_dot(q, nu)
-    v = S @ nu
-    w = robot._ws(ws)
-    full = pin.rnea(robot.model, w.data, q, v, S @ nudot + Sd @ nu)
-    return np.asarray(S.T @ (full + robot._K * (q - robot._rest) + robot._D * v))
-
-
-def _applied_force(robot: Robot, q: FloatArray, tau: FloatArray, f: Any) -> FloatArray:
-    """B(q) τ + f (nv,): the inputs' and any extra generalized force."""
-    gen = robot.input_matrix(q) @ tau
-    return gen if f is None else gen + as_array("f", f, (robot.nv,))
-
-
-def _acceleration(robot: Robot, data: pin.Data, q: FloatArray, nu: FloatArray,
-                  gen: FloatArray) -> FloatArray:
-    """Unchecked ν̇ for a generalized applied force ``gen`` = B τ + f (nv,)."""
-    S = robot.null_space(q)
-    Sd = robot.null_space_dot(q, nu)
-    v = S @ nu
-    h = pin.rnea(robot.model, data, q, v, Sd @ nu)
-    M = pin.crba(robot.model, data, q)
-    rhs = S.T @ (gen - h - robot._K * (q - robot._rest) - robot._D * v)
-    return np.asarray(np.linalg.solve(S.T @ M @ S, rhs))
+    return _evaluator(robot).inverse(q, nu, nudot)
 
 
 def constraint_force(
-    robot: Robot, q: Any, nu: Any, tau: Any, f: Any = None, ws: Workspace | None = None
+    robot: Mechanism, q: Any, nu: Any, tau: Any, f: Any = None, ws: Any = None
 ) -> FloatArray:
     """The constraint force λ (k,) [N] with which the ground enforces J q̇ = 0.
 
@@ -141,16 +267,11 @@ def constraint_force(
     For a differential drive λ is the lateral force at the axle along (sin θ, −cos θ).
     """
     q, nu, tau = robot.check_q(q), robot.check_nu(nu), robot.check_tau(tau)
-    w = robot._ws(ws)
-    gen = _applied_force(robot, q, tau, f)
-    nud = _acceleration(robot, w.data, q, nu, gen)
-    S, Sd = robot.null_space(q), robot.null_space_dot(q, nu)
-    v = S @ nu
-    qdd = S @ nud + Sd @ nu
-    rhs = pin.rnea(robot.model, w.data, q, v, qdd) + robot._K * (q - robot._rest) \
-        + robot._D * v - gen
-    J = robot.constraint_jacobian(q)
-    if J.shape[0] == 0:
-        return np.zeros(0)
-    lam, *_ = np.linalg.lstsq(J.T, rhs, rcond=None)
-    return np.asarray(lam)
+    f = None if f is None else as_array("f", f, (robot.nv,))
+    return _evaluator(robot).multiplier(q, nu, tau, f)
+
+
+def _evaluator(robot: Mechanism) -> ProjectedDynamics:
+    """The robot's per-thread evaluator when it offers one (mmrbd.Robot does), else a new one."""
+    get = getattr(robot, "projected_dynamics", None)
+    return get() if get is not None else ProjectedDynamics(robot)

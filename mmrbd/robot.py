@@ -23,9 +23,11 @@ stiffness and damping, and f any extra generalized force (friction, disturbance)
 from __future__ import annotations
 
 import copy
+import math
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -34,11 +36,20 @@ from ._checks import FloatArray, as_array
 from .bases import BaseModel
 from .compose import BASE_JOINTS, STEERING_JOINT, ComposedUrdf, build_pinocchio
 from .errors import ConfigurationError, ModelError, UnknownNameError
-
-if TYPE_CHECKING:
-    from .reduced import ReducedDynamics
+from .reduced import ProjectedDynamics, ReducedDynamics
 
 __all__ = ["PassiveJoint", "Robot", "Workspace"]
+
+_F64 = np.dtype(np.float64)
+
+
+def _checked(name: str, value: Any, shape: tuple[int]) -> FloatArray:
+    """:func:`as_array` with a fast path for a finite float64 vector of the right shape
+    (the common case in a control loop: one type test and one dot product)."""
+    if (value.__class__ is np.ndarray and value.dtype is _F64 and value.shape == shape
+            and math.isfinite(value.dot(value))):
+        return value  # type: ignore[no-any-return]
+    return as_array(name, value, shape)
 
 
 @dataclass(frozen=True)
@@ -68,9 +79,10 @@ class PassiveJoint:
 
 
 class Workspace:
-    """Per-call scratch space (a ``pin.Data``) for one :class:`Robot`; not shared across threads.
+    """Scratch space (a ``pin.Data``) for one :class:`Robot`; not shared across threads.
 
-    Robot methods accept ``ws=`` to reuse one; without it they allocate a fresh one per call.
+    Robot methods accept ``ws=`` to use a given one; without it they use the robot's own for
+    the calling thread (:meth:`Robot.local_workspace`), so passing one is never needed.
     """
 
     __slots__ = ("data", "model")
@@ -108,6 +120,9 @@ class Robot:
     _rest: FloatArray = field(init=False, repr=False)
     _D: FloatArray = field(init=False, repr=False)
     _B_arm: FloatArray = field(init=False, repr=False)
+    _passive_items: tuple[tuple[int, float, float, float], ...] = field(init=False, repr=False)
+    _shapes: tuple[tuple[int], ...] = field(init=False, repr=False)
+    _local: threading.local = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, base = self.model, self.base_model
@@ -155,6 +170,39 @@ class Robot:
         s(self, "_rest", rest)
         s(self, "_D", D)
         s(self, "_B_arm", B_arm)
+        s(self, "_passive_items", tuple((i, float(K[i]), float(rest[i]), float(D[i]))
+                                         for i in np.flatnonzero((K != 0) | (D != 0))))
+        s(self, "_shapes", ((model.nq,), (model.nv,), (model.nv - base.n_constraints,),
+                            (len(self.input_names),)))
+        s(self, "_local", threading.local())
+
+    # Per-thread scratch (pin.Data, evaluator) is never pickled or copied: a Robot sent to a
+    # Dask worker, or deep-copied, builds its own on first use.
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        del state["_local"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "_local", threading.local())
+
+    def local_workspace(self) -> Workspace:
+        """This thread's :class:`Workspace` for this robot: what methods use without ``ws=``."""
+        try:
+            return self._local.ws  # type: ignore[no-any-return]
+        except AttributeError:
+            ws = self._local.ws = Workspace(self.model)
+            return ws
+
+    def projected_dynamics(self) -> ProjectedDynamics:
+        """This thread's evaluator of the reduced dynamics in the basis S (see
+        :class:`mmrbd.reduced.ProjectedDynamics`); unchecked hot path, one per thread."""
+        try:
+            return self._local.ev  # type: ignore[no-any-return]
+        except AttributeError:
+            ev = self._local.ev = ProjectedDynamics(self)
+            return ev
 
     def _base_limits(self) -> list[float]:
         by_name = {j.name: j for j in self.composed.robot.joints}
@@ -212,27 +260,30 @@ class Robot:
         return tuple(f.name for f in self.model.frames)
 
     def workspace(self) -> Workspace:
-        """A fresh :class:`Workspace` for repeated calls (the simulator keeps one)."""
+        """A fresh :class:`Workspace` (not needed: methods reuse :meth:`local_workspace`)."""
         return Workspace(self.model)
 
     def _ws(self, ws: Workspace | None) -> Workspace:
-        return Workspace(self.model) if ws is None else ws
+        return self.local_workspace() if ws is None else ws
+
+    def _data(self, ws: Workspace | None) -> pin.Data:
+        return (self.local_workspace() if ws is None else ws).data
 
     def check_q(self, q: Any, name: str = "q") -> FloatArray:
         """q as a finite float array of shape (nq,), or a clear error."""
-        return as_array(name, q, (self.nq,))
+        return _checked(name, q, self._shapes[0])
 
     def check_v(self, v: Any, name: str = "v") -> FloatArray:
         """q̇ as a finite float array of shape (nv,)."""
-        return as_array(name, v, (self.nv,))
+        return _checked(name, v, self._shapes[1])
 
     def check_nu(self, nu: Any, name: str = "nu") -> FloatArray:
         """ν as a finite float array of shape (m,)."""
-        return as_array(name, nu, (self.n_reduced,))
+        return _checked(name, nu, self._shapes[2])
 
     def check_tau(self, tau: Any, name: str = "tau") -> FloatArray:
         """τ as a finite float array of shape (n_inputs,)."""
-        return as_array(name, tau, (self.n_inputs,))
+        return _checked(name, tau, self._shapes[3])
 
     def neutral(self) -> FloatArray:
         """The zero configuration, (nq,)."""
@@ -241,59 +292,68 @@ class Robot:
     # ---------------------------------------------------------------- dynamics of the free system
     def mass_matrix(self, q: Any, ws: Workspace | None = None) -> FloatArray:
         """M(q), (nv, nv), symmetric positive definite [kg, kg m, kg m²] (CRBA)."""
-        q = self.check_q(q)
-        w = self._ws(ws)
-        M = pin.crba(self.model, w.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        # pin's Python crba returns a new, fully symmetrised matrix
+        return pin.crba(self.model, self._data(ws), self.check_q(q))  # type: ignore[no-any-return]
 
     def coriolis_matrix(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
         """C(q, q̇), (nv, nv): Christoffel form, so C q̇ are the Coriolis/centrifugal forces and
         Ṁ − 2C is skew-symmetric."""
         q, v = self.check_q(q), self.check_v(v)
-        w = self._ws(ws)
-        return np.array(pin.computeCoriolisMatrix(self.model, w.data, q, v))
+        return pin.computeCoriolisMatrix(self.model, self._data(ws), q, v)  # type: ignore[no-any-return]
 
     def gravity(self, q: Any, ws: Workspace | None = None) -> FloatArray:
         """G(q) = ∂V_gravity/∂q, (nv,) [N or N m].
 
         Springs are separate: :meth:`potential_forces`."""
-        q = self.check_q(q)
-        w = self._ws(ws)
-        return np.array(pin.computeGeneralizedGravity(self.model, w.data, q))
+        return pin.computeGeneralizedGravity(self.model, self._data(ws), self.check_q(q))  # type: ignore[no-any-return]
+
+    def passive_forces(self, q: Any, v: Any, *, add_to: FloatArray | None = None) -> FloatArray:
+        """−K (q − q_rest) − D q̇, (nv,): the passive joints' springs and dampers as an applied
+        generalized force [N m or N]. The one place this formula is written.
+
+        ``add_to``: an (nv,) array to add the force into, in place, and return (the
+        evaluator's hot path: q, v are then taken as already checked)."""
+        if add_to is None:
+            q, v = self.check_q(q), self.check_v(v)
+            add_to = np.zeros(self.nv)
+        for i, k, rest, d in self._passive_items:
+            add_to[i] -= k * (q[i] - rest) + d * v[i]
+        return add_to
 
     def spring_forces(self, q: Any) -> FloatArray:
         """K (q − q_rest), (nv,): the springs' contribution to the potential-force term."""
-        q = self.check_q(q)
-        return self._K * (q - self._rest)
+        return -self.passive_forces(q, np.zeros(self.nv))
 
     def potential_forces(self, q: Any, ws: Workspace | None = None) -> FloatArray:
         """G(q) + K (q − q_rest), (nv,): gradient of the total potential energy."""
-        return self.gravity(q, ws) + self.spring_forces(q)
+        q = self.check_q(q)
+        G = pin.computeGeneralizedGravity(self.model, self._data(ws), q)
+        return G - self.passive_forces(q, np.zeros(self.nv))  # type: ignore[no-any-return]
 
     def damping_forces(self, v: Any) -> FloatArray:
         """−D q̇, (nv,): the passive joints' damping, as an applied generalized force."""
-        return -self._D * self.check_v(v)
+        return self.passive_forces(self._rest, v)
 
     def nonlinear_effects(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
         """C(q, q̇) q̇ + G(q), (nv,) (RNEA with zero acceleration; springs not included)."""
         q, v = self.check_q(q), self.check_v(v)
-        w = self._ws(ws)
-        return np.array(pin.nonLinearEffects(self.model, w.data, q, v))
+        return pin.nonLinearEffects(self.model, self._data(ws), q, v)  # type: ignore[no-any-return]
 
     def kinetic_energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
         """½ q̇ᵀ M q̇ [J]."""
         q, v = self.check_q(q), self.check_v(v)
-        return float(pin.computeKineticEnergy(self.model, self._ws(ws).data, q, v))
+        return float(pin.computeKineticEnergy(self.model, self._data(ws), q, v))
 
     def potential_energy(self, q: Any, ws: Workspace | None = None) -> float:
         """Gravity plus spring potential energy [J] (gravity's zero at z = 0)."""
         q = self.check_q(q)
-        grav = float(pin.computePotentialEnergy(self.model, self._ws(ws).data, q))
+        grav = float(pin.computePotentialEnergy(self.model, self._data(ws), q))
         dq = q - self._rest
         return grav + 0.5 * float(dq @ (self._K * dq))
 
     def energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
         """Total mechanical energy [J]."""
+        q, v = self.check_q(q), self.check_v(v)
         return self.kinetic_energy(q, v, ws) + self.potential_energy(q, ws)
 
     # ---------------------------------------------------------------- constraint and projection
@@ -304,26 +364,25 @@ class Robot:
         J[:, : self._nb] = self.base_model.constraint_jacobian(q[: self._nb])
         return J
 
-    def null_space(self, q: Any) -> FloatArray:
-        """S(q), (nv, m): q̇ = S(q) ν, with J S = 0 and rank m."""
-        q = self.check_q(q)
+    def _basis(self, q: FloatArray, nu: FloatArray | None) -> tuple[FloatArray, FloatArray]:
         nb, mb = self._nb, self.base_model.nu
         S = np.zeros((self.nv, self.n_reduced))
-        S[:nb, :mb] = self.base_model.null_space(q[:nb])
+        Sd = np.zeros_like(S)
         S[nb:, mb:] = np.eye(self.nv - nb)
-        return S
+        self.base_model.fill_null_space(q[:nb], np.zeros(mb) if nu is None else nu[:mb], S, Sd)
+        return S, Sd
+
+    def null_space(self, q: Any) -> FloatArray:
+        """S(q), (nv, m): q̇ = S(q) ν, with J S = 0 and rank m."""
+        return self._basis(self.check_q(q), None)[0]
 
     def null_space_dot(self, q: Any, nu: Any) -> FloatArray:
         """Ṡ(q, ν), (nv, m): time derivative of S along q̇ = S ν."""
-        q, nu = self.check_q(q), self.check_nu(nu)
-        nb, mb = self._nb, self.base_model.nu
-        Sd = np.zeros((self.nv, self.n_reduced))
-        Sd[:nb, :mb] = self.base_model.null_space_dot(q[:nb], nu[:mb])
-        return Sd
+        return self._basis(self.check_q(q), self.check_nu(nu))[1]
 
     def velocity(self, q: Any, nu: Any) -> FloatArray:
         """q̇ = S(q) ν, (nv,)."""
-        return self.null_space(q) @ self.check_nu(nu)
+        return self._basis(self.check_q(q), None)[0] @ self.check_nu(nu)
 
     def input_matrix(self, q: Any) -> FloatArray:
         """B(q), (nv, n_inputs): generalized forces per unit input (wheel and joint torques)."""
@@ -331,15 +390,14 @@ class Robot:
         nb = self._nb
         nbi = len(self.base_model.input_names)
         B = np.zeros((self.nv, self.n_inputs))
-        B[:nb, :nbi] = self.base_model.input_matrix(q[:nb])
+        self.base_model.fill_input_matrix(q[:nb], B)
         B[nb:, nbi:] = self._B_arm
         return B
 
     def reduced(self, q: Any, nu: Any, ws: Workspace | None = None) -> ReducedDynamics:
-        """Reduced dynamics terms at (q, ν): see :func:`mmrbd.reduced_dynamics`."""
-        from .reduced import reduced_dynamics
-
-        return reduced_dynamics(self, q, nu, ws)
+        """Reduced dynamics terms M̄, C̄, Ḡ, B̄, S, Ṡ at (q, ν): see :mod:`mmrbd.reduced`.
+        (``ws`` is accepted for compatibility; the thread's evaluator has its own data.)"""
+        return self.projected_dynamics().terms(self.check_q(q), self.check_nu(nu))
 
     # ---------------------------------------------------------------- kinematics
     def frame_id(self, frame: str) -> int:
@@ -352,9 +410,9 @@ class Robot:
         """World pose of ``frame`` at q."""
         fid = self.frame_id(frame)
         q = self.check_q(q)
-        w = self._ws(ws)
-        pin.framesForwardKinematics(self.model, w.data, q)
-        return w.data.oMf[fid].copy()
+        data = self._data(ws)
+        pin.framesForwardKinematics(self.model, data, q)
+        return data.oMf[fid].copy()
 
     def frame_position(self, q: Any, frame: str, ws: Workspace | None = None) -> FloatArray:
         """World position (3,) [m] of ``frame`` at q."""
