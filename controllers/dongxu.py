@@ -56,6 +56,7 @@ from scipy.linalg import eigh
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
+from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
     inertial_bodies,
     link_bodies,
@@ -124,16 +125,29 @@ def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
     return Om, Omd
 
 
+class ChainedBasis:
+    """Ω(q) = blkdiag(Ω_I(q_I), I) of a chained form as a :class:`mmrbd.reduced.Basis`
+    (q̇ = Ω u, u = [φ2⁻¹ ν_I, q̇_arm]), for :class:`mmrbd.reduced.ProjectedDynamics`."""
+
+    def __init__(self, chain: ChainedForm, nv: int) -> None:
+        self.chain, self.columns = chain, nv - 1
+
+    def fill(self, q: FloatArray, nu: FloatArray, T: FloatArray, Td: FloatArray) -> None:
+        T[:3, :2] = self.chain.omega(q[:3])
+        Td[:3, :2] = self.chain.omega_dot(q[:3], nu[:2])
+        np.fill_diagonal(T[3:, 2:], 1.0)
+
+    def coordinates(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        return np.concatenate((self.chain.u(q[:3], nu[:2]), nu[2:]))
+
+
 def chained_dynamics(model: Robot, chain: ChainedForm, q: FloatArray, nu: FloatArray
                      ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """M2, C2, G2, B2 of (12) at (q, ν): Ωᵀ M Ω, Ωᵀ (M Ω̇ + C Ω) (Christoffel C), Ωᵀ G, Ωᵀ B."""
-    n2 = model.nv - 3
-    Om, Omd = _block_omega(chain, q, nu, n2)
-    v = model.velocity(q, nu)
-    M = model.mass_matrix(q)
-    C = model.coriolis_matrix(q, v)
-    return (Om.T @ M @ Om, Om.T @ (M @ Omd + C @ Om), Om.T @ model.potential_forces(q),
-            Om.T @ model.input_matrix(q))
+    """M2, C2, G2, B2 of (12) at (q, ν): Ωᵀ M Ω, Ωᵀ (M Ω̇ + C Ω) (Christoffel C), Ωᵀ G, Ωᵀ B,
+    from the one evaluator of the projected dynamics with T = Ω."""
+    q, nu = model.check_q(q), model.check_nu(nu)
+    red = ProjectedDynamics(model, ChainedBasis(chain, model.nv)).terms(q, nu)
+    return red.M, red.C, red.G, red.B
 
 
 class DongXuRobust:

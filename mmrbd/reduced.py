@@ -192,8 +192,8 @@ class ProjectedDynamics:
         if self.passive:
             G -= self.robot.passive_forces(q, np.zeros_like(v))
         Tt = T.T
-        MT = M.dot(T)
-        return ReducedDynamics(M=Tt.dot(MT), C=Tt.dot(M.dot(Td)) + Tt.dot(C.dot(T)),
+        TtM = Tt.dot(M)
+        return ReducedDynamics(M=TtM.dot(T), C=TtM.dot(Td) + Tt.dot(C).dot(T),
                                G=Tt.dot(G), B=Tt.dot(self.B), S=T.copy(), Sdot=Td.copy())
 
     def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:

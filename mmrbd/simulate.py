@@ -1,9 +1,32 @@
 """Closed-loop simulation of the reduced dynamics in (q, ν).
 
-State (q, ν) with q̇ = S(q) ν, so the constraint J(q) q̇ = 0 holds by construction; ν̇ from
-:mod:`mmrbd.reduced`. Fixed-step classical RK4; the controller's input is held (zero-order hold)
-over each control period (by default one step). All coordinates are Euclidean (revolute joints
-are plain angles), so q is integrated by addition.
+State x = [q, ν, x_c] with q̇ = S(q) ν, so the constraint J(q) q̇ = 0 holds by construction;
+ν̇ from the one evaluator :class:`mmrbd.reduced.ProjectedDynamics`; x_c the controller's own
+state (continuous mode only). Fixed-step classical RK4 (:func:`rk4_step`). All coordinates are
+Euclidean (revolute joints are plain angles), so q is integrated by addition.
+
+Controllers: one interface, :class:`ControlLaw`, drives both modes. In the sampled mode (the
+default) τ is computed at t0 + k·control_period and held (zero-order hold); in the continuous
+mode the law is evaluated at every RK4 stage and its state x_c is integrated with the plant.
+``ControlLaw.wrap`` adapts a plain callable ``(t, q, nu) -> tau``, an object with ``__call__``
+(and optional ``reset()``, ``log()``), or a continuous controller (``initial_state``,
+``evaluate``). A controller in ten lines::
+
+    class Damping:
+        def __init__(self, robot, k):
+            self.robot, self.k = robot, k
+        def __call__(self, t, q, nu):                     # τ = −k B̄ᵀ ν
+            return -self.k * self.robot.reduced(q, nu).B.T @ nu
+
+    mmrbd.simulate(robot, Damping(robot, 2.0), q0, nu0, duration=2.0)
+
+Durations are honoured exactly: when ``duration`` is not a multiple of ``dt`` (to 1e-9 dt),
+the last step is shortened so that the run ends at t0 + duration.
+
+Every callback (controller, friction, disturbance, outputs) has its return checked on its first
+call: a wrong shape stops the run with a :class:`SimulationError` naming the callback, the
+expected and received shapes, and the time. Later calls are trusted (except the controller's
+τ, which is checked at every sample, and for non-finite values).
 """
 
 from __future__ import annotations
@@ -12,84 +35,370 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
 
 from ._checks import FloatArray, as_array, as_positive
-from .errors import ConfigurationError, ControllerError, ShapeError, SimulationError
+from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
+from .reduced import ProjectedDynamics
 from .result import SimulationResult
 from .robot import Robot
 
-__all__ = ["Controller", "simulate"]
+__all__ = ["ControlLaw", "Controller", "PlantRHS", "SimulationOptions", "rk4_step", "simulate"]
 
 Friction = Callable[[FloatArray, FloatArray], FloatArray]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 Outputs = Callable[[float, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+_EMPTY = np.zeros(0)
 
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`simulate` needs: ``__call__(t, q, nu) -> tau``; ``reset()`` and ``log()`` are
-    optional. ``log()`` returns a dict of arrays for the current step, recorded with the state."""
+    """A sampled controller: ``__call__(t, q, nu) -> tau``; ``reset()`` and ``log()`` are
+    optional. ``log()`` returns a dict of arrays for the current step, recorded with the state.
+    A continuous one instead provides ``initial_state(t, q, nu) -> xc`` and
+    ``evaluate(t, q, nu, xc) -> (tau, xc_dot)``."""
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> Any: ...
 
 
-class _Plant:
-    """Right-hand side ẋ = f(t, x, τ) of the closed loop for x = [q, ν] (the hot path).
+def rk4_step(f: Callable[[float, FloatArray], FloatArray], t: float, x: FloatArray, h: float,
+             k1: FloatArray | None = None) -> FloatArray:
+    """One classical Runge–Kutta step of ẋ = f(t, x) from (t, x) over h; ``k1`` = f(t, x) if
+    already known."""
+    h2 = 0.5 * h
+    k1 = f(t, x) if k1 is None else k1
+    k2 = f(t + h2, x + h2 * k1)
+    k3 = f(t + h2, x + h2 * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6.0 * (k1 + k4 + 2.0 * (k2 + k3))
 
-    Preallocated S, Ṡ, B whose arm blocks are constant; only the base blocks are refreshed.
+
+def _first_return(who: str, what: str, value: Any, shape: tuple[int, ...], t: float,
+                  finite: bool = False) -> FloatArray:
+    """A callback's return as a float array of ``shape``, or a SimulationError naming the
+    callback, the expected and received shapes, and the time."""
+    try:
+        return as_array(what, value, shape, finite=finite)
+    except MmrbdError as exc:
+        raise SimulationError(f"{who} returned a bad {what}: {exc}", t, what) from None
+
+
+def _fast(value: Any, shape: tuple[int, ...]) -> bool:
+    return value.__class__ is np.ndarray and value.dtype == np.float64 and value.shape == shape
+
+
+class ControlLaw:
+    """The one controller interface :func:`simulate` drives, for both modes.
+
+    ``evaluate(t, q, nu, xc) -> (tau, xc_dot)``; ``initial_state(t, q, nu) -> xc`` (empty for
+    a sampled law); ``reset()``; ``log`` (None or ``() -> dict``). Build one with :meth:`wrap`.
+    τ is checked at every evaluation (shape; a fast path for a float64 array), ẋ_c on the first.
     """
 
-    def __init__(self, robot: Robot, friction: Friction | None, disturbance: Disturbance | None):
-        self.robot = robot
-        self.model = robot.model
-        self.data = robot.model.createData()
-        self.base = robot.base_model
-        self.nq = robot.nq
-        self.nb, self.mb = robot.n_base, robot.base_model.nu
-        self.S = robot.null_space(robot.neutral())
-        self.Sd = np.zeros_like(self.S)
-        self.B = robot.input_matrix(robot.neutral())
-        nb0 = np.zeros(self.mb)
-        self.base.fill_blocks(robot.neutral()[: self.nb], nb0, self.S, self.Sd, self.B)
-        self.springs = [(int(i), float(robot._K[i]), float(robot._rest[i]), float(robot._D[i]))
-                        for i in np.flatnonzero((robot._K != 0) | (robot._D != 0))]
-        self.friction = friction
-        self.disturbance = disturbance
+    def __init__(self, controller: Any, continuous: bool, input_names: tuple[str, ...]) -> None:
+        self.controller, self.continuous = controller, continuous
+        self.input_names, self.shape = input_names, (len(input_names),)
+        self._reset = getattr(controller, "reset", None)
+        self.log: Callable[[], dict[str, Any]] | None = getattr(controller, "log", None)
+        self.xc_shape: tuple[int, ...] | None = (0,)
+        self._xc0: tuple[int, ...] = (0,)
 
-    def __call__(self, t: float, x: FloatArray, tau: FloatArray) -> FloatArray:
-        nq, nb, mb = self.nq, self.nb, self.mb
-        q, nu = x[:nq], x[nq:]
-        S, Sd, B = self.S, self.Sd, self.B
-        self.base.fill_blocks(q[:nb], nu[:mb], S, Sd, B)
-        # ndarray.dot is about twice as fast as @ on these tiny operands
-        v = S.dot(nu)
-        gen = B.dot(tau)
-        for i, k, rest, d in self.springs:
-            gen[i] -= k * (q[i] - rest) + d * v[i]
-        if self.friction is not None:
-            gen += self.friction(q, v)
-        if self.disturbance is not None:
-            gen += self.disturbance(t, q, v)
-        gen -= pin.rnea(self.model, self.data, q, v, Sd.dot(nu))
-        St = S.T
-        _, nud, info = _dposv(St.dot(pin.crba(self.model, self.data, q)).dot(S), St.dot(gen))
-        if info != 0:
-            raise SimulationError(
-                f"reduced mass matrix SᵀMS is not positive definite (LAPACK dposv info {info})",
-                t, "M",
-            )
-        return np.concatenate((v, nud))
+    @classmethod
+    def wrap(cls, controller: Any, robot: Robot, continuous: bool = False) -> ControlLaw:
+        """Adapt a plain callable or a controller object (see the module docstring)."""
+        if isinstance(controller, ControlLaw):
+            return controller
+        if continuous and not (hasattr(controller, "evaluate")
+                               and hasattr(controller, "initial_state")):
+            raise ConfigurationError("continuous=True needs a controller with initial_state() "
+                                     "and evaluate(), and no control_period")
+        if not continuous and not callable(controller):
+            raise ConfigurationError(f"controller must be callable (t, q, nu) -> tau, got "
+                                     f"{type(controller).__name__}")
+        return cls(controller, continuous, robot.input_names)
+
+    def reset(self) -> None:
+        if self._reset is not None:
+            self._reset()
+
+    def initial_state(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        if not self.continuous:
+            return _EMPTY
+        xc = np.asarray(self.controller.initial_state(t, q, nu), dtype=float)
+        self.xc_shape = None  # evaluate()'s first ẋ_c is checked against it
+        self._xc0 = xc.shape
+        return xc.ravel()
+
+    def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray
+                 ) -> tuple[FloatArray, FloatArray]:
+        """(τ (n_inputs,), ẋ_c); a ControllerError from the controller propagates."""
+        if not self.continuous:
+            raw = self.controller(t, q.copy(), nu.copy())
+            return (raw if _fast(raw, self.shape) else
+                    _first_return("the controller", "tau", raw, self.shape, t)), _EMPTY
+        raw, xcd = self.controller.evaluate(t, q.copy(), nu.copy(), xc.copy())
+        tau = raw if _fast(raw, self.shape) else _first_return(
+            "the controller's evaluate()", "tau", raw, self.shape, t)
+        if self.xc_shape is None:
+            xcd = _first_return("the controller's evaluate()", "xc_dot", xcd, self._xc0, t)
+            self.xc_shape = self._xc0
+        return tau, np.asarray(xcd, dtype=float).ravel()
+
+
+class PlantRHS:
+    """ẋ = f(t, x) of the closed loop for x = [q, ν, x_c] (the hot path), with the applied
+    generalized-force hooks ``(t, q, q̇) -> f`` (nv,) added to B τ. In the sampled mode the
+    held input is ``self.tau``."""
+
+    def __init__(self, robot: Robot, law: ControlLaw | None = None,
+                 forces: tuple[tuple[str, Callable[..., Any]], ...] = ()) -> None:
+        self.ev = ProjectedDynamics(robot)
+        self.nq, self.nx, self.nv = robot.nq, robot.nq + robot.n_reduced, robot.nv
+        self.law = law
+        self.tau = np.zeros(robot.n_inputs)
+        self.forces = [self._checking(k, name, fn) for k, (name, fn) in enumerate(forces)]
+
+    def _checking(self, k: int, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def first(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+            out = _first_return(f"the {name} callback", name, fn(t, q, v), (self.nv,), t)
+            self.forces[k] = fn  # checked once: later calls go straight to the callback
+            return out
+        return first
+
+    def __call__(self, t: float, x: FloatArray) -> FloatArray:
+        nq, nx = self.nq, self.nx
+        q, nu = x[:nq], x[nq:nx]
+        if self.law is not None and self.law.continuous:
+            self.tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
+            _check_tau(self.tau, t, self.law)
+        else:
+            xcd = _EMPTY
+        ev = self.ev
+        v, gen = ev.applied(q, nu, self.tau)
+        for hook in self.forces:
+            gen += hook(t, q, v)
+        return np.concatenate((v, ev.acceleration(q, v, gen, t), xcd))
 
 
 def _first_bad(name: str, x: FloatArray, names: tuple[str, ...]) -> str:
     idx = int(np.flatnonzero(~np.isfinite(x))[0])
     label = names[idx] if idx < len(names) else str(idx)
     return f"{name}[{idx}] ({label}) = {x[idx]}"
+
+
+def _check_tau(tau: FloatArray, t: float, law: ControlLaw) -> None:
+    if not math.isfinite(tau.dot(tau)) and not np.all(np.isfinite(tau)):
+        raise SimulationError("controller returned " + _first_bad("tau", tau, law.input_names),
+                              t, "tau")
+
+
+def _check_state(x: FloatArray, t: float, robot: Robot) -> None:
+    if math.isfinite(x.dot(x)):  # cheap test; exact one below
+        return
+    nq = robot.nq
+    q, nu = x[:nq], x[nq : nq + robot.n_reduced]
+    if np.all(np.isfinite(x)):
+        raise SimulationError(f"state diverged (max |x| = {np.max(np.abs(x)):.3g})", t, "x")
+    bad_q = not np.all(np.isfinite(q))
+    bad = (_first_bad("q", q, robot.velocity_names) if bad_q
+           else _first_bad("nu", nu, robot.reduced_names) if not np.all(np.isfinite(nu))
+           else "the controller's internal state")
+    raise SimulationError(f"state became non-finite: {bad}", t, "q" if bad_q else "nu")
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """:func:`simulate`'s options other than the plant, controller, initial state and times
+    (see :func:`simulate` for their meaning)."""
+
+    control_period: float | None = None
+    friction: Friction | None = None
+    disturbance: Disturbance | None = None
+    outputs: Outputs | None = None
+    y_names: tuple[str, ...] = ()
+    record_every: int = 1
+    progress: bool | None = None
+    t0: float = 0.0
+    meta: dict[str, Any] = field(default_factory=dict)
+    continuous: bool = False
+    reset: bool = True
+
+
+@dataclass(frozen=True)
+class _Schedule:
+    """The time grid: ``steps`` steps of dt from t0, the last one ``h_last`` (≤ dt) long."""
+
+    t0: float
+    dt: float
+    steps: int
+    h_last: float
+    hold: int
+    record_every: int
+
+    @classmethod
+    def make(cls, duration: Any, dt: Any, opts: SimulationOptions) -> _Schedule:
+        duration, dt = as_positive("duration", duration), as_positive("dt", dt)
+        n = round(duration / dt)
+        if n >= 1 and abs(n * dt - duration) <= 1e-9 * max(1, n) * dt:
+            steps, h_last = n, dt  # a multiple of dt
+        else:
+            full = math.floor(duration / dt)
+            steps, h_last = full + 1, duration - full * dt  # a shortened last step
+        cp = opts.control_period
+        hold = 1 if cp is None else round(as_positive("control_period", cp) / dt)
+        if hold < 1 or abs(hold * dt - (cp or dt)) > 1e-9 * max(1.0, hold):
+            raise ConfigurationError(
+                f"control_period {cp} s must be a positive multiple of dt = {dt} s")
+        every = opts.record_every
+        if isinstance(every, bool) or not isinstance(every, (int, float, np.number)) \
+                or every != int(every) or every < 1:
+            raise ConfigurationError(f"record_every must be an integer ≥ 1, got {every!r}")
+        if opts.continuous and cp is not None:
+            raise ConfigurationError("continuous=True needs a controller with initial_state() "
+                                     "and evaluate(), and no control_period")
+        t0 = opts.t0
+        if not isinstance(t0, (int, float, np.number)) or not math.isfinite(t0):
+            raise ConfigurationError(f"t0 must be a finite number, got {t0!r}")
+        return cls(float(t0), dt, steps, h_last, hold, int(every))
+
+    def time(self, i: int) -> float:
+        """t after i steps (the last one possibly shortened)."""
+        if i < self.steps or self.h_last == self.dt:
+            return self.t0 + i * self.dt
+        return self.t0 + ((self.steps - 1) * self.dt + self.h_last)
+
+    @property
+    def duration(self) -> float:
+        return self.steps * self.dt if self.h_last == self.dt else \
+            (self.steps - 1) * self.dt + self.h_last
+
+
+class _Recorder:
+    """Rows t, q, ν, τ, outputs and the controller's log at every ``record_every``-th step."""
+
+    def __init__(self, robot: Robot, sched: _Schedule, law: ControlLaw,
+                 opts: SimulationOptions) -> None:
+        self.robot, self.law, self.opts = robot, law, opts
+        self.every = sched.record_every
+        n = sched.steps // self.every + 1
+        self.T, self.Q = np.empty(n), np.empty((n, robot.nq))
+        self.NU, self.TAU = np.empty((n, robot.n_reduced)), np.empty((n, robot.n_inputs))
+        self.Y: list[FloatArray] = []
+        self.YR: list[FloatArray] = []
+        self.logs: dict[str, list[Any]] = {}
+        self.n_y: int | None = None
+
+    def __call__(self, i: int, t: float, q: FloatArray, nu: FloatArray, tau: FloatArray) -> None:
+        if i % self.every:
+            return
+        k = i // self.every
+        self.T[k], self.Q[k], self.NU[k], self.TAU[k] = t, q, nu, tau
+        if self.opts.outputs is not None:
+            y, yr = self._outputs(t, q, nu)
+            self.Y.append(y)
+            self.YR.append(yr)
+        if self.law.log is not None:
+            for key, val in self.law.log().items():
+                self.logs.setdefault(key, []).append(np.array(val, dtype=float))
+
+    def _outputs(self, t: float, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        assert self.opts.outputs is not None
+        pair = self.opts.outputs(t, q, nu)
+        if self.n_y is not None:
+            return np.asarray(pair[0], float), np.asarray(pair[1], float)
+        who = "the outputs callback"
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+            raise SimulationError(f"{who} must return a pair (y, y_ref), got "
+                                  f"{type(pair).__name__}", t, "y")
+        names = self.opts.y_names
+        n = len(names) if names else int(np.size(pair[0]))
+        y = _first_return(who, "y", pair[0], (n,), t, finite=False)
+        yr = _first_return(who, "y_ref", pair[1], (n,), t, finite=False)
+        self.n_y = n
+        return y, yr
+
+    def result(self, sched: _Schedule, wall: float) -> SimulationResult:
+        from .metrics import saturation_report
+
+        robot, n = self.robot, len(self.T)
+        sat = saturation_report(self.T, self.TAU, robot.input_names, robot.input_limits)
+        duration = sched.duration
+        info = {
+            "robot": robot.name, "input_saturation": sat,
+            "inputs_over_limit": [k for k, v in sat.items() if v["fraction_over_limit"] > 0],
+            "dt": sched.dt, "control_period": sched.hold * sched.dt, "duration": duration,
+            "steps": sched.steps, "record_every": self.every, "wall_time": wall,
+            "real_time_factor": duration / wall if wall > 0 else float("inf"),
+            **self.opts.meta,
+        }
+
+        def stack(rows: list[FloatArray]) -> FloatArray:
+            return np.array(rows) if rows else np.zeros((n, 0))
+
+        return SimulationResult(
+            t=self.T, q=self.Q, nu=self.NU, tau=self.TAU, velocity_names=robot.velocity_names,
+            reduced_names=robot.reduced_names, input_names=robot.input_names,
+            y=stack(self.Y), y_ref=stack(self.YR), y_names=tuple(self.opts.y_names),
+            logs={k: np.array(v) for k, v in self.logs.items()}, meta=info)
+
+
+class _Progress:
+    """A tqdm bar (on a terminal for ≥ 20 000 steps by default), updated every 1/200 run."""
+
+    def __init__(self, steps: int, name: str, progress: bool | None) -> None:
+        show = (steps >= 20000 and sys.stderr.isatty()) if progress is None else bool(progress)
+        self.chunk, self.bar = max(1, steps // 200), None
+        if show:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=steps, unit="step", desc=f"simulate {name}", leave=False,
+                            mininterval=0.5)
+
+    def update(self, done: int) -> None:
+        if self.bar is not None and done % self.chunk == 0:
+            self.bar.update(self.chunk)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _integrate(robot: Robot, law: ControlLaw, x: FloatArray, sched: _Schedule,
+               opts: SimulationOptions, record: _Recorder) -> None:
+    """The loop: sample the law (sampled mode), record, one RK4 step, check the state."""
+    friction, dist = opts.friction, opts.disturbance
+    forces = ((("friction", lambda t, q, v: friction(q, v)),) if friction else ()) + \
+        ((("disturbance", dist),) if dist else ())
+    rhs = PlantRHS(robot, law, forces)
+    nq, nx = robot.nq, robot.nq + robot.n_reduced
+    bar = _Progress(sched.steps, robot.name, opts.progress)
+    t = sched.t0
+    try:
+        for i in range(sched.steps):
+            k1 = None
+            if law.continuous:
+                k1 = rhs(t, x)
+            elif i % sched.hold == 0:
+                rhs.tau, _ = law.evaluate(t, x[:nq], x[nq:nx], _EMPTY)
+                _check_tau(rhs.tau, t, law)
+            record(i, t, x[:nq], x[nq:nx], rhs.tau)
+            x = rk4_step(rhs, t, x, sched.dt if i + 1 < sched.steps else sched.h_last, k1)
+            t = sched.time(i + 1)
+            _check_state(x, t, robot)
+            bar.update(i + 1)
+        if law.continuous and sched.steps % sched.record_every == 0:
+            rhs.tau, _ = law.evaluate(t, x[:nq], x[nq:nx], x[nx:])
+        record(sched.steps, t, x[:nq], x[nq:nx], rhs.tau)
+    except ControllerError as exc:
+        if exc.time is None:
+            exc.time = t
+            exc.args = (f"at t = {t:.6g} s: " + str(exc.args[0]),)
+        raise
+    finally:
+        bar.close()
 
 
 def simulate(
@@ -117,10 +426,11 @@ def simulate(
     Args:
         robot: the plant. A controller may hold a different model (parameter uncertainty:
             pass ``robot.with_parameters(...)`` here and the nominal robot to the controller).
-        controller: ``(t, q, nu) -> tau`` (n_inputs,), or an object with ``__call__`` and
-            optionally ``reset()`` (called once at the start) and ``log() -> dict``.
+        controller: ``(t, q, nu) -> tau`` (n_inputs,), an object with ``__call__`` and
+            optionally ``reset()`` and ``log() -> dict``, or a :class:`ControlLaw`.
         q0: (nq,) initial configuration. nu0: (m,) initial reduced velocity.
-        duration: simulated time [s]. dt: integration step [s] (RK4).
+        duration: simulated time [s], honoured exactly (a shortened last step if it is not a
+            multiple of dt). dt: integration step [s] (RK4).
         control_period: controller sample time [s], a multiple of dt (default dt): τ is
             computed at t0 + k·control_period and held in between.
         friction: ``(q, q̇) -> f`` (nv,), an applied generalized force (e.g. −c q̇ − F_c sign q̇).
@@ -138,168 +448,19 @@ def simulate(
         :class:`SimulationResult` with ``N = steps // record_every + 1`` rows.
 
     Raises:
-        SimulationError: non-finite state or input (naming the time and the quantity), or a
-            singular reduced mass matrix. ControllerError from the controller gets the time.
+        SimulationError: non-finite state or input (naming the time and the quantity), a
+            callback's return of the wrong shape (naming the callback, the shapes, the time),
+            or a singular reduced mass matrix. ControllerError from the controller gets the time.
     """
-    duration = as_positive("duration", duration)
-    dt = as_positive("dt", dt)
-    q = robot.check_q(q0, "q0").copy()
-    nu = robot.check_nu(nu0, "nu0").copy()
-    steps = round(duration / dt)
-    if steps < 1:
-        raise ConfigurationError(f"duration {duration} s is shorter than one step dt = {dt} s")
-    hold = 1 if control_period is None else round(
-        as_positive("control_period", control_period) / dt)
-    if hold < 1 or abs(hold * dt - (control_period or dt)) > 1e-9 * max(1.0, hold):
-        raise ConfigurationError(
-            f"control_period {control_period} s must be a positive multiple of dt = {dt} s"
-        )
-    if int(record_every) < 1:
-        raise ConfigurationError(f"record_every must be ≥ 1, got {record_every}")
-    record_every = int(record_every)
-
-    if continuous and (control_period is not None or not hasattr(controller, "evaluate")):
-        raise ConfigurationError(
-            "continuous=True needs a controller with initial_state() and evaluate(), "
-            "and no control_period"
-        )
-    plant = _Plant(robot, friction, disturbance)
-    if reset and hasattr(controller, "reset"):
-        controller.reset()
-    log_fn = getattr(controller, "log", None)
-    n_rec = steps // record_every + 1
-    T = np.empty(n_rec)
-    Q = np.empty((n_rec, robot.nq))
-    NU = np.empty((n_rec, robot.n_reduced))
-    TAU = np.empty((n_rec, robot.n_inputs))
-    Y: list[FloatArray] = []
-    YR: list[FloatArray] = []
-    logs: dict[str, list[Any]] = {}
-
-    show = (steps >= 20000 and sys.stderr.isatty()) if progress is None else bool(progress)
-    bar = None
-    if show:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=steps, unit="step", desc=f"simulate {robot.name}", leave=False,
-                   mininterval=0.5)
-    chunk = max(1, steps // 200)
-
-    def control(t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        raw = controller(t, q.copy(), nu.copy())  # a ControllerError gets its time below
-        try:
-            return as_array("tau", raw, (robot.n_inputs,), finite=False)
-        except (ConfigurationError, ShapeError) as exc:
-            raise SimulationError(f"controller returned a bad input: {exc}", t, "tau") from None
-
-    def record(k: int, t: float, q: FloatArray, nu: FloatArray, tau: FloatArray) -> None:
-        T[k], Q[k], NU[k], TAU[k] = t, q, nu, tau
-        if outputs is not None:
-            y, yr = outputs(t, q, nu)
-            Y.append(np.asarray(y, float))
-            YR.append(np.asarray(yr, float))
-        if log_fn is not None:
-            for key, val in log_fn().items():
-                logs.setdefault(key, []).append(np.array(val, dtype=float))
-
+    opts = SimulationOptions(control_period, friction, disturbance, outputs, tuple(y_names),
+                             record_every, progress, t0, dict(meta or {}), continuous, reset)
+    sched = _Schedule.make(duration, dt, opts)
+    q, nu = robot.check_q(q0, "q0").copy(), robot.check_nu(nu0, "nu0").copy()
+    law = ControlLaw.wrap(controller, robot, continuous)
+    if reset:
+        law.reset()
+    x = np.concatenate((q, nu, law.initial_state(sched.t0, q, nu)))
+    record = _Recorder(robot, sched, law, opts)
     wall0 = time.perf_counter()
-    nq = robot.nq
-    t = float(t0)
-    x = np.concatenate((q, nu))
-    tau = np.zeros(robot.n_inputs)
-    h, h2, h6 = dt, 0.5 * dt, dt / 6.0
-
-    def check_state(x: FloatArray, t: float) -> None:
-        if math.isfinite(x.dot(x)):  # cheap test; exact one below
-            return
-        q, nu = x[:nq], x[nq : nq + robot.n_reduced]
-        if np.all(np.isfinite(x)):
-            raise SimulationError(f"state diverged (max |x| = {np.max(np.abs(x)):.3g})", t, "x")
-        bad_q = not np.all(np.isfinite(q))
-        bad = (_first_bad("q", q, robot.velocity_names) if bad_q
-               else _first_bad("nu", nu, robot.reduced_names) if not np.all(np.isfinite(nu))
-               else "the controller's internal state")
-        raise SimulationError(f"state became non-finite: {bad}", t, "q" if bad_q else "nu")
-
-    def check_tau(tau: FloatArray, t: float) -> None:
-        if not math.isfinite(tau.dot(tau)) and not np.all(np.isfinite(tau)):
-            raise SimulationError(
-                "controller returned " + _first_bad("tau", tau, robot.input_names), t, "tau")
-
-    try:
-        if not continuous:
-            for i in range(steps):
-                if i % hold == 0:
-                    tau = control(t, x[:nq], x[nq:])
-                    check_tau(tau, t)
-                if i % record_every == 0:
-                    record(i // record_every, t, x[:nq], x[nq:], tau)
-                k1 = plant(t, x, tau)
-                k2 = plant(t + h2, x + h2 * k1, tau)
-                k3 = plant(t + h2, x + h2 * k2, tau)
-                k4 = plant(t + h, x + h * k3, tau)
-                x = x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
-                t = t0 + (i + 1) * dt
-                check_state(x, t)
-                if bar is not None and (i + 1) % chunk == 0:
-                    bar.update(chunk)
-        else:
-            nx = x.size
-            ctrl: Any = controller
-            X = np.concatenate((x, np.asarray(ctrl.initial_state(t, q, nu), dtype=float)))
-
-            def f(t: float, X: FloatArray) -> tuple[FloatArray, FloatArray]:
-                tau, xcd = ctrl.evaluate(t, X[:nq].copy(), X[nq:nx].copy(), X[nx:].copy())
-                tau = np.asarray(tau, dtype=float)
-                check_tau(tau, t)
-                return np.concatenate((plant(t, X[:nx], tau), np.asarray(xcd, float))), tau
-
-            for i in range(steps):
-                k1, tau = f(t, X)
-                if i % record_every == 0:
-                    record(i // record_every, t, X[:nq], X[nq:nx], tau)
-                k2, _ = f(t + h2, X + h2 * k1)
-                k3, _ = f(t + h2, X + h2 * k2)
-                k4, _ = f(t + h, X + h * k3)
-                X = X + h6 * (k1 + k4 + 2.0 * (k2 + k3))
-                t = t0 + (i + 1) * dt
-                check_state(X, t)
-                if bar is not None and (i + 1) % chunk == 0:
-                    bar.update(chunk)
-            x = X[:nx]
-            if steps % record_every == 0:
-                tau, _ = ctrl.evaluate(t, X[:nq].copy(), X[nq:nx].copy(), X[nx:].copy())
-    except ControllerError as exc:
-        if exc.time is None:
-            exc.time = t
-            exc.args = (f"at t = {t:.6g} s: " + str(exc.args[0]),)
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-    q, nu = x[:nq], x[nq:]
-    if steps % record_every == 0:
-        record(n_rec - 1, t, q, nu, tau)
-    wall = time.perf_counter() - wall0
-
-    def stack(rows: list[FloatArray]) -> FloatArray:
-        return np.array(rows) if rows else np.zeros((len(T), 0))
-
-    from .metrics import saturation_report
-
-    sat = saturation_report(T[:n_rec], TAU[:n_rec], robot.input_names, robot.input_limits)
-    over = [k for k, v in sat.items() if v["fraction_over_limit"] > 0]
-    info = {
-        "robot": robot.name,
-        "input_saturation": sat,
-        "inputs_over_limit": over, "dt": dt, "control_period": hold * dt, "duration": steps * dt,
-        "steps": steps, "record_every": record_every, "wall_time": wall,
-        "real_time_factor": (steps * dt) / wall if wall > 0 else float("inf"),
-        **(meta or {}),
-    }
-    return SimulationResult(
-        t=T[:n_rec], q=Q[:n_rec], nu=NU[:n_rec], tau=TAU[:n_rec],
-        velocity_names=robot.velocity_names, reduced_names=robot.reduced_names,
-        input_names=robot.input_names, y=stack(Y), y_ref=stack(YR), y_names=tuple(y_names),
-        logs={k: np.array(v) for k, v in logs.items()}, meta=info,
-    )
+    _integrate(robot, law, x, sched, opts, record)
+    return record.result(sched, time.perf_counter() - wall0)
