@@ -5,7 +5,10 @@ baselines measured in the same process (never asserted in the test suite).
   right-hand side) vs a hand-written numpy closed form of the GPI plant (Morales et al. (17))
   and vs the raw Pinocchio calls it makes (CRBA + RNEA);
 * real-time factor of a 1 kHz RK4 simulation (zero input), generic vs the closed form in the
-  same RK4 loop; on the GPI robot (5 DoF) and on TIAGo (49 DoF).
+  same RK4 loop; on the GPI robot (5 DoF) and on TIAGo (49 DoF);
+* per-call cost of the public Robot methods on a UR5 on a differential-drive base, against
+  Pinocchio (``mass_matrix`` vs ``pin.crba``) and against a hand-written pin + numpy
+  evaluation of SᵀMS, Sᵀ(MṠ + CS), SᵀG (``reduced``).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 import mmrbd
-from mmrbd.simulate import _Plant
+from mmrbd.simulate import PlantRHS
 
 P = mmrbd.paper_robots.PAPER_ROBOTS["gpi"][3]
 
@@ -45,6 +48,16 @@ def gpi_closed_form(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 def per_call_us(fn, number: int) -> float:
     return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+
+
+def paired_us(fn, baseline, number: int, repeat: int = 9) -> tuple[float, float]:
+    """Best per-call times [µs] of ``fn`` and ``baseline``, measured alternately so that a
+    change in the machine's load affects both alike."""
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(timeit.timeit(fn, number=number))
+        b.append(timeit.timeit(baseline, number=number))
+    return min(a) / number * 1e6, min(b) / number * 1e6
 
 
 def rk4_loop(f, x0: np.ndarray, tau: np.ndarray, steps: int, dt: float) -> float:
@@ -73,11 +86,12 @@ def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
     nu = 0.2 * rng.standard_normal(robot.n_reduced)
     tau = np.zeros(robot.n_inputs)
     x = np.concatenate((q, nu))
-    plant = _Plant(robot, None, None)
+    plant = PlantRHS(robot)
+    plant.tau = tau
     model, data = robot.model, robot.model.createData()
     v = robot.velocity(q, nu)
     n = 20000 if robot.nv < 10 else 2000
-    generic = per_call_us(lambda: plant(0.0, x, tau), n)
+    generic = per_call_us(lambda: plant(0.0, x), n)
     raw = per_call_us(lambda: (pin.crba(model, data, q), pin.rnea(model, data, q, v, v)), n)
     print(f"\n{label} (nv = {robot.nv}, m = {robot.n_reduced})")
     print(f"  one reduced-dynamics evaluation, generic  : {generic:8.2f} µs")
@@ -92,8 +106,9 @@ def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
     print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {res.meta['real_time_factor']:8.1f}")
     if closed_form is not None:
         rtf_cf = rk4_loop(closed_form, x, tau, steps, 1e-3)
-        print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}   "
-              f"(simulate / closed form = {res.meta['real_time_factor'] / rtf_cf:.2f})")
+        ratio = rtf_cf / res.meta["real_time_factor"]
+        print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}")
+        print(f"  open loop, wall time simulate / closed form: {ratio:8.2f}×   (target ≤ 1.0×)")
 
 
 def main() -> None:
@@ -101,8 +116,9 @@ def main() -> None:
     gpi = mmrbd.load_paper_robot("gpi", geometry=False)
     x = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
     tau = np.array([0.3, -0.2, 0.1])
-    plant = _Plant(gpi, None, None)
-    err = np.abs(plant(0.0, x, tau) - gpi_closed_form(x, tau)).max()
+    plant = PlantRHS(gpi)
+    plant.tau = tau
+    err = np.abs(plant(0.0, x) - gpi_closed_form(x, tau)).max()
     print(f"closed form and generic path agree to {err:.1e}")
     bench_robot("GPI robot (Morales et al., 5 DoF)", gpi, gpi_closed_form)
     import warnings
@@ -113,6 +129,56 @@ def main() -> None:
     bench_robot("TIAGo (example-robot-data, whole robot)", tiago)
     print("\ntarget: generic no slower than the closed form on the paper robot; "
           "real-time factor ≥ 20 for the 5-DoF robot at 1 kHz")
+
+
+def ur5_on_diff_drive() -> mmrbd.Robot:
+    """A UR5 (example-robot-data) on the Dong–Xu differential-drive base, at "arm_mount"."""
+    for f in metadata.files("example-robot-data") or []:
+        if str(f).endswith("ur_description/urdf/ur5_robot.urdf"):
+            return mmrbd.load_robot(base=mmrbd.paper_robots.urdf_path("dongxu_base.urdf"),
+                                    arm=Path(str(f.locate())), mount="arm_mount",
+                                    geometry=False)
+    raise SystemExit("example-robot-data is needed for the UR5 benchmark (pip install .[dev])")
+
+
+def hand_written_reduced(robot: mmrbd.Robot, data: pin.Data, q: np.ndarray, nu: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SᵀMS, Sᵀ(MṠ + CS), SᵀG for a differential drive, written directly on pin + numpy."""
+    model, nv, m = robot.model, robot.nv, robot.n_reduced
+    c, s, w = math.cos(q[2]), math.sin(q[2]), nu[1]
+    S = np.zeros((nv, m))
+    S[0, 0], S[1, 0], S[2, 1] = c, s, 1.0
+    S[3:, 2:] = np.eye(nv - 3)
+    Sd = np.zeros((nv, m))
+    Sd[0, 0], Sd[1, 0] = -s * w, c * w
+    v = S.dot(nu)
+    M = pin.crba(model, data, q)
+    C = pin.computeCoriolisMatrix(model, data, q, v)
+    G = pin.computeGeneralizedGravity(model, data, q)
+    St = S.T
+    StM = St.dot(M)
+    return StM.dot(S), StM.dot(Sd) + St.dot(C).dot(S), St.dot(G)
+
+
+def bench_per_call() -> None:
+    """Public Robot methods against Pinocchio, no ``ws=`` passed (the per-thread data)."""
+    robot = ur5_on_diff_drive()
+    rng = np.random.default_rng(0)
+    q, nu = rng.standard_normal(robot.nq), rng.standard_normal(robot.n_reduced)
+    model, data = robot.model, robot.model.createData()
+    red, ref = robot.reduced(q, nu), hand_written_reduced(robot, data, q, nu)
+    err = max(np.abs(a - b).max() for a, b in zip((red.M, red.C, red.G), ref))
+    mm, crba = paired_us(lambda: robot.mass_matrix(q), lambda: pin.crba(model, data, q), 20000)
+    rd, hand = paired_us(lambda: robot.reduced(q, nu),
+                         lambda: hand_written_reduced(robot, data, q, nu), 5000)
+    print(f"\nper-call cost, UR5 on a differential drive (nv = {robot.nv}, m = "
+          f"{robot.n_reduced}); reduced terms agree with the hand-written ones to {err:.1e}")
+    print(f"  pin.crba                          : {crba:8.2f} µs")
+    print(f"  Robot.mass_matrix(q)              : {mm:8.2f} µs   ({mm / crba:.2f}× pin.crba; "
+          f"target ≤ 2×)")
+    print(f"  hand-written SᵀMS, Sᵀ(MṠ+CS), SᵀG : {hand:8.2f} µs")
+    print(f"  Robot.reduced(q, nu)              : {rd:8.2f} µs   ({rd / hand:.2f}× hand-written;"
+          f" target ≤ 2×)")
 
 
 def bench_allocation() -> None:
@@ -175,6 +241,7 @@ def bench_sweep() -> None:
 
 if __name__ == "__main__":
     main()
+    bench_per_call()
     bench_allocation()
     bench_dongxu_step()
     bench_sweep()

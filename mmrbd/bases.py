@@ -137,7 +137,7 @@ def fill_unicycle(qb: FloatArray, nub: FloatArray, S: FloatArray, Sd: FloatArray
 def unicycle_null_space(qb: FloatArray) -> FloatArray:
     """S_b of :func:`fill_unicycle`, shape (3, 2)."""
     S = np.zeros((3, 2))
-    fill_unicycle(qb, (0.0, 0.0), S, np.zeros((3, 2)))
+    fill_unicycle(qb, np.zeros(2), S, np.zeros((3, 2)))
     return S
 
 

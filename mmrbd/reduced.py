@@ -50,10 +50,12 @@ __all__ = [
 class Mechanism(Protocol):
     """What the evaluator needs of a robot (:class:`mmrbd.Robot` provides it)."""
 
-    model: pin.Model
-    base_model: Any
-    passive: Any
-
+    @property
+    def model(self) -> pin.Model: ...
+    @property
+    def base_model(self) -> Any: ...
+    @property
+    def passive(self) -> Any: ...
     @property
     def nv(self) -> int: ...
     @property

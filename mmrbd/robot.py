@@ -48,7 +48,7 @@ def _checked(name: str, value: Any, shape: tuple[int]) -> FloatArray:
     (the common case in a control loop: one type test and one dot product)."""
     if (value.__class__ is np.ndarray and value.dtype is _F64 and value.shape == shape
             and math.isfinite(value.dot(value))):
-        return value  # type: ignore[no-any-return]
+        return value
     return as_array(name, value, shape)
 
 
@@ -190,7 +190,7 @@ class Robot:
     def local_workspace(self) -> Workspace:
         """This thread's :class:`Workspace` for this robot: what methods use without ``ws=``."""
         try:
-            return self._local.ws  # type: ignore[no-any-return]
+            return self._local.ws
         except AttributeError:
             ws = self._local.ws = Workspace(self.model)
             return ws
@@ -199,7 +199,7 @@ class Robot:
         """This thread's evaluator of the reduced dynamics in the basis S (see
         :class:`mmrbd.reduced.ProjectedDynamics`); unchecked hot path, one per thread."""
         try:
-            return self._local.ev  # type: ignore[no-any-return]
+            return self._local.ev
         except AttributeError:
             ev = self._local.ev = ProjectedDynamics(self)
             return ev
@@ -267,15 +267,28 @@ class Robot:
         return self.local_workspace() if ws is None else ws
 
     def _data(self, ws: Workspace | None) -> pin.Data:
-        return (self.local_workspace() if ws is None else ws).data
+        if ws is not None:
+            return ws.data
+        try:
+            return self._local.ws.data
+        except AttributeError:
+            return self.local_workspace().data
 
+    # The checks' fast path (a finite float64 vector of the right shape: one type test and one
+    # dot product) is inlined: these run on every call of every method.
     def check_q(self, q: Any, name: str = "q") -> FloatArray:
         """q as a finite float array of shape (nq,), or a clear error."""
-        return _checked(name, q, self._shapes[0])
+        if (q.__class__ is np.ndarray and q.dtype is _F64 and q.shape == self._shapes[0]
+                and math.isfinite(q.dot(q))):
+            return q
+        return as_array(name, q, self._shapes[0])
 
     def check_v(self, v: Any, name: str = "v") -> FloatArray:
         """q̇ as a finite float array of shape (nv,)."""
-        return _checked(name, v, self._shapes[1])
+        if (v.__class__ is np.ndarray and v.dtype is _F64 and v.shape == self._shapes[1]
+                and math.isfinite(v.dot(v))):
+            return v
+        return as_array(name, v, self._shapes[1])
 
     def check_nu(self, nu: Any, name: str = "nu") -> FloatArray:
         """ν as a finite float array of shape (m,)."""
@@ -293,19 +306,19 @@ class Robot:
     def mass_matrix(self, q: Any, ws: Workspace | None = None) -> FloatArray:
         """M(q), (nv, nv), symmetric positive definite [kg, kg m, kg m²] (CRBA)."""
         # pin's Python crba returns a new, fully symmetrised matrix
-        return pin.crba(self.model, self._data(ws), self.check_q(q))  # type: ignore[no-any-return]
+        return pin.crba(self.model, self._data(ws), self.check_q(q))
 
     def coriolis_matrix(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
         """C(q, q̇), (nv, nv): Christoffel form, so C q̇ are the Coriolis/centrifugal forces and
         Ṁ − 2C is skew-symmetric."""
         q, v = self.check_q(q), self.check_v(v)
-        return pin.computeCoriolisMatrix(self.model, self._data(ws), q, v)  # type: ignore[no-any-return]
+        return pin.computeCoriolisMatrix(self.model, self._data(ws), q, v)
 
     def gravity(self, q: Any, ws: Workspace | None = None) -> FloatArray:
         """G(q) = ∂V_gravity/∂q, (nv,) [N or N m].
 
         Springs are separate: :meth:`potential_forces`."""
-        return pin.computeGeneralizedGravity(self.model, self._data(ws), self.check_q(q))  # type: ignore[no-any-return]
+        return pin.computeGeneralizedGravity(self.model, self._data(ws), self.check_q(q))
 
     def passive_forces(self, q: Any, v: Any, *, add_to: FloatArray | None = None) -> FloatArray:
         """−K (q − q_rest) − D q̇, (nv,): the passive joints' springs and dampers as an applied
@@ -328,7 +341,7 @@ class Robot:
         """G(q) + K (q − q_rest), (nv,): gradient of the total potential energy."""
         q = self.check_q(q)
         G = pin.computeGeneralizedGravity(self.model, self._data(ws), q)
-        return G - self.passive_forces(q, np.zeros(self.nv))  # type: ignore[no-any-return]
+        return G - self.passive_forces(q, np.zeros(self.nv))
 
     def damping_forces(self, v: Any) -> FloatArray:
         """−D q̇, (nv,): the passive joints' damping, as an applied generalized force."""
@@ -337,7 +350,7 @@ class Robot:
     def nonlinear_effects(self, q: Any, v: Any, ws: Workspace | None = None) -> FloatArray:
         """C(q, q̇) q̇ + G(q), (nv,) (RNEA with zero acceleration; springs not included)."""
         q, v = self.check_q(q), self.check_v(v)
-        return pin.nonLinearEffects(self.model, self._data(ws), q, v)  # type: ignore[no-any-return]
+        return pin.nonLinearEffects(self.model, self._data(ws), q, v)
 
     def kinetic_energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
         """½ q̇ᵀ M q̇ [J]."""
