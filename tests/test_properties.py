@@ -167,3 +167,154 @@ def test_energy_balance_with_inputs_and_damping(gpi):
     E = np.array([robot.energy(q, v) for q, v in zip(res.q, qd)])
     assert abs(work) > 0.1  # the check is not vacuous
     assert E[-1] - E[0] == pytest.approx(work, abs=1e-5)
+
+
+# ---------------------------------------------------------------- the one evaluator (issue 13)
+def _damped(robot: mmrbd.Robot) -> mmrbd.Robot:
+    """The robot with its last arm joint passive: spring, rest offset and damper all non-zero."""
+    last = robot.arm_joint_names[-1]
+    return robot.with_passive({last: mmrbd.PassiveJoint(stiffness=2.0, rest=0.3, damping=0.7)})
+
+
+def _kkt(robot, data, q, nu, tau, f):
+    """q̈, λ from [[M, Jᵀ], [J, 0]] with pin's M and nonLinearEffects; J̇ q̇ by differences."""
+    S = robot.null_space(q)
+    v = S @ nu
+    M = pin.crba(robot.model, data, q)
+    h = pin.nonLinearEffects(robot.model, data, q, v)
+    K, D = robot.stiffness, robot.damping
+    rest = np.zeros(robot.nv)
+    rest[-1] = 0.3
+    rhs = robot.input_matrix(q) @ tau + f - h - K * (q - rest) - D * v
+    J = robot.constraint_jacobian(q)
+    k = J.shape[0]
+    eps = 1e-6
+    Jdot_v = (robot.constraint_jacobian(q + eps * v) - robot.constraint_jacobian(q - eps * v)
+              ) @ v / (2 * eps)
+    A = np.block([[M, J.T], [J, np.zeros((k, k))]])
+    sol = np.linalg.solve(A, np.concatenate((rhs, -Jdot_v)))
+    return sol[: robot.nv], -sol[robot.nv:], v   # M q̈ + h + K + D q̇ = B τ + f + Jᵀ λ
+
+
+@pytest.mark.parametrize("name", ["gpi", "dongxu", "carlike", "rigatos"])
+def test_evaluator_against_kkt_with_springs_dampers_and_force(name, request):
+    """Every public reduced function (the simulator's one evaluator) against the KKT solution
+    on pin's M and nonLinearEffects, with a spring, a rest offset, a damper and an extra f."""
+    robot = _damped(request.getfixturevalue(name))
+    rng = np.random.default_rng(40)
+    data = robot.model.createData()
+    for _ in range(8):
+        q, nu = random_state(robot, rng)
+        tau = 3.0 * rng.standard_normal(robot.n_inputs)
+        f = rng.standard_normal(robot.nv)
+        qdd, lam, v = _kkt(robot, data, q, nu, tau, f)
+        S, Sd = robot.null_space(q), robot.null_space_dot(q, nu)
+        nud = mmrbd.reduced_acceleration(robot, q, nu, tau, f)
+        scale = max(1.0, np.abs(qdd).max())
+        np.testing.assert_allclose(S @ nud + Sd @ nu, qdd, atol=1e-8 * scale)
+        np.testing.assert_allclose(mmrbd.constraint_force(robot, q, nu, tau, f), lam,
+                                   atol=1e-7 * max(1.0, np.abs(lam).max(initial=0.0)))
+        nud_kkt = np.linalg.lstsq(S, qdd - Sd @ nu, rcond=None)[0]
+        gen = S.T @ (robot.input_matrix(q) @ tau + f)
+        np.testing.assert_allclose(mmrbd.reduced_inverse_dynamics(robot, q, nu, nud_kkt), gen,
+                                   atol=1e-8 * max(1.0, np.abs(gen).max()))
+        red = robot.reduced(q, nu)  # M̄ ν̇ + C̄ ν + Ḡ = B̄ τ + Sᵀ (f − D q̇)
+        lhs = red.M @ nud_kkt + red.C @ nu + red.G
+        np.testing.assert_allclose(lhs, red.B @ tau + S.T @ (f - robot.damping * v),
+                                   atol=1e-8 * max(1.0, np.abs(lhs).max()))
+
+
+def test_evaluator_with_a_chained_basis_against_kkt(dongxu):
+    """T = Ω (Dong–Xu's chained form): Ωᵀ(M Ω u̇ + (M Ω̇ + C Ω) u + G) = Ωᵀ B τ, with q̈ from
+    the KKT solution, u = φ2⁻¹ ν and Ω̇ by finite differences of Ω (not the chain's formula)."""
+    from mmrbd.controllers.chained import ThetaChain
+    from mmrbd.controllers.dongxu import ChainedBasis, chained_dynamics
+
+    chain, robot = ThetaChain(origin=(0.4, -0.2)), dongxu.with_passive({})
+    rng = np.random.default_rng(41)
+    data = robot.model.createData()
+    basis = ChainedBasis(chain, robot.nv)
+    for _ in range(8):
+        q, nu = random_state(robot, rng)
+        tau = 3.0 * rng.standard_normal(robot.n_inputs)
+        qdd, _, v = _kkt(robot, data, q, nu, tau, np.zeros(robot.nv))
+        Om, Om_unused = np.zeros((robot.nv, 5)), np.zeros((robot.nv, 5))
+        basis.fill(q, nu, Om, Om_unused)
+
+        def omega(x):
+            T = np.zeros((robot.nv, 5))
+            basis.fill(x, nu, T, np.zeros_like(T))
+            return T
+
+        Omd = _fd(omega, q, v)
+        u = np.concatenate((np.linalg.solve(chain.phi2(q[:3]), nu[:2]), nu[2:]))
+        np.testing.assert_allclose(Om @ u, v, atol=1e-12)
+        ud = np.linalg.lstsq(Om, qdd - Omd @ u, rcond=None)[0]
+        M2, C2, G2, B2 = chained_dynamics(robot, chain, q, nu)
+        lhs = M2 @ ud + C2 @ u + G2
+        np.testing.assert_allclose(lhs, B2 @ tau, atol=1e-6 * max(1.0, np.abs(lhs).max()))
+
+
+def test_mass_matrix_is_exactly_symmetric(robot):
+    """Robot.mass_matrix returns pin's CRBA unchanged: it must hold the full symmetric M."""
+    q, _ = random_state(robot, np.random.default_rng(42))
+    M = robot.mass_matrix(q)
+    np.testing.assert_array_equal(M, M.T)
+    assert np.abs(np.tril(M, -1)).max() > 0 or robot.nv == 1
+
+
+def test_per_thread_data_gives_correct_results_concurrently(dongxu):
+    """Two threads on the SAME robot, at different q, switching every µs: each gets its own
+    answers (frame placement reads data after a kinematics pass; the evaluator keeps state
+    between its two halves), equal to those of single-threaded fresh computations."""
+    import sys
+    import threading
+
+    robot = _damped(dongxu)
+    rng = np.random.default_rng(43)
+    states = [random_state(robot, rng) for _ in range(2)]
+    tau = np.array([1.0, -0.5, 2.0, 0.3, 0.1])[: robot.n_inputs]
+    fresh = mmrbd.load_paper_robot("dongxu", geometry=False)
+    fresh = _damped(fresh)
+    want = [(fresh.mass_matrix(q), fresh.frame_position(q, fresh.end_effector),
+             mmrbd.reduced_acceleration(fresh, q, nu, tau), fresh.reduced(q, nu).C)
+            for q, nu in states]
+    errors: list[str] = []
+    barrier = threading.Barrier(2)
+
+    def work(k: int) -> None:
+        q, nu = states[k]
+        barrier.wait()
+        for _ in range(300):
+            got = (robot.mass_matrix(q), robot.frame_position(q, robot.end_effector),
+                   mmrbd.reduced_acceleration(robot, q, nu, tau), robot.reduced(q, nu).C)
+            for name, a, b in zip(("M", "frame", "nudot", "C"), got, want[k]):
+                if not np.array_equal(a, b):
+                    errors.append(f"thread {k}: {name} differs by {np.abs(a - b).max():.3g}")
+                    return
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join(timeout=120)
+    finally:
+        sys.setswitchinterval(old)
+    assert not errors, errors
+    assert robot.local_workspace() is robot.local_workspace()
+
+
+def test_pickled_robot_builds_its_own_scratch(dongxu):
+    """A Robot sent to a worker (pickle) or copied carries no pin.Data of its sender."""
+    import copy
+    import pickle
+
+    q = dongxu.neutral() + 0.2
+    ws = dongxu.local_workspace()
+    for other in (pickle.loads(pickle.dumps(dongxu)), copy.deepcopy(dongxu)):
+        assert other.local_workspace() is not ws
+        assert other.local_workspace().data is not ws.data
+        np.testing.assert_array_equal(other.mass_matrix(q), dongxu.mass_matrix(q))
