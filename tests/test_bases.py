@@ -66,3 +66,29 @@ def test_car_like_robot_layout(carlike):
     assert carlike.reduced_names[:2] == ("v", "phidot")
     assert carlike.input_names[:2] == ("drive", "steering")
     assert carlike.composed.locked_wheels == ("wheel_right", "wheel_left")
+
+
+@pytest.mark.parametrize("base", BASES, ids=lambda b: type(b).__name__)
+def test_null_space_dot_is_the_derivative_along_the_motion(base):
+    """Ṡ_b from fill_null_space equals the central difference of S_b along q̇_b = S_b ν_b."""
+    rng = np.random.default_rng(21)
+    eps = 1e-6
+    for _ in range(20):
+        qb, nub = rng.uniform(-1.2, 1.2, base.nq), rng.standard_normal(base.nu)
+        S, Sd = np.zeros((base.nq, base.nu)), np.zeros((base.nq, base.nu))
+        base.fill_null_space(qb, nub, S, Sd)
+        qd = S @ nub
+        fd = (base.null_space(qb + eps * qd) - base.null_space(qb - eps * qd)) / (2 * eps)
+        np.testing.assert_allclose(Sd, fd, atol=1e-7)
+        np.testing.assert_allclose(base.constraint_jacobian(qb) @ S, 0, atol=1e-15)
+        assert np.linalg.matrix_rank(S) == base.nu
+
+
+def test_car_like_input_matrix_does_the_work_of_its_inputs():
+    """Power balance: τ_drive drives the rear axle (force τ/R along the heading), τ_steer φ."""
+    car = BASES[1]
+    qb = np.array([0.2, -0.1, 0.7, 0.25])
+    v, phid = 1.3, -0.4
+    qd = car.null_space(qb) @ [v, phid]
+    tau = np.array([0.9, 0.3])
+    assert (car.input_matrix(qb) @ tau) @ qd == pytest.approx(tau[0] / 0.12 * v + tau[1] * phid)

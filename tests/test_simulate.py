@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mmrbd
+from mmrbd.simulate import ControlLaw, rk4_step
 
 
 def zero(robot):
@@ -140,3 +141,119 @@ def test_plant_differs_from_controller_model(dongxu):
     a = mmrbd.simulate(dongxu, tau, q0, np.zeros(5), 0.5, 1e-3)
     b = mmrbd.simulate(heavy, tau, q0, np.zeros(5), 0.5, 1e-3)
     assert np.abs(a.q[-1] - b.q[-1]).max() > 1e-3
+
+
+# ---------------------------------------------------------------- boundaries (issue 17)
+@pytest.mark.parametrize("hook", ["friction", "disturbance"])
+def test_force_callback_of_wrong_shape_names_callback_shapes_and_time(gpi, hook):
+    bad = {"friction": lambda q, v: np.zeros(4), "disturbance": lambda t, q, v: np.zeros(4)}
+    with pytest.raises(mmrbd.SimulationError,
+                       match=rf"t = 0 s: the {hook} callback returned a bad {hook}: "
+                             rf"{hook} must have shape \(5,\), received shape \(4,\)") as info:
+        mmrbd.simulate(gpi, zero(gpi), np.zeros(5), np.zeros(4), 0.01, 1e-3,
+                       **{hook: bad[hook]})
+    assert info.value.time == 0.0 and info.value.quantity == hook
+
+
+def test_outputs_callback_checked_on_first_call(gpi):
+    with pytest.raises(mmrbd.SimulationError, match=r"outputs callback returned a bad y_ref: "
+                       r"y_ref must have shape \(2,\), received shape \(3,\)"):
+        mmrbd.simulate(gpi, zero(gpi), np.zeros(5), np.zeros(4), 0.01,
+                       outputs=lambda t, q, nu: (q[:2], np.zeros(3)))
+    with pytest.raises(mmrbd.SimulationError, match=r"y must have shape \(3,\), received "
+                       r"shape \(2,\)"):
+        mmrbd.simulate(gpi, zero(gpi), np.zeros(5), np.zeros(4), 0.01, y_names=("a", "b", "c"),
+                       outputs=lambda t, q, nu: (q[:2], np.zeros(2)))
+    with pytest.raises(mmrbd.SimulationError, match=r"pair \(y, y_ref\)"):
+        mmrbd.simulate(gpi, zero(gpi), np.zeros(5), np.zeros(4), 0.01,
+                       outputs=lambda t, q, nu: q)
+
+
+def test_controller_output_checked_with_its_time(gpi):
+    def late(t, q, nu):
+        return np.zeros(3) if t < 0.004 else [0.0, 1.0]
+
+    with pytest.raises(mmrbd.SimulationError, match=r"t = 0.004 s: the controller returned a "
+                       r"bad tau: tau must have shape \(3,\), received shape \(2,\)"):
+        mmrbd.simulate(gpi, late, np.zeros(5), np.zeros(4), 0.01, 1e-3)
+    with pytest.raises(mmrbd.SimulationError, match="the controller returned a bad tau"):
+        mmrbd.simulate(gpi, lambda t, q, nu: "abc", np.zeros(5), np.zeros(4), 0.01)
+
+
+class _Continuous:
+    def __init__(self, n_xc_dot):
+        self.n = n_xc_dot
+
+    def initial_state(self, t, q, nu):
+        return np.zeros(2)
+
+    def evaluate(self, t, q, nu, xc):
+        return np.zeros(3), np.zeros(self.n)
+
+
+def test_continuous_controller_state_derivative_checked(gpi):
+    with pytest.raises(mmrbd.SimulationError, match=r"evaluate\(\) returned a bad xc_dot: "
+                       r"xc_dot must have shape \(2,\), received shape \(3,\)"):
+        mmrbd.simulate(gpi, _Continuous(3), np.zeros(5), np.zeros(4), 0.01, continuous=True)
+    res = mmrbd.simulate(gpi, _Continuous(2), np.zeros(5), np.zeros(4), 0.01, continuous=True)
+    assert len(res) == 11
+
+
+def test_callbacks_are_called_exactly_as_often_as_the_integrator_needs(gpi):
+    """The first-call check adds no call: 4 RK4 stages per step, one output per record."""
+    calls = {"friction": 0, "disturbance": 0, "outputs": 0}
+
+    def counting(name, value):
+        def fn(*args):
+            calls[name] += 1
+            return value
+        return fn
+
+    mmrbd.simulate(gpi, zero(gpi), np.zeros(5), np.zeros(4), 0.02, 1e-3,
+                   friction=counting("friction", np.zeros(5)),
+                   disturbance=counting("disturbance", np.zeros(5)),
+                   outputs=counting("outputs", (np.zeros(1), np.zeros(1))))
+    assert calls == {"friction": 80, "disturbance": 80, "outputs": 21}
+
+
+def test_duration_is_honoured_exactly_with_a_shortened_last_step(gpi):
+    """0.0105 s at dt = 1 ms ends at 0.0105 s (10 steps and one of 0.5 ms), on the state a
+    run with dt = 0.5 ms reaches (21 exact steps); before, it silently stopped at 0.010 s."""
+    tau = lambda t, q, nu: np.array([0.5, -0.3, 0.2])  # noqa: E731
+    nu0 = np.array([0.4, 0.2, 0.3, 0.1])
+    res = mmrbd.simulate(gpi, tau, np.zeros(5), nu0, 0.0105, 1e-3)
+    fine = mmrbd.simulate(gpi, tau, np.zeros(5), nu0, 0.0105, 5e-4)
+    assert len(res) == 12 and res.t[-1] == pytest.approx(0.0105, abs=1e-15)
+    np.testing.assert_allclose(res.t[:-1], np.arange(11) * 1e-3, atol=1e-15)
+    assert res.meta["duration"] == pytest.approx(0.0105, abs=1e-15)
+    np.testing.assert_allclose(res.q[-1], fine.q[-1], atol=1e-10)
+    np.testing.assert_allclose(res.nu[-1], fine.nu[-1], atol=1e-9)
+    assert np.abs(res.q[-2] - fine.q[-1]).max() > 1e-5  # the short step moved the state
+    short = mmrbd.simulate(gpi, tau, np.zeros(5), nu0, 4e-4, 1e-3)  # shorter than one step
+    assert len(short) == 2 and short.t[-1] == pytest.approx(4e-4, abs=1e-15)
+    dec = mmrbd.simulate(gpi, tau, np.zeros(5), nu0, 0.0105, 1e-3, record_every=11)
+    assert len(dec) == 2 and dec.t[-1] == pytest.approx(0.0105, abs=1e-15)
+    np.testing.assert_array_equal(dec.q[-1], res.q[-1])
+
+
+def test_a_ten_line_controller_and_the_adapter(gpi):
+    """The module docstring's controller, and a ControlLaw passed directly."""
+    class Damping:
+        def __init__(self, robot, k):
+            self.robot, self.k = robot, k
+
+        def __call__(self, t, q, nu):
+            return -self.k * self.robot.reduced(q, nu).B.T @ nu
+
+    nu0 = np.array([0.4, 0.2, 0.3, 0.0])
+    res = mmrbd.simulate(gpi, Damping(gpi, 2.0), np.zeros(5), nu0, 0.5)
+    E = [gpi.kinetic_energy(q, gpi.velocity(q, nu)) for q, nu in zip(res.q, res.nu)]
+    assert E[-1] < 0.8 * E[0]
+    law = ControlLaw.wrap(Damping(gpi, 2.0), gpi)
+    again = mmrbd.simulate(gpi, law, np.zeros(5), nu0, 0.5)
+    np.testing.assert_array_equal(again.q, res.q)
+    q = np.zeros(5)
+    assert rk4_step(lambda t, x: -x, 0.0, np.ones(1), 0.1)[0] == \
+        pytest.approx(np.exp(-0.1), abs=1e-6)
+    with pytest.raises(mmrbd.ConfigurationError, match="must be callable"):
+        mmrbd.simulate(gpi, 3.0, q, np.zeros(4), 0.1)
