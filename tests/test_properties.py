@@ -238,10 +238,10 @@ def test_evaluator_with_a_chained_basis_against_kkt(dongxu):
         q, nu = random_state(robot, rng)
         tau = 3.0 * rng.standard_normal(robot.n_inputs)
         qdd, _, v = _kkt(robot, data, q, nu, tau, np.zeros(robot.nv))
-        Om, Om_unused = np.zeros((robot.nv, 5)), np.zeros((robot.nv, 5))
-        basis.fill(q, nu, Om, Om_unused)
+        Om = np.zeros((robot.nv, 5))
+        basis.fill(q, nu, Om, np.zeros_like(Om))
 
-        def omega(x):
+        def omega(x, nu=nu):
             T = np.zeros((robot.nv, 5))
             basis.fill(x, nu, T, np.zeros_like(T))
             return T
