@@ -17,8 +17,9 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/mmrbd demo --out out
 
+# pytest-xdist: one worker per core (`-n auto`); a single file runs serially as usual
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 bench: $(STAMP)
 	$(PY) bench/bench_dynamics.py
