@@ -192,7 +192,7 @@ class ProjectedDynamics:
         C = pin.computeCoriolisMatrix(model, data, q, v)
         G = pin.computeGeneralizedGravity(model, data, q)
         if self.passive:
-            G -= self.robot.passive_forces(q, np.zeros_like(v))
+            G -= self.robot.passive_forces(q, np.zeros_like(v), add_to=np.zeros_like(v))
         Tt = T.T
         TtM = Tt.dot(M)
         return ReducedDynamics(M=TtM.dot(T), C=TtM.dot(Td) + Tt.dot(C).dot(T),
@@ -204,7 +204,7 @@ class ProjectedDynamics:
         v = self.S.dot(nu)
         full = pin.rnea(self.model, self.data, q, v, self.T.dot(wdot) + self.Td.dot(w))
         if self.passive:
-            full -= self.robot.passive_forces(q, v)
+            full -= self.robot.passive_forces(q, v, add_to=np.zeros_like(v))
         return np.asarray(self.T.T.dot(full))
 
     def multiplier(self, q: FloatArray, nu: FloatArray, tau: FloatArray,

@@ -341,7 +341,8 @@ class Robot:
         """G(q) + K (q − q_rest), (nv,): gradient of the total potential energy."""
         q = self.check_q(q)
         G = pin.computeGeneralizedGravity(self.model, self._data(ws), q)
-        return G - self.passive_forces(q, np.zeros(self.nv))
+        zero = np.zeros(self.nv)
+        return G - self.passive_forces(q, zero, add_to=zero.copy())
 
     def damping_forces(self, v: Any) -> FloatArray:
         """−D q̇, (nv,): the passive joints' damping, as an applied generalized force."""
@@ -359,15 +360,19 @@ class Robot:
 
     def potential_energy(self, q: Any, ws: Workspace | None = None) -> float:
         """Gravity plus spring potential energy [J] (gravity's zero at z = 0)."""
-        q = self.check_q(q)
-        grav = float(pin.computePotentialEnergy(self.model, self._data(ws), q))
+        return self._potential_energy(self.check_q(q), self._data(ws))
+
+    def _potential_energy(self, q: FloatArray, data: pin.Data) -> float:
+        grav = float(pin.computePotentialEnergy(self.model, data, q))
         dq = q - self._rest
         return grav + 0.5 * float(dq @ (self._K * dq))
 
     def energy(self, q: Any, v: Any, ws: Workspace | None = None) -> float:
         """Total mechanical energy [J]."""
         q, v = self.check_q(q), self.check_v(v)
-        return self.kinetic_energy(q, v, ws) + self.potential_energy(q, ws)
+        data = self._data(ws)
+        kinetic = float(pin.computeKineticEnergy(self.model, data, q, v))
+        return kinetic + self._potential_energy(q, data)
 
     # ---------------------------------------------------------------- constraint and projection
     def constraint_jacobian(self, q: Any) -> FloatArray:

@@ -42,6 +42,7 @@ import numpy as np
 
 from ._checks import FloatArray, as_array, as_positive
 from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
+from .metrics import saturation_report
 from .reduced import ProjectedDynamics
 from .result import SimulationResult
 from .robot import Robot
@@ -321,8 +322,6 @@ class _Recorder:
         return y, yr
 
     def result(self, sched: _Schedule, wall: float) -> SimulationResult:
-        from .metrics import saturation_report
-
         robot, n = self.robot, len(self.T)
         sat = saturation_report(self.T, self.TAU, robot.input_names, robot.input_limits)
         duration = sched.duration
