@@ -46,8 +46,13 @@ def gpi_closed_form(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return np.array([v * math.cos(th), v * math.sin(th), w, x[7], x[8], *nud])
 
 
+# Per-call costs are CPU time of this process (time.process_time): on a machine whose other core
+# is busy they stay comparable, where wall-clock times swing by ±20 %.
+CPU = time.process_time
+
+
 def per_call_us(fn, number: int) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+    return min(timeit.repeat(fn, number=number, repeat=5, timer=CPU)) / number * 1e6
 
 
 def paired_us(fn, baseline, number: int, repeat: int = 9) -> tuple[float, float]:
@@ -55,21 +60,22 @@ def paired_us(fn, baseline, number: int, repeat: int = 9) -> tuple[float, float]
     change in the machine's load affects both alike."""
     a, b = [], []
     for _ in range(repeat):
-        a.append(timeit.timeit(fn, number=number))
-        b.append(timeit.timeit(baseline, number=number))
+        a.append(timeit.timeit(fn, number=number, timer=CPU))
+        b.append(timeit.timeit(baseline, number=number, timer=CPU))
     return min(a) / number * 1e6, min(b) / number * 1e6
 
 
 def rk4_loop(f, x0: np.ndarray, tau: np.ndarray, steps: int, dt: float) -> float:
+    """Real-time factor (simulated / CPU time) of the closed form in a plain RK4 loop."""
     x = x0.copy()
-    t0 = time.perf_counter()
+    t0 = CPU()
     for _ in range(steps):
         k1 = f(x, tau)
         k2 = f(x + 0.5 * dt * k1, tau)
         k3 = f(x + 0.5 * dt * k2, tau)
         k4 = f(x + dt * k3, tau)
         x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return steps * dt / (time.perf_counter() - t0)
+    return steps * dt / (CPU() - t0)
 
 
 def tiago_path() -> Path:
@@ -102,17 +108,19 @@ def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
         print(f"  hand-written numpy closed form           : {cf:8.2f} µs   "
               f"(closed form / generic = {cf / generic:.2f}; ≥ 1 means generic is no slower)")
     steps = 10000 if robot.nv < 10 else 2000
-    res = mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
-    print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {res.meta['real_time_factor']:8.1f}")
+    cpu0 = CPU()
+    mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
+    rtf = steps * 1e-3 / (CPU() - cpu0)
+    print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {rtf:8.1f}   (per CPU second)")
     if closed_form is not None:
         rtf_cf = rk4_loop(closed_form, x, tau, steps, 1e-3)
-        ratio = rtf_cf / res.meta["real_time_factor"]
         print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}")
-        print(f"  open loop, wall time simulate / closed form: {ratio:8.2f}×   (target ≤ 1.0×)")
+        print(f"  open loop, time simulate / closed form   : {rtf_cf / rtf:8.2f}×   "
+              f"(target ≤ 1.0×)")
 
 
 def main() -> None:
-    print("mmrbd benchmark — times are the best of 5 repeats, on one core")
+    print("mmrbd benchmark — CPU times of this process, the best of 5 repeats, on one core")
     gpi = mmrbd.load_paper_robot("gpi", geometry=False)
     x = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
     tau = np.array([0.3, -0.2, 0.1])

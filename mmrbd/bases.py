@@ -83,12 +83,14 @@ class BaseModel(ABC):
                         Sd: FloatArray) -> None:
         """Write S_b(q_b) and Ṡ_b(q_b, ν_b) (= dS_b/dt along q̇_b = S_b ν_b) into the top-left
         (nq, nu) blocks of S and Sd, every entry that can be non-zero; the entries that are
-        always zero are left as they are (pass zeroed arrays)."""
+        always zero are left as they are (pass zeroed arrays). Only the first nq entries of
+        ``qb`` and nu of ``nub`` are read: a robot's whole q and ν may be passed."""
 
     @abstractmethod
     def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
         """Write B_b(q_b) (generalized forces on q_b per unit input) into the top-left
-        (nq, n_inputs) block of B, every entry that can be non-zero."""
+        (nq, n_inputs) block of B, every entry that can be non-zero (only the first nq entries
+        of ``qb`` are read)."""
 
     def null_space(self, qb: FloatArray) -> FloatArray:
         """S_b(q_b), shape (nq, nu), with J_b S_b = 0 and full column rank."""
@@ -191,9 +193,8 @@ class DifferentialDrive(BaseModel):
         th = qb[2]
         return np.array([[math.sin(th), -math.cos(th), 0.0]])
 
-    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
-                        Sd: FloatArray) -> None:
-        fill_unicycle(qb, nub, S, Sd)
+    # S_b, Ṡ_b: the unicycle's (the method is the module function itself: one call less)
+    fill_null_space = staticmethod(fill_unicycle)
 
     def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
         c, s = math.cos(qb[2]), math.sin(qb[2])

@@ -147,10 +147,10 @@ class ProjectedDynamics:
         self.w = np.zeros(self.T.shape[1])
 
     def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w."""
-        nb = self.nb
-        self.base.fill_null_space(q[:nb], nu[: self.mb], self.S, self.Sd)
-        self.base.fill_input_matrix(q[:nb], self.B)
+        """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w. The base fills read only the
+        leading (base) entries of q and ν, so the full vectors are passed."""
+        self.base.fill_null_space(q, nu, self.S, self.Sd)
+        self.base.fill_input_matrix(q, self.B)
         if self.basis is None:
             return nu
         self.basis.fill(q, nu, self.T, self.Td)
@@ -159,9 +159,15 @@ class ProjectedDynamics:
     def applied(self, q: FloatArray, nu: FloatArray, tau: FloatArray
                 ) -> tuple[FloatArray, FloatArray]:
         """(q̇, B τ − K(q − q_rest) − D q̇), both (nv,) and new arrays; refreshes the blocks."""
-        self.w = self._fill(q, nu)
+        S = self.S
+        if self.basis is None:  # the simulator's case, inlined
+            self.base.fill_null_space(q, nu, S, self.Sd)
+            self.base.fill_input_matrix(q, self.B)
+            self.w = nu
+        else:
+            self.w = self._fill(q, nu)
         # ndarray.dot is about twice as fast as @ on these tiny operands
-        v = self.S.dot(nu)
+        v = S.dot(nu)
         gen = self.B.dot(tau)
         if self.passive:
             self.robot.passive_forces(q, v, add_to=gen)

@@ -159,6 +159,7 @@ class PlantRHS:
         self.ev = ProjectedDynamics(robot)
         self.nq, self.nx, self.nv = robot.nq, robot.nq + robot.n_reduced, robot.nv
         self.law = law
+        self.continuous = law is not None and law.continuous
         self.tau = np.zeros(robot.n_inputs)
         self.forces = [self._checking(k, name, fn) for k, (name, fn) in enumerate(forces)]
 
@@ -172,16 +173,17 @@ class PlantRHS:
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         nq, nx = self.nq, self.nx
         q, nu = x[:nq], x[nq:nx]
-        if self.law is not None and self.law.continuous:
+        xcd = None
+        if self.continuous:
+            assert self.law is not None
             self.tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
             _check_tau(self.tau, t, self.law)
-        else:
-            xcd = _EMPTY
         ev = self.ev
         v, gen = ev.applied(q, nu, self.tau)
         for hook in self.forces:
             gen += hook(t, q, v)
-        return np.concatenate((v, ev.acceleration(q, v, gen, t), xcd))
+        nud = ev.acceleration(q, v, gen, t)
+        return np.concatenate((v, nud) if xcd is None else (v, nud, xcd))
 
 
 def _first_bad(name: str, x: FloatArray, names: tuple[str, ...]) -> str:
