@@ -107,13 +107,16 @@ def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
         cf = per_call_us(lambda: closed_form(x, tau), n)
         print(f"  hand-written numpy closed form           : {cf:8.2f} µs   "
               f"(closed form / generic = {cf / generic:.2f}; ≥ 1 means generic is no slower)")
-    steps = 10000 if robot.nv < 10 else 2000
-    cpu0 = CPU()
-    mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
-    rtf = steps * 1e-3 / (CPU() - cpu0)
+    steps = 4000 if robot.nv < 10 else 1000
+    rtf, rtf_cf = 0.0, 0.0
+    for _ in range(3):  # alternately, the best of 3: both see the same machine
+        cpu0 = CPU()
+        mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
+        rtf = max(rtf, steps * 1e-3 / (CPU() - cpu0))
+        if closed_form is not None:
+            rtf_cf = max(rtf_cf, rk4_loop(closed_form, x, tau, steps, 1e-3))
     print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {rtf:8.1f}   (per CPU second)")
     if closed_form is not None:
-        rtf_cf = rk4_loop(closed_form, x, tau, steps, 1e-3)
         print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}")
         print(f"  open loop, time simulate / closed form   : {rtf_cf / rtf:8.2f}×   "
               f"(target ≤ 1.0×)")
