@@ -318,3 +318,24 @@ def test_pickled_robot_builds_its_own_scratch(dongxu):
         assert other.local_workspace() is not ws
         assert other.local_workspace().data is not ws.data
         np.testing.assert_array_equal(other.mass_matrix(q), dongxu.mass_matrix(q))
+
+
+def test_energy_balance_damper_from_its_coefficients(dongxu):
+    """dE/dt = (B τ − D q̇)ᵀ q̇ with D taken from the PassiveJoint coefficients (robot.damping),
+    not from robot.damping_forces: the simulator's spring/damper path is checked against an
+    independent formula."""
+    robot = _damped(dongxu)
+    tau = np.array([0.6, 0.2, -1.0, 0.5])
+    res = mmrbd.simulate(robot, lambda t, q, nu: tau, robot.neutral(),
+                         np.array([0.2, 0.1, 0.3, -0.2, 1.0]), 1.5, 1e-3)
+    qd = np.array([robot.velocity(q, nu) for q, nu in zip(res.q, res.nu)])
+    D = robot.damping
+    assert D[-1] == 0.7
+    power = np.array([(robot.input_matrix(q) @ tau - D * v) @ v for q, v in zip(res.q, qd)])
+    from scipy.integrate import simpson
+
+    damper_work = simpson((D * qd * qd).sum(1), x=res.t)
+    work = simpson(power, x=res.t)  # O(dt⁴): the quadrature error is far below the damper's
+    E = np.array([robot.energy(q, v) for q, v in zip(res.q, qd)])
+    assert damper_work > 0.05  # the damper does measurable work
+    assert E[-1] - E[0] == pytest.approx(work, abs=1e-6)
