@@ -104,13 +104,15 @@ class ControlLaw:
         self.input_names, self.shape = input_names, (len(input_names),)
         self._reset = getattr(controller, "reset", None)
         self.log: Callable[[], dict[str, Any]] | None = getattr(controller, "log", None)
-        self.xc_shape: tuple[int, ...] | None = (0,)
-        self._xc0: tuple[int, ...] = (0,)
+        self._xc_unchecked: tuple[int, ...] | None = None  # ẋ_c's shape, until checked once
 
     @classmethod
     def wrap(cls, controller: Any, robot: Robot, continuous: bool = False) -> ControlLaw:
         """Adapt a plain callable or a controller object (see the module docstring)."""
         if isinstance(controller, ControlLaw):
+            if controller.continuous != continuous:
+                raise ConfigurationError(f"the ControlLaw is continuous={controller.continuous}"
+                                         f" but simulate() was given continuous={continuous}")
             return controller
         if continuous and not (hasattr(controller, "evaluate")
                                and hasattr(controller, "initial_state")):
@@ -129,8 +131,7 @@ class ControlLaw:
         if not self.continuous:
             return _EMPTY
         xc = np.asarray(self.controller.initial_state(t, q, nu), dtype=float)
-        self.xc_shape = None  # evaluate()'s first ẋ_c is checked against it
-        self._xc0 = xc.shape
+        self._xc_unchecked = xc.shape  # evaluate()'s first ẋ_c is checked against it
         return xc.ravel()
 
     def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray
@@ -143,9 +144,10 @@ class ControlLaw:
         raw, xcd = self.controller.evaluate(t, q.copy(), nu.copy(), xc.copy())
         tau = raw if _fast(raw, self.shape) else _first_return(
             "the controller's evaluate()", "tau", raw, self.shape, t)
-        if self.xc_shape is None:
-            xcd = _first_return("the controller's evaluate()", "xc_dot", xcd, self._xc0, t)
-            self.xc_shape = self._xc0
+        if self._xc_unchecked is not None:
+            xcd = _first_return("the controller's evaluate()", "xc_dot", xcd,
+                                self._xc_unchecked, t)
+            self._xc_unchecked = None
         return tau, np.asarray(xcd, dtype=float).ravel()
 
 
