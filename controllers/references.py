@@ -3,8 +3,15 @@
 A reference is a callable ``ref(t) -> RefSample`` with ``q`` (nq,), ``nu`` (m,), ``nudot`` (m,).
 For a differential drive the base part follows from a flat output, the axle midpoint's path
 p*(t) = (x*, y*) (C³): θ* = atan2(ẏ*, ẋ*), v* = |ṗ*|, ω* = (ẋ*ÿ* − ẏ*ẍ*)/v*²; it needs v* ≠ 0.
-θ* is continuous (not wrapped to (−π, π]): from the path's own ``heading(t)`` when it has one,
-otherwise the atan2 branch nearest the previous evaluation.
+θ* is continuous (not wrapped to (−π, π]): from the path's own ``heading(t)`` (or
+``tangent_heading(t)``) when it has one, otherwise the atan2 branch nearest the previous
+evaluation. A holonomic base follows the same paths with θ* along the tangent
+(:class:`HolonomicReference`, ν* = q̇*).
+
+Paths p*(t) return (p, ṗ, p̈, p⃛), (2,) each [m, m/s, m/s², m/s³]: :class:`CirclePath`,
+:class:`LinePath` (a straight line, optionally with one turn eased in and out),
+:class:`FigureEightPath` (a 1:2 Lissajous figure eight) and :class:`WaypointsPath` (a C² cubic
+spline through points at a nominal speed).
 """
 
 from __future__ import annotations
@@ -12,14 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from mmrbd._checks import FloatArray
 from mmrbd.errors import ControllerError
 
-__all__ = ["CirclePath", "PlanarPath", "RefSample", "SinusoidJoints", "UnicycleReference"]
+__all__ = ["CirclePath", "FigureEightPath", "HolonomicReference", "LinePath", "PlanarPath",
+           "RefSample", "SinusoidJoints", "UnicycleReference", "WaypointsPath"]
 
 
 class RefSample(NamedTuple):
@@ -55,6 +63,194 @@ class CirclePath:
         return self.rate * t + (0.0 if self.radius * self.rate >= 0 else math.pi)
 
 
+PathSample = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def _branch(raw: float, guess: float) -> float:
+    """``raw`` + 2πk nearest ``guess`` [rad]."""
+    return raw + 2.0 * math.pi * round((guess - raw) / (2.0 * math.pi))
+
+
+def _smoothstep(u: float) -> tuple[float, float, float]:
+    """σ(u) = 35u⁴ − 84u⁵ + 70u⁶ − 20u⁷ on [0, 1] (0 before, 1 after), σ' and σ''. σ', σ'' and
+    σ⁽³⁾ vanish at both ends, so a heading eased by σ keeps p⃛ (and ω̇*) continuous."""
+    if u <= 0.0 or u >= 1.0:
+        return (0.0 if u <= 0.0 else 1.0), 0.0, 0.0
+    w = 1.0 - u
+    return (u**4 * (35.0 - 84.0 * u + 70.0 * u * u - 20.0 * u**3), 140.0 * u**3 * w**3,
+            420.0 * u * u * w * w * (1.0 - 2.0 * u))
+
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+
+
+@dataclass(frozen=True)
+class LinePath:
+    """A straight line at ``speed`` [m/s] from ``start`` [m] along ``heading`` [rad]. With
+    ``turn_angle`` ≠ 0 [rad, + to the left]: after ``turn_after`` [m] the heading turns by
+    ``turn_angle`` at a mean radius ``turn_radius`` [m] (turn time T = |angle| radius / speed),
+    eased in and out by a C³ smoothstep σ (the tightest radius is turn_radius / 2.19), then the
+    line goes on. θ*(t) = heading + angle σ((t − t1)/T), t1 = turn_after / speed, and
+    ṗ* = speed (cos θ*, sin θ*)."""
+
+    speed: float
+    heading: float = 0.0
+    start: tuple[float, float] = (0.0, 0.0)
+    turn_after: float = 0.0
+    turn_angle: float = 0.0
+    turn_radius: float = 1.0
+
+    def __post_init__(self) -> None:
+        vals = (self.speed, self.heading, self.turn_after, self.turn_angle, self.turn_radius)
+        if not all(math.isfinite(float(v)) for v in (*vals, *self.start)):
+            raise ControllerError(f"LinePath needs finite numbers, got {self!r}")
+        if self.speed <= 0 or self.turn_radius <= 0 or self.turn_after < 0:
+            raise ControllerError("LinePath needs speed > 0 m/s, turn_radius > 0 m and "
+                                  f"turn_after ≥ 0 m; got {self!r}")
+
+    def _times(self) -> tuple[float, float]:
+        """(t1, T): start and duration [s] of the turn (T = 0: no turn)."""
+        return (self.turn_after / self.speed,
+                abs(self.turn_angle) * self.turn_radius / self.speed)
+
+    def _theta(self, t: float) -> tuple[float, float, float]:
+        t1, T = self._times()
+        if T == 0.0:
+            return self.heading, 0.0, 0.0
+        s, sd, sdd = _smoothstep((t - t1) / T)
+        a = self.turn_angle
+        return self.heading + a * s, a * sd / T, a * sdd / T**2
+
+    def _position(self, t: float) -> FloatArray:
+        v, (t1, T) = self.speed, self._times()
+        h0, h1 = self.heading, self.heading + self.turn_angle
+        p = np.asarray(self.start, float) + v * min(t, t1) * np.array([math.cos(h0), math.sin(h0)])
+        if t <= t1:
+            return p
+        te = min(t, t1 + T)
+        if T > 0.0:  # ∫_{t1}^{te} v (cos θ, sin θ) dτ: 8 pieces × 12-point Gauss–Legendre
+            edges = np.linspace(t1, te, 9)
+            mid, half = 0.5 * (edges[1:] + edges[:-1]), 0.5 * np.diff(edges)
+            tau = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
+            th = np.array([self._theta(float(x))[0] for x in tau])
+            wts = (half[:, None] * _GL_W[None, :]).ravel()
+            p = p + v * np.array([wts @ np.cos(th), wts @ np.sin(th)])
+        return p + v * max(0.0, t - t1 - T) * np.array([math.cos(h1), math.sin(h1)])
+
+    def __call__(self, t: float) -> PathSample:
+        v = self.speed
+        th, thd, thdd = self._theta(t)
+        c, s = math.cos(th), math.sin(th)
+        return (self._position(t), v * np.array([c, s]), v * thd * np.array([-s, c]),
+                v * thdd * np.array([-s, c]) - v * thd * thd * np.array([c, s]))
+
+    def tangent_heading(self, t: float) -> float:
+        """Continuous tangent heading θ*(t) [rad]."""
+        return self._theta(t)[0]
+
+
+@dataclass(frozen=True)
+class FigureEightPath:
+    """x* = x0 + (length/2) sin(2π t/period), y* = y0 + (width/2) sin(4π t/period) [m]: a
+    figure eight ``length`` × ``width`` [m] travelled once per ``period`` [s], starting at its
+    crossing point ``start``. The speed never vanishes (|ṗ*| ≥ 2π width / period · 1/2 > 0)."""
+
+    length: float
+    width: float
+    period: float
+    start: tuple[float, float] = (0.0, 0.0)
+    _table: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        vals = (self.length, self.width, self.period)
+        if not all(math.isfinite(float(v)) and v > 0 for v in vals):
+            raise ControllerError(f"FigureEightPath needs length, width > 0 m and period > 0 s,"
+                                  f" got {vals}")
+        grid = np.linspace(0.0, self.period, 2049)
+        raw = [math.atan2(self(float(t))[1][1], self(float(t))[1][0]) for t in grid]
+        object.__setattr__(self, "_table", (grid, np.unwrap(raw)))
+
+    def __call__(self, t: float) -> PathSample:
+        w = 2.0 * math.pi / self.period
+        a, b = 0.5 * self.length, 0.5 * self.width
+        s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
+        return (np.array([self.start[0] + a * s1, self.start[1] + b * s2]),
+                np.array([a * w * c1, 2 * b * w * c2]),
+                np.array([-a * w * w * s1, -4 * b * w * w * s2]),
+                np.array([-a * w**3 * c1, -8 * b * w**3 * c2]))
+
+    def tangent_heading(self, t: float) -> float:
+        """Continuous tangent heading [rad] (periodic: a figure eight does not wind)."""
+        grid, table = self._table
+        pd = self(t)[1]
+        return _branch(math.atan2(pd[1], pd[0]), float(np.interp(t % self.period, grid, table)))
+
+
+@dataclass(frozen=True)
+class WaypointsPath:
+    """A cubic spline P(s) (C², :class:`scipy.interpolate.CubicSpline`) through ``points``
+    (n, 2) [m], parameterised by the cumulative chord length s and travelled at ds/dt =
+    ``speed`` [m/s]; the true speed |ṗ*| = speed |P'(s)| is within a few % of it for smoothly
+    spaced points. Open (natural ends, P'' = 0): before the first and after the last point the
+    path is straight at the end velocity (still C²). ``closed``: a periodic spline through the
+    points and back to the first, travelled again and again."""
+
+    points: Sequence[Sequence[float]]
+    speed: float
+    closed: bool = False
+    _spline: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import CubicSpline
+
+        try:
+            pts = np.asarray(self.points, dtype=float)
+        except (TypeError, ValueError):
+            raise ControllerError("waypoints must be a list of [x, y] pairs [m]") from None
+        if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
+            raise ControllerError(f"waypoints must be ≥ 2 finite [x, y] pairs [m], got shape "
+                                  f"{pts.shape}")
+        if self.closed and pts.shape[0] < 3:
+            raise ControllerError("a closed waypoints path needs ≥ 3 points")
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ControllerError(f"waypoints speed must be > 0 m/s, got {self.speed}")
+        if self.closed:
+            pts = np.vstack([pts, pts[:1]])
+        chord = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if np.any(chord <= 1e-9):
+            raise ControllerError("two consecutive waypoints coincide")
+        s = np.concatenate(([0.0], np.cumsum(chord)))
+        spline = CubicSpline(s, pts, bc_type="periodic" if self.closed else "natural")
+        grid = np.linspace(0.0, s[-1], max(512, int(50 * s[-1])))
+        d = spline(grid, 1)
+        table = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        object.__setattr__(self, "_spline", (spline, float(s[-1]), grid, table))
+
+    def __call__(self, t: float) -> PathSample:
+        spline, S, _, _ = self._spline
+        v, s = self.speed, self.speed * t
+        if self.closed:
+            s = s % S
+        elif s > S or s < 0.0:
+            e = S if s > S else 0.0
+            p, d = spline(e), spline(e, 1)
+            z = np.zeros(2)
+            return p + d * (s - e), v * d, z, z
+        return spline(s), v * spline(s, 1), v * v * spline(s, 2), v**3 * spline(s, 3)
+
+    def tangent_heading(self, t: float) -> float:
+        """Continuous tangent heading [rad] (a closed path adds its winding each loop)."""
+        _, S, grid, table = self._spline
+        s = self.speed * t
+        loops = 0.0
+        if self.closed:
+            loops, s = divmod(s, S)
+        s = min(max(s, 0.0), S)
+        guess = float(np.interp(s, grid, table)) + loops * float(table[-1] - table[0])
+        d = self(t)[1]
+        return _branch(math.atan2(d[1], d[0]), guess)
+
+
 @dataclass(frozen=True)
 class SinusoidJoints:
     """q_i*(t) = offset_i + amplitude_i sin(frequency_i t + phase_i) [rad, rad/s]."""
@@ -88,8 +284,8 @@ class UnicycleReference:
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
                 "undefined at rest (the flat parameterisation needs v* ≠ 0)"
             )
-        heading = getattr(self.path, "heading", None)
-        if heading is not None:
+        heading = getattr(self.path, "tangent_heading", None) or getattr(self.path, "heading", None)
+        if callable(heading):
             th = float(heading(t))
         else:
             th = math.atan2(pd[1], pd[0])
@@ -109,3 +305,21 @@ class UnicycleReference:
             nu=np.concatenate(([v, w], qad)),
             nudot=np.concatenate(([vd, wd], qadd)),
         )
+
+
+@dataclass
+class HolonomicReference:
+    """The same paths for a holonomic base: q* = (x*, y*, θ*) with θ* along the tangent (as
+    :class:`UnicycleReference`) and ν* = q̇* = (ẋ*, ẏ*, θ̇*, arm rates)."""
+
+    path: PlanarPath
+    arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
+    min_speed: float = 1e-6
+    _uni: UnicycleReference | None = field(default=None, init=False, repr=False)
+
+    def __call__(self, t: float) -> RefSample:
+        if self._uni is None:
+            self._uni = UnicycleReference(self.path, self.arm, self.min_speed)
+        r = self._uni(t)
+        _, pd, pdd, _ = self.path(t)
+        return RefSample(r.q, np.concatenate((pd, r.nu[1:])), np.concatenate((pdd, r.nudot[1:])))

@@ -25,7 +25,7 @@ from .reduced import (
 from .regressor import inertial_bodies, parameter_vector, slotine_li_regressor
 from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
-from .scenarios import list_scenarios, run_scenario
+from .scenarios import ScenarioSetup, list_scenarios, load_scenario, run_scenario
 from .simulate import Controller, simulate
 from .sweep import Perturbation, sweep
 
@@ -45,6 +45,7 @@ __all__ = [
     "Perturbation",
     "ReducedDynamics",
     "Robot",
+    "ScenarioSetup",
     "ShapeError",
     "SimulationError",
     "SimulationResult",
@@ -58,6 +59,7 @@ __all__ = [
     "list_scenarios",
     "load_paper_robot",
     "load_robot",
+    "load_scenario",
     "parameter_vector",
     "reduced_acceleration",
     "reduced_dynamics",

@@ -1,14 +1,10 @@
-"""Named scenarios (see :mod:`mmrbd.scenarios.registry`)."""
+"""Scenarios: the registry, the paper scenarios (registered on import), scenario files and the
+runner."""
 
-from .registry import (
-    Scenario,
-    ScenarioSetup,
-    list_scenarios,
-    register,
-    run_scenario,
-    scenario,
-    scenario_robot,
-)
+from . import core, dongxu, gpi, rigatos  # noqa: F401  (each registers its scenarios)
+from .files import load_scenario
+from .registry import Scenario, ScenarioSetup, list_scenarios, register, scenario
+from .runner import build_setup, is_scenario_file, run_scenario
 
-__all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario", "scenario",
-           "scenario_robot"]
+__all__ = ["Scenario", "ScenarioSetup", "build_setup", "is_scenario_file", "list_scenarios",
+           "load_scenario", "register", "run_scenario", "scenario"]

@@ -27,7 +27,7 @@ def dongxu_ct_nominal(duration: float = 20.0, dt: float = 1e-3, kp: float = 4.0,
     from mmrbd.controllers.computed_torque import ComputedTorque
     from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
 
-    robot = load_paper_robot("dongxu", geometry=False)
+    robot = load_paper_robot("dongxu")
     ref = UnicycleReference(
         CirclePath(radius=2.0, rate=0.2),
         SinusoidJoints(offset=[0.0, -0.5, 0.8], amplitude=[0.5, 0.3, 0.3],
@@ -42,7 +42,8 @@ def dongxu_ct_nominal(duration: float = 20.0, dt: float = 1e-3, kp: float = 4.0,
         return q, _heading_branch(ref(t).q, q)
 
     return ScenarioSetup(robot, ctrl, q0, nu0, duration, dt, outputs, robot.velocity_names,
-                         meta={"reference": "circle R = 2 m at 0.2 rad/s; arm sinusoids"})
+                         meta={"reference": "circle R = 2 m at 0.2 rad/s; arm sinusoids"},
+                         robot=robot)
 
 
 @register(
@@ -55,7 +56,7 @@ def rigatos_ct_nominal(duration: float = 10.0, dt: float = 1e-3, kp: float = 9.0
     from mmrbd.controllers.computed_torque import ComputedTorque
     from mmrbd.controllers.references import RefSample
 
-    robot = load_paper_robot("rigatos", geometry=False)
+    robot = load_paper_robot("rigatos")
     amp = np.array([1.0, 0.5, 0.3, 0.4, 0.3])
     w = np.array([0.3, 0.3, 0.2, 0.5, 0.7])
     off = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
@@ -71,4 +72,5 @@ def rigatos_ct_nominal(duration: float = 10.0, dt: float = 1e-3, kp: float = 9.0
         return q, ref(t).q
 
     return ScenarioSetup(robot, ctrl, q0, np.zeros(5), duration, dt, outputs,
-                         robot.velocity_names, meta={"reference": "sinusoids on all of q"})
+                         robot.velocity_names, meta={"reference": "sinusoids on all of q"},
+                         robot=robot)

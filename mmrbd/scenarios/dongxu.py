@@ -158,14 +158,15 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
             "form": form if robust else None, "chain_origin": list(ctrl.chain.origin)}
     return ScenarioSetup(plant, ctrl, q0, nu0, duration, dt, outputs, nominal.velocity_names,
                          control_period=None if continuous else T, friction=fric,
-                         disturbance=dist, meta=meta, continuous=continuous, record_every=1)
+                         disturbance=dist, meta=meta, continuous=continuous, record_every=1,
+                         robot=nominal)
 
 
 def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
             continuous: bool, delta_floor: float, kp: float | np.ndarray | None, k_ii: float,
             mu: tuple[float, float, float, float], form: str,
             chain_origin: str | tuple[float, float]) -> ScenarioSetup:
-    nominal = load_paper_robot("dongxu", geometry=False)
+    nominal = load_paper_robot("dongxu")
     plant = nominal.with_parameters(masses=MASSES)
     ref = _reference(3, np.array([0.0, -0.5, 0.8]), np.array([0.4, 0.3, 0.3]),
                      np.array([0.5, 0.4, 0.6]))
@@ -220,7 +221,7 @@ def dongxu_panda(duration: float = 30.0, dt: float = 1e-3, control_rate: float =
     from ..load import load_robot
 
     nominal = load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(), mount="arm_mount",
-                         geometry=False, name="dongxu+panda",
+                         name="dongxu+panda",
                          lock=("panda_finger_joint1", "panda_finger_joint2"))
     masses = {f"panda_link{i}": (1.15 if i % 2 else 0.85) for i in range(1, 8)}
     masses["base_link"] = 1.2

@@ -24,7 +24,7 @@ def _setup(duration: float, dt: float, noise: float, masses: dict[str, float] | 
            record_every: int) -> ScenarioSetup:
     from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
 
-    nominal = load_paper_robot("gpi", geometry=False)
+    nominal = load_paper_robot("gpi")
     plant = nominal.with_parameters(masses=masses) if masses else nominal
     ref = circle_and_sinusoid(radius=15.0, w1=0.1, amplitude=math.pi / 2, w2=0.06)
     ctrl = GPIFlatController(nominal, ref, dt)
@@ -42,7 +42,7 @@ def _setup(duration: float, dt: float, noise: float, masses: dict[str, float] | 
             "tracking_poles": "(s + 0.5)^3, (s + 0.5)^3, (s + 0.5)^4",
             "plant_mass_factors": masses or {}, "measurement_noise_std": noise}
     return ScenarioSetup(plant, controller, q0, nu0, duration, dt, outputs, ("x", "y", "F"),
-                         control_period=dt, record_every=record_every, meta=meta)
+                         control_period=dt, record_every=record_every, meta=meta, robot=nominal)
 
 
 @register("gpi", "GPI-observer flat-output control of the underactuated WMM, exact masses",

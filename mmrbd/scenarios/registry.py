@@ -1,30 +1,38 @@
 """Named, reproducible runs: robot, plant differences, controller, reference, initial state.
 
-A scenario is a function ``build(**overrides) -> ScenarioSetup``; :func:`run_scenario` simulates
-it and returns a :class:`~mmrbd.SimulationResult` whose ``y`` / ``y_ref`` are the tracked
-outputs and their references (shape (N, k), names in ``y_names``). Controller modules register
-their scenarios with :func:`register`.
+A scenario is a function ``build(**overrides) -> ScenarioSetup``, or a scenario file (TOML, see
+:mod:`mmrbd.scenarios.files`); :func:`mmrbd.scenarios.runner.run_scenario` simulates either
+(or a ready :class:`ScenarioSetup`) and returns a :class:`~mmrbd.SimulationResult` whose ``y`` /
+``y_ref`` are the tracked outputs and their references (shape (N, k), names in ``y_names``).
+Each setup carries its own robot (``setup.robot``, with visual geometry) for viewing and inspecting.
+
+The paper modules register their scenarios with :func:`register` when the package
+``mmrbd.scenarios`` imports them; this module imports none of them.
 """
 
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import ConfigurationError, UnknownNameError
+from ..errors import UnknownNameError
 from ..result import SimulationResult
 from ..robot import Robot
 from ..simulate import Disturbance, Friction, Outputs
 
-__all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "run_scenario",
-           "scenario", "scenario_robot"]
+__all__ = ["Scenario", "ScenarioSetup", "list_scenarios", "register", "scenario"]
 
 
 @dataclass
 class ScenarioSetup:
-    """Everything :func:`mmrbd.simulate` needs for one scenario run."""
+    """Everything :func:`mmrbd.simulate` needs for one scenario run, and the robot it shows.
+
+    ``plant`` is the simulated robot; ``robot`` the nominal robot with its visual geometry (for
+    ``mmrbd inspect``/``view`` and the animation; default: the plant). ``faults`` are
+    :mod:`mmrbd.faults` objects applied by :func:`run_scenario`.
+    """
 
     plant: Robot
     controller: Any
@@ -43,6 +51,12 @@ class ScenarioSetup:
     post: Callable[[SimulationResult], None] | None = None
     #: evaluate the control law inside the integrator (see ``mmrbd.simulate``)
     continuous: bool = False
+    robot: Robot | None = None
+    faults: tuple[Any, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.robot is None:
+            self.robot = self.plant
 
 
 @dataclass(frozen=True)
@@ -76,59 +90,13 @@ def register(name: str, description: str, paper: str = "") -> Callable[[Builder]
     return deco
 
 
-def _load_builtin() -> None:
-    from . import core, dongxu, gpi, rigatos  # noqa: F401  (register on import)
-
-
 def list_scenarios() -> list[Scenario]:
     """All registered scenarios, by name."""
-    _load_builtin()
     return [_REGISTRY[k] for k in sorted(_REGISTRY)]
 
 
 def scenario(name: str) -> Scenario:
     """The registered scenario ``name``; UnknownNameError lists the valid names."""
-    _load_builtin()
     if name not in _REGISTRY:
         raise UnknownNameError("scenario", name, _REGISTRY)
     return _REGISTRY[name]
-
-
-def scenario_robot(name: str, result: SimulationResult | None = None) -> Robot:
-    """The robot (with visual geometry) a scenario simulates, for viewing its result."""
-    from ..paper_robots import PAPER_ROBOTS, load_paper_robot
-
-    prefix = name.split("-")[0]
-    if name == "dongxu-panda":
-        from ..load import load_robot
-        from ..paper_robots import urdf_path
-        from .dongxu import panda_urdf
-
-        return load_robot(base=urdf_path("dongxu_base.urdf"), arm=panda_urdf(),
-                          mount="arm_mount", name="dongxu+panda",
-                          lock=("panda_finger_joint1", "panda_finger_joint2"))
-    if prefix in PAPER_ROBOTS:
-        return load_paper_robot(prefix)
-    robot_name = (result.meta.get("robot") if result is not None else None) or prefix
-    raise UnknownNameError("scenario robot", str(robot_name), PAPER_ROBOTS)
-
-
-def run_scenario(name: str, *, progress: bool | None = None, faults: Sequence[Any] = (),
-                 **overrides: Any) -> SimulationResult:
-    """Build and simulate scenario ``name``; ``overrides`` go to its builder (e.g.
-    ``duration=5.0``, ``dt=1e-3``; see ``scenario(name).options``). ``faults``: a list of
-    :mod:`mmrbd.faults` objects (stuck/weakened actuator, impulse, payload, noise)."""
-    sc = scenario(name)
-    bad = [k for k in overrides if k not in sc.options]
-    if bad:
-        raise ConfigurationError(
-            f"scenario {name!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
-        )
-    setup = sc.build(**overrides)
-    from ..faults import simulate_with_faults
-
-    result = simulate_with_faults(setup, faults, progress=progress,
-                                  meta={"scenario": name, "paper": sc.paper, **setup.meta})
-    if setup.post is not None:
-        setup.post(result)
-    return result

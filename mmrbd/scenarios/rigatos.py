@@ -87,7 +87,7 @@ def _setup(test: int, compensate: bool, duration: float, dt: float,
            noise: bool) -> ScenarioSetup:
     from mmrbd.controllers.rigatos import RigatosFlatController, recover_vehicle_inputs
 
-    plant = load_paper_robot("rigatos", geometry=False)
+    plant = load_paper_robot("rigatos")
     ref = reference(test)
     ctrl = RigatosFlatController(plant.params, ref, dt, compensate=compensate, meas_std=NOISE)
     controller = MeasurementNoise(ctrl, q_std=NOISE if noise else 0.0, seed=test)
@@ -120,7 +120,8 @@ def _setup(test: int, compensate: bool, duration: float, dt: float,
                            "T1 3 sin(0.7t), T2 1.5 cos(0.6t)"}
     return ScenarioSetup(plant, controller, q0, np.zeros(5), duration, dt, outputs,
                          ("X", "Y", "psi", "theta1", "theta2"), control_period=dt,
-                         disturbance=disturbance, meta=meta, post=post, record_every=1)
+                         disturbance=disturbance, meta=meta, post=post, record_every=1,
+                         robot=plant)
 
 
 def _register(test: int, compensate: bool) -> None:
