@@ -1,6 +1,9 @@
-"""The ``mmrbd`` command: ``list``, ``run NAME``, ``demo``.
+"""The ``mmrbd`` command: ``list``, ``run NAME|FILE.toml``, ``demo``, ``sweep``, ``inspect``,
+``view``, ``check``.
 
-Errors are one line on stderr with exit code 2 (``--debug`` shows the traceback).
+Errors (an MmrbdError or any OSError) are one line on stderr with exit code 2 (``--debug``
+shows the traceback); ``--out`` folders are created and checked for writing before anything
+is simulated. ``check`` exits 1 when a physics check fails.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .errors import MmrbdError
+from .errors import ConfigurationError, MmrbdError, UnknownNameError
 
 __all__ = ["main"]
 
@@ -87,19 +90,26 @@ def _cmd_list(_: argparse.Namespace) -> int:
     return 0
 
 
-def _run_one(name: str, out: Path, overrides: dict[str, Any], progress: bool,
-             plots: bool = True, html: bool = True) -> dict[str, Any]:
-    from .scenarios import run_scenario
+def prepare_out(out: str | Path) -> Path:
+    """Create the output folder ``out`` and check a file can be written in it, before any
+    simulation; ConfigurationError naming the folder otherwise."""
+    import tempfile
 
-    result = run_scenario(name, progress=progress, **overrides)
-    return _write_outputs(name, result, out, plots, html)
+    path = Path(out)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ConfigurationError(f"cannot write to output folder {str(path)!r}: "
+                                 f"{exc.strerror or exc}") from None
+    return path
 
 
-def _write_outputs(name: str, result: Any, out: Path, plots: bool, html: bool
+def _write_outputs(name: str, result: Any, robot: Any, out: Path, plots: bool, html: bool
                    ) -> dict[str, Any]:
     from .metrics import compute_metrics
 
-    out.mkdir(parents=True, exist_ok=True)
     path = result.save(out / "result.npz")
     metrics = compute_metrics(result)
     metrics["scenario"] = name
@@ -110,10 +120,9 @@ def _write_outputs(name: str, result: Any, out: Path, plots: bool, html: bool
 
         files += [str(p) for p in plot_result(result, out)]
     if html:
-        from .scenarios import scenario_robot
         from .viz import export_html
 
-        files.append(str(export_html(scenario_robot(name, result), result, out / "animation.html")))
+        files.append(str(export_html(robot, result, out / "animation.html")))
     metrics["_files"] = files
     return metrics
 
@@ -122,9 +131,10 @@ def _summary(m: dict[str, Any]) -> str:
     lines = [f"scenario {m['scenario']}: {m['duration_s']:.3g} s simulated in "
              f"{m['wall_time_s']:.3g} s (real-time factor {m['real_time_factor']:.3g})"]
     if "final_abs_error" in m:
-        lines.append(f"  {'output':14s} {'final |e|':>12s} {'peak |e|':>12s} {'tail RMS':>12s}")
+        w = max(14, *(len(k) for k in m["final_abs_error"]))
+        lines.append(f"  {'output':{w}s} {'final |e|':>12s} {'peak |e|':>12s} {'tail RMS':>12s}")
         for k in m["final_abs_error"]:
-            lines.append(f"  {k:14s} {m['final_abs_error'][k]:12.3e} "
+            lines.append(f"  {k:{w}s} {m['final_abs_error'][k]:12.3e} "
                          f"{m['peak_abs_error'][k]:12.3e} {m['tail_rms_error'][k]:12.3e}")
     peaks = ", ".join(f"{k} {v:.3g}" for k, v in m["peak_abs_input"].items())
     lines.append(f"  peak |input|: {peaks}")
@@ -133,33 +143,36 @@ def _summary(m: dict[str, Any]) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from .faults import parse_fault
+    from .scenarios import build_setup, is_scenario_file, run_scenario
+
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["duration"] = args.duration
     if args.dt is not None:
         overrides["dt"] = args.dt
-    if args.fault:
-        from .faults import parse_fault
-        from .scenarios import scenario
-
-        plant = scenario(args.name).build(duration=1e-3 * 10).plant
-        overrides["faults"] = [parse_fault(f, plant) for f in args.fault]
-    out = Path(args.out) if args.out else Path("out") / args.name
-    m = _run_one(args.name, out, overrides, progress=not args.no_progress,
-                 plots=not args.no_plots, html=not args.no_html)
+    stem = Path(args.name).stem if is_scenario_file(args.name) else args.name
+    out = prepare_out(args.out if args.out else Path("out") / stem)
+    setup = build_setup(args.name, **overrides)
+    faults = [parse_fault(f, setup.plant) for f in args.fault]
+    result = run_scenario(setup, progress=not args.no_progress, faults=faults)
+    m = _write_outputs(str(setup.meta.get("scenario", stem)), result, setup.robot, out,
+                       plots=not args.no_plots, html=not args.no_html)
     print(_summary(m))
     return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .scenarios import run_scenario
+    from .scenarios import build_setup, run_scenario
 
     rows = []
     tail: dict[str, float] = {}
+    outs = {name: prepare_out(Path(args.out) / name) for name in DEMO}
     for name, (claim, headline) in DEMO.items():
-        res = run_scenario(name, progress=not args.no_progress)
-        out = Path(args.out) / name
-        m = _write_outputs(name, res, out, plots=not args.no_plots, html=not args.no_html)
+        setup = build_setup(name)
+        res = run_scenario(setup, progress=not args.no_progress)
+        m = _write_outputs(name, res, setup.robot, outs[name], plots=not args.no_plots,
+                           html=not args.no_html)
         print(_summary(m), flush=True)
         text, ok = headline(res)
         tail[name] = float(_tail_max(res, 2.0)[1])
@@ -182,7 +195,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     spread = args.spread.strip()
     frac = float(spread[:-1]) / 100 if spread.endswith("%") else float(spread)
-    out = Path(args.out) if args.out else Path("out") / f"sweep-{args.name}"
+    out = prepare_out(args.out if args.out else Path("out") / f"sweep-{Path(args.name).stem}")
     res = sweep(args.name, samples=args.samples,
                 perturb=Perturbation(mass_spread=frac, friction=args.friction,
                                      disturbance=args.disturbance,
@@ -205,28 +218,63 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _robot_args(sp: argparse.ArgumentParser) -> None:
-    sp.add_argument("robot", help="a URDF file (base or whole robot) or a paper robot / "
-                    "scenario name (gpi, rigatos, dongxu)")
-    sp.add_argument("--arm", help="arm URDF to mount on the base")
-    sp.add_argument("--mount", help="link of the base to mount the arm on")
+    sp.add_argument("robot", help="a URDF file (base or whole robot), a scenario file (.toml), "
+                    "a paper robot (gpi, rigatos, dongxu) or a scenario name (see `mmrbd list`)")
+    sp.add_argument("--arm", help="arm URDF to mount on the base (with a URDF)")
+    sp.add_argument("--mount", help="link of the base to mount the arm on (with a URDF)")
     sp.add_argument("--package-dir", action="append", default=None,
                     help="folder to resolve package:// URIs in (repeatable)")
+    sp.add_argument("--base-model", help="the base's kinematics (with a URDF; default: "
+                    "recognised from two coaxial wheel joints): diff-drive:R,b | car-like:L,R "
+                    "| holonomic   (R wheel radius, b half track, L wheelbase, in m)")
+
+
+def parse_base_model(text: str) -> Any:
+    """``diff-drive:R,b`` | ``car-like:L,R`` | ``holonomic`` → a base model (lengths in m)."""
+    from .scenarios.files import BASE_MODELS, base_model_from_spec
+
+    kind, _, rest = text.partition(":")
+    kind = {"diff-drive": "differential-drive"}.get(kind, kind)
+    if kind not in BASE_MODELS:
+        raise UnknownNameError("base model", kind, ("diff-drive", "car-like", "holonomic"))
+    keys = BASE_MODELS[kind]
+    try:
+        values = [float(v) for v in rest.split(",")] if rest else []
+    except ValueError:
+        values = []
+    if len(values) != len(keys):
+        raise ConfigurationError(f"--base-model {text!r}: {kind} takes "
+                                 f"{','.join(keys) or 'no values'} (m), e.g. "
+                                 "diff-drive:0.1,0.25 | car-like:0.5,0.1 | holonomic")
+    return base_model_from_spec({"kind": kind, **dict(zip(keys, values))})
 
 
 def _load_cli_robot(args: argparse.Namespace, geometry: bool) -> Any:
+    """The robot ``args.robot`` names: a paper robot, a scenario file's or a scenario's
+    robot (the setup's own), or a URDF (with ``--arm``, ``--mount``, ``--base-model``)."""
     from .load import load_robot
     from .paper_robots import PAPER_ROBOTS, load_paper_robot
+    from .scenarios import build_setup, is_scenario_file, list_scenarios
+    from .scenarios.files import load_scenario_robot
 
     name = args.robot
-    if name in PAPER_ROBOTS:
-        return load_paper_robot(name, geometry=geometry)
-    prefix = name.split("-")[0]
-    if not Path(name).exists() and prefix in PAPER_ROBOTS:
-        return load_paper_robot(prefix, geometry=geometry)
+    given = [k for k, v in (("--arm", args.arm), ("--mount", args.mount),
+                            ("--base-model", args.base_model)) if v]
+    named = not Path(name).exists() and (
+        name in PAPER_ROBOTS or name in {sc.name for sc in list_scenarios()})
+    if given and (named or (is_scenario_file(name) and name.endswith(".toml"))):
+        raise ConfigurationError(f"{', '.join(given)} go with a URDF file, not {name!r}")
+    if name.endswith(".toml"):
+        return load_scenario_robot(name, geometry=geometry)
+    if named:
+        return (load_paper_robot(name, geometry=geometry) if name in PAPER_ROBOTS
+                else build_setup(name).robot)
+    base_model = parse_base_model(args.base_model) if args.base_model else None
     if args.arm:
-        return load_robot(base=name, arm=args.arm, mount=args.mount,
+        return load_robot(base=name, arm=args.arm, mount=args.mount, base_model=base_model,
                           package_dirs=args.package_dir, geometry=geometry)
-    return load_robot(name, package_dirs=args.package_dir, geometry=geometry)
+    return load_robot(name, package_dirs=args.package_dir, geometry=geometry,
+                      base_model=base_model)
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -263,6 +311,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .check import check_robot
+
+    report = check_robot(_load_cli_robot(args, geometry=False))
+    print(report.format())
+    return 0 if report.ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mmrbd", description="mobile-manipulator dynamics and control")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -270,10 +326,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("list", help="list scenarios and paper robots")
     sp.set_defaults(func=_cmd_list)
     sp = sub.add_parser("run", help="run a scenario, write result.npz and metrics.json")
-    sp.add_argument("name", help="scenario name (see `mmrbd list`)")
+    sp.add_argument("name", help="scenario name (see `mmrbd list`) or scenario file (.toml)")
     sp.add_argument("--duration", type=float, help="simulated time [s]")
     sp.add_argument("--dt", type=float, help="integration step [s]")
-    sp.add_argument("--out", help="output folder (default out/NAME)")
+    sp.add_argument("--out", help="output folder (default out/NAME; created first)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.add_argument("--no-html", action="store_true",
@@ -314,6 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "printed; Ctrl-C to stop)")
     _robot_args(sp)
     sp.set_defaults(func=_cmd_view)
+    sp = sub.add_parser("check", help="physics self-checks of a robot (M SPD, Ṁ − 2C skew, "
+                        "J S = 0, reduced dynamics vs KKT, energy drift); exit 1 if one fails")
+    _robot_args(sp)
+    sp.set_defaults(func=_cmd_check)
     return p
 
 
@@ -332,6 +392,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # e.g. `mmrbd list | head`
         return 0
+    except OSError as exc:  # a file or folder the command could not read or write
+        if args.debug:
+            raise
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"mmrbd: error:{where} {exc.strerror or exc}".replace("\n", " "),
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

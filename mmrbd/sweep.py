@@ -119,12 +119,11 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
     """Run one perturbed sample of scenario ``name``; returns its row (never raises for a
     failing simulation: ``success`` False and ``reason`` say why)."""
     from .faults import simulate_with_faults
-    from .scenarios import scenario
+    from .scenarios import build_setup
 
     perturb = perturb or Perturbation()
     rng = np.random.default_rng(seed)
-    sc = scenario(name)
-    setup = sc.build(**({"duration": duration} if duration is not None else {}))
+    setup = build_setup(name, **({"duration": duration} if duration is not None else {}))
     row: dict[str, Any] = {"index": index, "seed": int(seed), "scenario": name}
     row.update(_perturb(setup, perturb, rng))
     ctrl = setup.controller
@@ -136,7 +135,7 @@ def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
     t0 = time.perf_counter()
     try:
         setup.controller = _Budget(setup.controller, budget_s)
-        res = simulate_with_faults(setup, progress=False)
+        res = simulate_with_faults(setup, setup.faults, progress=False)
     except (MmrbdError, np.linalg.LinAlgError) as exc:
         row.update(success=False, converged=False, reason=f"{type(exc).__name__}: {exc}",
                    final_error=math.nan, rms_error=math.nan, peak_input=math.nan,
@@ -221,9 +220,11 @@ def sweep(scenario: str, samples: int = 100, perturb: Perturbation | None = None
             (no Dask: in this process, one after another), or None (a LocalCluster).
         workers: LocalCluster size (default: the machine's cores).
     """
+    from .scenarios import is_scenario_file
     from .scenarios import scenario as lookup
 
-    lookup(scenario)  # fail early on an unknown name
+    if not is_scenario_file(scenario):
+        lookup(scenario)  # fail early on an unknown name (a scenario file is read per sample)
     perturb = perturb or Perturbation()
     seeds = _seeds(seed, samples)
     args = [(scenario, s, perturb, duration, tolerance, budget_s, i) for i, s in enumerate(seeds)]

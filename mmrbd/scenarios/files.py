@@ -101,7 +101,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["TABLES", "base_model_from_spec", "load_scenario", "nominal_robot"]
+__all__ = ["TABLES", "base_model_from_spec", "load_scenario", "load_scenario_robot",
+           "nominal_robot"]
 
 #: the keys of each table (``[controller]`` also takes its controller's options)
 TABLES: dict[str, tuple[str, ...]] = {
@@ -522,6 +523,59 @@ def _run_settings(run: Mapping[str, Any]) -> tuple[float, float, float, int]:
     return duration, dt, 1.0 / rate, every
 
 
+def _tables(path: Path, run: Mapping[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    doc = _read(path)
+    _known(doc, TOP, "top level")
+    tables = {k: _table(doc, k, "") for k in TOP}
+    tables["run"].update(run or {})
+    _known(tables["run"], TABLES["run"], "run")
+    if not tables["robot"]:
+        raise ConfigurationError(f"scenario file {str(path)!r} needs a [robot] table")
+    return tables
+
+
+def _nominal(tables: Mapping[str, dict[str, Any]], path: Path, geometry: bool) -> Robot:
+    """The controller's model: the ``[robot]``, with the ``[actuators]`` effort limits."""
+    nominal = nominal_robot(tables["robot"], path.resolve().parent, geometry)
+    effort = tables["actuators"].get("effort", {})
+    if not isinstance(effort, Mapping):
+        raise ConfigurationError(f"[actuators] effort must be a table {{ input = N m }}, got "
+                                 f"{effort!r}")
+    for k in effort:
+        if k not in nominal.input_names:
+            raise UnknownNameError("[actuators] effort input", k, nominal.input_names)
+    if not effort:
+        return nominal
+    return _with_effort_limits(nominal, {
+        k: _number(effort, k, "actuators.effort", positive=True, unit="N m | N") for k in effort})
+
+
+def _initial_state(robot: Robot, ref: Any, init: Mapping[str, Any]
+                   ) -> tuple[FloatArray, FloatArray]:
+    """q0 = q*(0) + offset; ν0 = 0 ("rest") or ν*(0) ("reference")."""
+    s0 = ref(0.0)
+    q0 = s0.q + _axes(init.get("offset", 0.0), robot.velocity_names, "offset", "initial")
+    velocity = _string(init, "velocity", "initial", "rest")
+    if velocity not in ("rest", "reference"):
+        raise UnknownNameError("[initial] velocity", velocity, ("rest", "reference"))
+    return q0, (np.zeros(robot.n_reduced) if velocity == "rest" else np.array(s0.nu))
+
+
+def _built_controller(tables: Mapping[str, dict[str, Any]], robot: Robot, ref: Any,
+                      period: float, q0: FloatArray) -> Any:
+    options = dict(tables["controller"])
+    kind = _string(options, "kind", "controller")
+    options.pop("kind")
+    return _controller(kind, robot, ref, period, q0, options)
+
+
+def load_scenario_robot(path: str | os.PathLike[str], geometry: bool = True) -> Robot:
+    """The robot of a scenario file (its ``[robot]`` and ``[actuators]``), without building the
+    run: what ``mmrbd inspect|view|check FILE.toml`` show."""
+    path = Path(path)
+    return _nominal(_tables(path), path, geometry)
+
+
 def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = None
                   ) -> ScenarioSetup:
     """The :class:`ScenarioSetup` a scenario file describes (keys: module docstring).
@@ -541,42 +595,15 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     from ..faults import parse_fault
 
     path = Path(path)
-    doc = _read(path)
-    _known(doc, TOP, "top level")
-    tables = {k: _table(doc, k, "") for k in TOP}
-    tables["run"].update(run or {})
-    _known(tables["run"], TABLES["run"], "run")
-    if not tables["robot"]:
-        raise ConfigurationError(f"scenario file {str(path)!r} needs a [robot] table")
-    nominal = nominal_robot(tables["robot"], path.resolve().parent)
-    act = tables["actuators"]
-    effort = act.get("effort", {})
-    if not isinstance(effort, Mapping):
-        raise ConfigurationError(f"[actuators] effort must be a table {{ input = N m }}, got "
-                                 f"{effort!r}")
-    for k in effort:
-        if k not in nominal.input_names:
-            raise UnknownNameError("[actuators] effort input", k, nominal.input_names)
-    if effort:
-        nominal = _with_effort_limits(nominal, {
-            k: _number(effort, k, "actuators.effort", positive=True, unit="N m | N")
-            for k in effort})
+    tables = _tables(path, run)
+    nominal = _nominal(tables, path, geometry=True)
     plant_spec = tables["plant"]
     plant = _plant(nominal, plant_spec)
     ref = _reference(nominal, tables["reference"])
     duration, dt, period, every = _run_settings(tables["run"])
-    init = tables["initial"]
-    s0 = ref(0.0)
-    q0 = s0.q + _axes(init.get("offset", 0.0), nominal.velocity_names, "offset", "initial")
-    velocity = _string(init, "velocity", "initial", "rest")
-    if velocity not in ("rest", "reference"):
-        raise UnknownNameError("[initial] velocity", velocity, ("rest", "reference"))
-    nu0 = np.zeros(nominal.n_reduced) if velocity == "rest" else np.array(s0.nu)
-    ctrl_spec = dict(tables["controller"])
-    kind = _string(ctrl_spec, "kind", "controller")
-    ctrl_spec.pop("kind")
-    controller = _controller(kind, nominal, ref, period, q0, ctrl_spec)
-    if _bool(act, "saturate", "actuators", False):
+    q0, nu0 = _initial_state(nominal, ref, tables["initial"])
+    controller = _built_controller(tables, nominal, ref, period, q0)
+    if _bool(tables["actuators"], "saturate", "actuators", False):
         controller = _Saturated(controller, plant.input_limits)
     faults = tuple(parse_fault(f, plant) for f in _strings(tables["run"], "faults", "run"))
     idx = [0, 1, 2, *range(nominal.n_base, nominal.nq)]
@@ -585,7 +612,8 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     def outputs(t: float, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
         return q[idx], ref(t).q[idx]
 
-    meta = {"scenario": path.stem, "scenario_file": str(path), "controller": kind,
+    meta = {"scenario": path.stem, "scenario_file": str(path),
+            "controller": tables["controller"]["kind"],
             "robot": nominal.name, **_plain({"reference": tables["reference"],
                                              "plant": plant_spec})}
     return ScenarioSetup(plant, controller, q0, nu0, duration, dt, outputs, y_names,
