@@ -28,8 +28,9 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
                   (default: recognised from two coaxial continuous wheel joints)
 
 ``[plant]`` — how the simulated robot differs from the controller's model:
-    mass_scale    factor [-] on every arm link's mass and rotational inertia (links carried by
-                  the arm's joints; the base's links keep theirs)
+    mass_scale    factor [-] on every arm link's mass and rotational inertia: with base + arm,
+                  the arm URDF's links; otherwise the links the arm's joints carry (the base's
+                  links keep theirs)
     masses        { link = factor [-] } on named links (any link; multiplies mass_scale)
     friction      { viscous = axes [N s/m | N m s/rad], coulomb = axes [N | N m],
                     smoothing = ε [m/s | rad/s] (default 0.01) }:
@@ -314,10 +315,18 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
                       mount=_string(spec, "mount", "robot", None), **kw)
 
 
-def _arm_links(robot: Robot) -> list[str]:
-    """Links carried by the arm's joints (not the base's bodies)."""
+def _arm_links(robot: Robot, spec: Mapping[str, Any], folder: Path) -> list[str]:
+    """The arm's links: with ``base`` + ``arm``, every link that is not the base URDF's (the
+    arm URDF's links, renamed ``arm_…`` on a clash); otherwise the links carried by the arm's
+    joints."""
     from ..regressor import link_bodies
+    from ..urdf_io import read_urdf
 
+    if "base" in spec and "arm" in spec:
+        dirs = _strings(spec, "package_dirs", "robot")
+        base = read_urdf(_path(spec["base"], "base", folder, dirs), "base").robot
+        base_links = {link.name for link in base.links}
+        return [n for n in robot.link_masses() if n not in base_links]
     arm_joints = {robot.model.getJointId(n) for n in robot.arm_joint_names}
     return [name for name, j in link_bodies(robot).items() if j in arm_joints]
 
@@ -367,11 +376,11 @@ class _Saturated:
 
 
 # ------------------------------------------------------------------------------ plant
-def _plant(nominal: Robot, spec: Mapping[str, Any]) -> Robot:
+def _plant(nominal: Robot, spec: Mapping[str, Any], arm_links: Sequence[str]) -> Robot:
     factors = {n: 1.0 for n in nominal.link_masses()}
     if "mass_scale" in spec:
         s = _number(spec, "mass_scale", "plant", positive=True, unit="-")
-        for n in _arm_links(nominal):
+        for n in arm_links:
             factors[n] = s
     masses = spec.get("masses", {})
     if not isinstance(masses, Mapping):
@@ -598,7 +607,8 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     tables = _tables(path, run)
     nominal = _nominal(tables, path, geometry=True)
     plant_spec = tables["plant"]
-    plant = _plant(nominal, plant_spec)
+    plant = _plant(nominal, plant_spec,
+                   _arm_links(nominal, tables["robot"], path.resolve().parent))
     ref = _reference(nominal, tables["reference"])
     duration, dt, period, every = _run_settings(tables["run"])
     q0, nu0 = _initial_state(nominal, ref, tables["initial"])
