@@ -293,6 +293,21 @@ def test_wrong_values_name_the_key(tmp_path, text, key):
         mmrbd.load_scenario(write(tmp_path, body))
 
 
+def test_controller_options_go_to_build_controller(tmp_path):
+    dx = '[controller]\nkind = "dongxu"\nrho_fraction = { forearm_link = 0.3, default = 0.2 }\n'
+    setup = scenario(tmp_path, ctrl=dx)
+    assert type(setup.controller).__name__ == "DongXuRobust"
+    ct = scenario(tmp_path, ctrl=CT + "kp = 9.0\nkd = 6.0\n")
+    np.testing.assert_array_equal(ct.controller.kp, 9.0)
+    np.testing.assert_array_equal(ct.controller.kd, 6.0)
+    with pytest.raises(mmrbd.UnknownNameError, match="rho_fraction"):
+        scenario(tmp_path, ctrl='[controller]\nkind = "dongxu"\nrho_fractoin = 0.2\n')
+    with pytest.raises(mmrbd.UnknownNameError, match="computed-torque"):
+        scenario(tmp_path, ctrl='[controller]\nkind = "pid"\n')
+    with pytest.raises(mmrbd.ConfigurationError, match="kind"):
+        scenario(tmp_path, ctrl='[controller]\nkp = 1.0\n')
+
+
 def test_missing_file_and_bad_toml_are_mmrbd_errors(tmp_path):
     with pytest.raises(mmrbd.ConfigurationError, match="cannot read scenario file"):
         mmrbd.load_scenario(tmp_path / "nope.toml")

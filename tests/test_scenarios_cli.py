@@ -104,3 +104,128 @@ def test_cli_view_prints_loopback_url_and_stops_on_ctrl_c():
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+# ------------------------------------------------------------------------------ custom robots
+BASE = ROOT / "examples" / "robots" / "my_base.urdf"
+TUTORIAL = ROOT / "examples" / "your_robot.toml"
+PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
+
+
+def _ct_file(tmp_path: Path, duration: float = 0.2) -> Path:
+    """The tutorial's file with computed torque and absolute paths, in tmp_path."""
+    text = TUTORIAL.read_text().replace('"robots/my_base.urdf"', f'"{BASE}"')
+    text = text.replace('kind = "dongxu"', 'kind = "computed-torque"')
+    text = text.replace("duration = 30.0", f"duration = {duration}")
+    p = tmp_path / "ct.toml"
+    p.write_text(text)
+    return p
+
+
+def test_cli_inspect_dongxu_panda_shows_the_panda(capsys):
+    assert main(["inspect", "dongxu-panda"]) == 0
+    out = capsys.readouterr().out
+    assert "'dongxu+panda'" in out
+    assert all(j in out for j in PANDA_JOINTS)
+
+
+def test_cli_inspect_a_scenario_file_and_a_urdf_with_options(capsys):
+    assert main(["inspect", str(TUTORIAL)]) == 0
+    out = capsys.readouterr().out
+    assert "shoulder_pan_joint" in out and "wrist_3_joint" in out and "my_base" in out
+    assert main(["inspect", str(BASE), "--base-model", "holonomic"]) == 0
+    out = capsys.readouterr().out
+    assert "base: Holonomic()" in out and "F_X" in out
+    assert main(["inspect", str(BASE), "--base-model", "diff-drive:0.12,0.3"]) == 0
+    assert "wheel_radius=0.12, half_track=0.3" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [
+    ["inspect", "gpi", "--arm", "x.urdf"],
+    ["inspect", str(BASE), "--base-model", "diff-drive:0.1"],
+    ["inspect", str(BASE), "--base-model", "tank:1"],
+    ["inspect", "no-such-robot"],
+    ["check", "/no/such/file.urdf"],
+    ["check", "/no/such/file.toml"],
+])
+def test_cli_robot_bad_input_is_one_line_exit_2(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("mmrbd: error:")
+
+
+def test_cli_check_exit_codes(capsys, monkeypatch):
+    assert main(["check", str(TUTORIAL)]) == 0
+    out = capsys.readouterr().out
+    assert "PASS" in out and "FAIL" not in out
+    import mmrbd.check
+
+    class Failing:
+        ok = False
+
+        def format(self) -> str:
+            return "[FAIL] a check"
+
+    monkeypatch.setattr(mmrbd.check, "check_robot", lambda robot: Failing())
+    assert main(["check", "dongxu"]) == 1
+    assert "[FAIL] a check" in capsys.readouterr().out
+
+
+def test_cli_run_scenario_file_writes_the_outputs(tmp_path, capsys):
+    out = tmp_path / "out" / "deep"
+    rc = main(["run", str(_ct_file(tmp_path)), "--out", str(out), "--no-progress",
+               "--duration", "0.1"])
+    assert rc == 0
+    assert "scenario ct:" in capsys.readouterr().out
+    res = mmrbd.SimulationResult.load(out / "result.npz")
+    assert res.t[-1] == pytest.approx(0.1)
+    assert res.y_names == ("x", "y", "theta", "shoulder_pan_joint", "shoulder_lift_joint",
+                           "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    assert res.y.shape == res.y_ref.shape == (101, 9)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "ct"
+    assert "set_animation" in (out / "animation.html").read_text()
+    assert {"path.png", "errors.png", "inputs.png"} <= {p.name for p in out.iterdir()}
+
+
+def test_cli_unwritable_out_fails_before_simulating(tmp_path, capsys, monkeypatch):
+    import importlib
+
+    calls = []
+    monkeypatch.setattr(importlib.import_module("mmrbd.simulate"), "simulate",
+                        lambda *a, **k: calls.append(1))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    bad = blocker / "out"
+    for name in ("rigatos-ct-nominal", str(_ct_file(tmp_path))):
+        assert main(["run", name, "--out", str(bad), "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and str(bad) in err and "cannot write" in err
+    assert calls == [] and not bad.exists()
+
+
+def test_cli_oserror_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
+    def refuse(self, path):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(mmrbd.SimulationResult, "save", refuse)
+    rc = main(["run", "rigatos-ct-nominal", "--duration", "0.01", "--out", str(tmp_path),
+               "--no-progress", "--no-plots", "--no-html"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Permission denied" in err and "result.npz" in err
+
+
+@pytest.mark.slow
+def test_tutorial_file_runs_with_dongxu(tmp_path, capsys):
+    """examples/your_robot.toml as written (Dong–Xu), shortened to 1 s."""
+    out = tmp_path / "tutorial"
+    assert main(["run", str(TUTORIAL), "--duration", "1.0", "--out", str(out),
+                 "--no-progress", "--no-html"]) == 0
+    res = mmrbd.SimulationResult.load(out / "result.npz")
+    assert res.meta["controller"] == "dongxu" and res.t[-1] == pytest.approx(1.0)
+    assert res.meta["inputs_over_limit"] == []  # within the URDF's effort limits
+    # it starts at rest on a moving reference: the base catches up over seconds (the README
+    # gives the 30 s numbers); the arm already tracks to a few mrad after 1 s
+    assert np.max(np.abs(res.error[-1][3:])) < 5e-3
+    assert np.max(np.abs(res.error[:, 3:])) < 2e-2

@@ -52,10 +52,16 @@ follows the path's tangent) and the arm's joints:
           | { kind = "hold", offset = axes [rad] } (default: hold the neutral pose)
 
 ``[controller]``:
-    kind          "dongxu" | "computed-torque"
-    …             every other key is an option of that controller
-                  (:func:`mmrbd.controllers.build_controller`: gains, robust bounds keyed by
-                  link name; gains default from the robot's own inertia)
+    kind          "dongxu" (differential drive) | "computed-torque" (differential drive or
+                  holonomic)
+    …             every other key is an option of that controller, passed to
+                  :func:`mmrbd.controllers.build_controller`; the list with units:
+                  ``mmrbd.controllers.gains.describe_options(kind)``. All default from the
+                  robot's own inertia and the control period, e.g. ``bandwidth`` [rad/s],
+                  ``base_bandwidth`` [rad/s], ``kp``, ``kd``; Dong–Xu's robust bounds in
+                  physical terms: ``rho_fraction`` (‖Δa_l‖ ≤ f ‖a0_l‖, one f or
+                  { link = f, default = f }), ``c1`` [N | N m] and ``c2`` [N s/m | N m s/rad]
+                  (one value or { coordinate = value }) bounding friction + disturbance
 
 ``[initial]``:
     offset        axes [m | rad]: q0 = q*(0) + offset (default 0)
@@ -489,23 +495,10 @@ def _reference(robot: Robot, spec: Mapping[str, Any]) -> Any:
 # ------------------------------------------------------------------------------ controller
 def _controller(kind: str, robot: Robot, reference: Any, control_period: float,
                 q0: FloatArray, options: Mapping[str, Any]) -> Any:
-    try:
-        from ..controllers.gains import build_controller
-    except ImportError:  # pragma: no cover - until controllers/gains.py is merged
-        return _fallback_controller(kind, robot, reference, options)
+    from ..controllers.gains import build_controller
+
     return build_controller(kind, robot, reference, control_period=control_period, q0=q0,
                             options=options)
-
-
-def _fallback_controller(kind: str, robot: Robot, reference: Any,
-                         options: Mapping[str, Any]) -> Any:  # pragma: no cover
-    from ..controllers.computed_torque import ComputedTorque
-
-    if kind != "computed-torque":
-        raise UnknownNameError("controller kind", kind, ["computed-torque"])
-    valid = ("kp", "kd", "lookahead")
-    _known(options, valid, "controller")
-    return ComputedTorque(robot, reference, **options)
 
 
 # ------------------------------------------------------------------------------ the file
