@@ -71,7 +71,7 @@ def scenario(tmp_path: Path, extra: str = "", ref: str = REF, robot: str = ROBOT
     return mmrbd.load_scenario(write(tmp_path, robot + ref + ctrl + extra))
 
 
-# ------------------------------------------------------------------------------ [robot], [plant]
+# ------------------------------------------------------------ [robot], [plant]
 def test_mass_scale_scales_every_arm_link_by_exactly_the_factor(tmp_path):
     setup = scenario(tmp_path, "[plant]\nmass_scale = 1.15\n")
     arm, base = urdf_masses(ur5_file()), urdf_masses(BASE)
@@ -92,6 +92,17 @@ def test_mass_scale_scales_every_arm_link_by_exactly_the_factor(tmp_path):
     assert setup.robot.visual_model is not None and setup.robot.visual_model.ngeoms > 0
 
 
+def test_mass_scale_on_a_paper_robot_scales_the_links_of_its_arm_joints(tmp_path):
+    setup = scenario(tmp_path, "[plant]\nmass_scale = 1.2\n", robot='[robot]\npaper = "dongxu"\n')
+    arm = urdf_masses(ROOT / "urdf" / "dongxu_arm.urdf")
+    base = urdf_masses(ROOT / "urdf" / "dongxu_base.urdf")
+    got = setup.plant.link_masses()
+    moving = {k: v for k, v in arm.items() if k.startswith("link")}  # carried by joint1..3
+    assert moving and all(got[k] == pytest.approx(1.2 * m) for k, m in moving.items())
+    assert all(got[k] == pytest.approx(m) for k, m in base.items())
+    assert setup.y_names == ("x", "y", "theta", "joint1", "joint2", "joint3")
+
+
 def test_masses_table_scales_named_links(tmp_path):
     setup = scenario(tmp_path, "[plant]\nmasses = { base_link = 1.2, wrist_3_link = 0.5 }\n")
     got = setup.plant.link_masses()
@@ -107,7 +118,7 @@ def test_paths_are_relative_to_the_file(tmp_path, monkeypatch):
     shutil.copy(ur5_file(), folder / "robots" / "arm.urdf")
     # package_dirs too: the folder holding example-robot-data, relative to the file
     share = os.path.relpath(ur5_file().parents[4], folder)
-    path = write(folder, '[robot]\nbase = "robots/base.urdf"\narm = "robots/arm.urdf"\n'
+    write(folder, '[robot]\nbase = "robots/base.urdf"\narm = "robots/arm.urdf"\n'
                  f'mount = "arm_mount"\npackage_dirs = ["{share}"]\n' + REF + CT)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -133,7 +144,7 @@ def test_base_model_key_makes_a_holonomic_base(tmp_path):
                                atol=1e-12)
 
 
-# ------------------------------------------------------------------------------ [reference], outputs
+# ------------------------------------------------------------ [reference], outputs
 def test_y_ref_is_the_closed_form_circle_and_sinusoids(tmp_path):
     setup = scenario(tmp_path, "[run]\nduration = 0.05\n")
     assert setup.y_names == ("x", "y", "theta", *UR5_JOINTS)
@@ -179,7 +190,7 @@ def test_every_base_kind_loads_and_starts_on_its_path(tmp_path, base):
     np.testing.assert_allclose(r0.q[:2], [0.0, 0.0], atol=1e-12)
 
 
-# ------------------------------------------------------------------------------ [plant] forces, [initial]
+# ------------------------------------------------------------ [plant] forces, [initial]
 def test_friction_and_disturbance_are_the_documented_laws(tmp_path):
     extra = ("[plant.friction]\nviscous = { x = 0.5, elbow_joint = 2.0 }\ncoulomb = 0.3\n"
              "smoothing = 0.02\n[plant.disturbance]\namplitude = [1, 2, 3, 4, 5, 6, 7, 8, 9]\n"
@@ -210,9 +221,10 @@ def test_initial_offset_and_velocity(tmp_path):
     np.testing.assert_array_equal(rest.nu0, np.zeros(8))
 
 
-# ------------------------------------------------------------------------------ [actuators], [run]
+# ------------------------------------------------------------ [actuators], [run]
 def test_effort_limits_override_and_saturation(tmp_path):
-    extra = "[actuators]\neffort = { elbow_joint = 5.0, wheel_left = 2.5 }\n[run]\nduration = 0.05\n"
+    extra = ("[actuators]\neffort = { elbow_joint = 5.0, wheel_left = 2.5 }\n"
+             "[run]\nduration = 0.05\n")
     setup = scenario(tmp_path, extra)
     lim = dict(zip(setup.plant.input_names, setup.plant.input_limits))
     assert lim["elbow_joint"] == 5.0 and lim["wheel_left"] == 2.5
@@ -251,7 +263,7 @@ def test_run_scenario_takes_a_name_a_path_or_a_setup(tmp_path):
         mmrbd.run_scenario(mmrbd.load_scenario(path), duration=1.0)
 
 
-# ------------------------------------------------------------------------------ bad files
+# ------------------------------------------------------------ bad files
 @pytest.mark.parametrize(("extra", "table", "valid"), [
     ("[plant]\nmass_scal = 1.1\n", "[plant]", "mass_scale"),
     ("[plant.friction]\nviscus = 1.0\n", "[plant.friction]", "viscous"),
@@ -317,7 +329,7 @@ def test_missing_file_and_bad_toml_are_mmrbd_errors(tmp_path):
         mmrbd.load_scenario(write(tmp_path, '[robot]\nurdf = "a"\npaper = "gpi"\n' + REF + CT))
 
 
-# ------------------------------------------------------------------------------ built-in setups
+# ------------------------------------------------------------ built-in setups
 def test_builtin_setups_carry_their_robot():
     from mmrbd.scenarios import build_setup
 
@@ -327,7 +339,7 @@ def test_builtin_setups_carry_their_robot():
     assert build_setup("gpi", duration=0.01).robot.name == mmrbd.load_paper_robot("gpi").name
 
 
-# ------------------------------------------------------------------------------ reference paths
+# ------------------------------------------------------------ reference paths
 def _fd_check(path, times, h=1e-5, tol=1e-6):
     for t in times:
         a, b, c = path(t + h), path(t - h), path(t)

@@ -106,7 +106,7 @@ def test_cli_view_prints_loopback_url_and_stops_on_ctrl_c():
             proc.kill()
 
 
-# ------------------------------------------------------------------------------ custom robots
+# ------------------------------------------------------------ custom robots
 BASE = ROOT / "examples" / "robots" / "my_base.urdf"
 TUTORIAL = ROOT / "examples" / "your_robot.toml"
 PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
