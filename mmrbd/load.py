@@ -9,6 +9,7 @@ from typing import Any
 from .bases import BaseModel
 from .compose import build_pinocchio, compose, package_search_dirs
 from .robot import PassiveJoint, Robot
+from .urdf_io import read_urdf
 
 __all__ = ["load_robot"]
 
@@ -29,15 +30,20 @@ def load_robot(
     lock: Iterable[str] = (),
     name: str | None = None,
     params: Mapping[str, Any] | None = None,
+    xacro_args: Mapping[str, Any] | None = None,
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
     mmrbd adds the planar base pose (x, y, θ) in front of the URDF's joints, so
     ``q = [x, y, θ, joints…]`` (see :class:`mmrbd.Robot` for the conventions).
 
+    Each of ``urdf``, ``base`` and ``arm`` is a path to a URDF file, a URDF XML string (e.g. a
+    ROS ``robot_description``), or a xacro file (``*.xacro``) or xacro text, expanded without
+    ROS (see :mod:`mmrbd.urdf_io`); the expanded XML passes the same safety checks as a URDF.
+
     Args:
-        urdf: one URDF holding base and arm (path or XML string). Exclusive with ``base``.
-        base: the base's URDF (path or XML string).
+        urdf: one URDF holding base and arm. Exclusive with ``base``.
+        base: the base's URDF.
         arm: the arm's URDF, mounted on the base at ``mount`` (default: the base's root link).
         mount: name of a link of the base URDF to mount the arm on.
         mount_pose: fixed pose of the arm's root in the mount frame, 4×4 matrix or ``pin.SE3``.
@@ -53,15 +59,22 @@ def load_robot(
             e.g. a gripper's fingers.
         name: a name for the robot (default: the URDF's robot name).
         params: physical parameters to keep with the robot (``robot.params``).
+        xacro_args: ``<xacro:arg>`` values for the xacro files, ``{name: value}`` (the same for
+            each file; a file that is not xacro is expanded as xacro when this is given).
 
     Raises:
         URDFError: missing/malformed file, invalid inertia, a moving link without inertia, ...
         UnknownNameError: ``mount`` is not a link of the base (the message lists them).
         ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
     """
+    dirs = package_search_dirs(package_dirs)
+    whole, base_src, arm_src = (
+        None if src is None else read_urdf(src, what, xacro_args=xacro_args, package_dirs=dirs)
+        for src, what in ((urdf, "urdf"), (base, "base"), (arm, "arm"))
+    )
     composed = compose(
-        urdf, base=base, arm=arm, mount=mount, mount_pose=mount_pose, base_model=base_model,
-        package_dirs=package_search_dirs(package_dirs), geometry=geometry, lock=tuple(lock),
+        whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
+        base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),
     )
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(

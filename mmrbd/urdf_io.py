@@ -3,6 +3,15 @@
 Parsing is strict (malformed XML is an error, never "recovered"), entities are not expanded and
 nothing is fetched from the network. yourdfpy turns the XML into its dataclass model, which the
 rest of mmrbd edits (composition, renaming, locking wheels) before Pinocchio builds the dynamics.
+
+xacro files (``*.xacro``, or XML text with ``<xacro:...>`` elements or ``${...}``) are expanded
+first with xacrodoc, which needs no ROS install. ``$(find pkg)`` looks in the same folders as
+``package://`` mesh URIs (see :func:`mmrbd.compose.package_search_dirs`). The *expanded* XML then
+goes through every check a plain URDF does (size, element count, no DTD or entities, meshes
+confined to their package). A xacro file is a small program: xacro evaluates its ``${...}``
+expressions in a restricted evaluator (no names starting with ``__``); its includes are parsed by
+Python's expat, which does not fetch external entities and (expat ≥ 2.4.1) stops entity bombs.
+The top-level file is refused if it declares a DTD, as a URDF is.
 """
 
 from __future__ import annotations
@@ -10,10 +19,12 @@ from __future__ import annotations
 import io
 import math
 import os
+import threading
 import warnings
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yourdfpy
@@ -21,7 +32,10 @@ from lxml import etree
 
 from .errors import URDFError
 
-__all__ = ["INERTIA_TOLERANCE", "MAX_URDF_BYTES", "UrdfSource", "read_urdf", "validate_urdf"]
+__all__ = [
+    "INERTIA_TOLERANCE", "MAX_URDF_BYTES", "UrdfSource", "expand_xacro", "read_urdf",
+    "validate_urdf",
+]
 
 #: Refuse URDF files larger than this [bytes]: a real robot's URDF is well below 10 MB.
 MAX_URDF_BYTES = 20 * 1024 * 1024
@@ -31,6 +45,7 @@ MAX_ELEMENTS = 5000
 INERTIA_TOLERANCE = 1e-6
 
 _MOVING = ("revolute", "continuous", "prismatic")
+_XACRO_LOCK = threading.Lock()  # xacro and xacrodoc keep module-level state
 _KNOWN_TYPES = (*_MOVING, "fixed", "floating", "planar")
 
 
@@ -53,13 +68,104 @@ def _looks_like_xml(text: str) -> bool:
     return text.lstrip().startswith("<")
 
 
-def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
-    """Read and validate a URDF given as a path or as XML text.
+def _refuse_dtd(data: bytes, label: str) -> None:
+    if b"<!ENTITY" in data or b"<!entity" in data:
+        raise URDFError("DTDs and XML entities are not allowed in a URDF", label)
+
+
+def _package_roots(package_dirs: Sequence[Path], near: Path | None) -> dict[str, str]:
+    """``{package name: folder}`` for ``$(find pkg)``, in the order ``package://`` URIs are
+    searched: ``d/pkg`` or ``d`` itself (when named ``pkg``) for each ``d`` in ``package_dirs``,
+    then the xacro file's ancestors."""
+    found: dict[str, str] = {}
+    for d in package_dirs:
+        if d.is_dir():
+            found.setdefault(d.name, str(d.resolve()))
+            for sub in sorted(d.iterdir()):
+                if sub.is_dir():
+                    found.setdefault(sub.name, str(sub.resolve()))
+    if near is not None:
+        for p in near.parents:
+            found.setdefault(p.name, str(p))
+    return found
+
+
+def expand_xacro(
+    text: bytes,
+    label: str,
+    *,
+    path: Path | None = None,
+    args: Mapping[str, Any] | None = None,
+    package_dirs: Sequence[Path] = (),
+) -> bytes:
+    """Expand a xacro document into URDF XML (bytes), without ROS.
+
+    Args:
+        text: the xacro XML (the top-level file's content; refused if it declares a DTD).
+        label: where it came from, for error messages.
+        path: the file it was read from: its folder anchors relative ``xacro:include`` paths.
+        args: ``<xacro:arg>`` values, as on the xacro command line ``name:=value``.
+        package_dirs: folders that ``$(find pkg)`` looks in.
+
+    Raises:
+        URDFError: the xacro fails to expand (the message is xacro's: an undefined property or
+            arg, a missing include, an unknown package, malformed XML...).
+    """
+    _refuse_dtd(text, label)
+    if args is not None and not isinstance(args, Mapping):
+        raise URDFError(
+            f"xacro_args must be a mapping {{name: value}}, received {type(args).__name__}", label
+        )
+    mappings = {str(k): str(v) for k, v in (args or {}).items()}
+    import xacro
+    import xacrodoc
+    from xacrodoc import packages
+
+    with _XACRO_LOCK:
+        packages.reset()
+        packages.update_package_cache(_package_roots(package_dirs, path))
+        xacro.init_stacks(str(path) if path is not None else None)
+        try:
+            doc = xacrodoc.XacroDoc.from_string(
+                text.decode("utf-8"), subargs=mappings, resolve_packages=False
+            )
+            out = doc.dom.toxml()
+        except Exception as exc:  # xacro raises XacroException, ExpatError, KeyError, ...
+            raise URDFError(f"xacro expansion failed: {type(exc).__name__}: {exc}",
+                            label) from None
+        finally:
+            xacro.init_stacks(None)
+            packages.reset()
+    return out.encode("utf-8")
+
+
+def _is_xacro(data: bytes, path: Path | None, args: Mapping[str, Any] | None) -> bool:
+    """A ``.xacro`` file, xacro args given, or text using xacro elements or substitutions (a
+    URDF generated by xacro often keeps the ``xmlns:xacro`` declaration, and nothing else)."""
+    if (path is not None and path.suffix == ".xacro") or b"<xacro:" in data or bool(args):
+        return True
+    return b"xmlns:xacro" in data and (b"${" in data or b"$(" in data)
+
+
+def read_urdf(
+    urdf: str | os.PathLike[str] | UrdfSource,
+    what: str = "urdf",
+    *,
+    xacro_args: Mapping[str, Any] | None = None,
+    package_dirs: Sequence[Path] = (),
+) -> UrdfSource:
+    """Read and validate a URDF given as a path, as XML text (a ``robot_description``
+    string), or as a xacro file or text (expanded by :func:`expand_xacro` first).
+
+    An already-read :class:`UrdfSource` is returned as it is.
 
     Raises:
         URDFError: the file is missing or too large, the XML is malformed or uses entities,
-            the root element is not ``<robot>``, or :func:`validate_urdf` finds a problem.
+            the root element is not ``<robot>``, the xacro does not expand, or
+            :func:`validate_urdf` finds a problem.
     """
+    if isinstance(urdf, UrdfSource):
+        return urdf
     path: Path | None = None
     if isinstance(urdf, str) and _looks_like_xml(urdf):
         data = urdf.encode("utf-8")
@@ -69,7 +175,7 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
             path = Path(urdf).expanduser().resolve()
         except TypeError:
             raise URDFError(
-                f"{what} must be a path to a URDF file or a URDF XML string, "
+                f"{what} must be a path to a URDF or xacro file or a URDF XML string, "
                 f"received {type(urdf).__name__}"
             ) from None
         label = str(path)
@@ -81,9 +187,18 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
         data = path.read_bytes()
     if len(data) > MAX_URDF_BYTES:
         raise URDFError(f"URDF is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}", label)
+    if _is_xacro(data, path, xacro_args):
+        data = expand_xacro(data, label, path=path, args=xacro_args, package_dirs=package_dirs)
+        if len(data) > MAX_URDF_BYTES:
+            raise URDFError(
+                f"the expanded xacro is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}",
+                label,
+            )
+    return UrdfSource(_parse_urdf(data, label), label, path)
 
-    if b"<!ENTITY" in data or b"<!entity" in data:
-        raise URDFError("DTDs and XML entities are not allowed in a URDF", label)
+
+def _parse_urdf(data: bytes, label: str) -> yourdfpy.Robot:
+    _refuse_dtd(data, label)
     parser = etree.XMLParser(
         resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
         remove_blank_text=True,
@@ -110,7 +225,7 @@ def read_urdf(urdf: str | os.PathLike[str], what: str = "urdf") -> UrdfSource:
     except (ValueError, TypeError, AttributeError, KeyError, IndexError) as exc:
         raise URDFError(f"cannot interpret the URDF: {exc}", label) from None
     validate_urdf(parsed.robot, label)
-    return UrdfSource(parsed.robot, label, path)
+    return parsed.robot
 
 
 def _finite(name: str, value: object, label: str, shape: Sequence[int] | None = None) -> None:
