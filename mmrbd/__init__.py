@@ -13,6 +13,7 @@ from .errors import (
     URDFError,
 )
 from .load import load_robot
+from .mcap_export import export_mcap
 from .metrics import compute_metrics
 from .paper_robots import load_paper_robot
 from .reduced import (
@@ -54,6 +55,7 @@ __all__ = [
     "__version__",
     "compute_metrics",
     "constraint_force",
+    "export_mcap",
     "inertial_bodies",
     "list_scenarios",
     "load_paper_robot",
