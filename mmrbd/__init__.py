@@ -1,5 +1,7 @@
 """mmrbd: rigid-body dynamics and control of wheeled mobile manipulators, on Pinocchio."""
 
+from importlib.metadata import PackageNotFoundError, version
+
 from .angles import wrap_angle
 from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
 from .errors import (
@@ -30,7 +32,10 @@ from .scenarios import list_scenarios, run_scenario
 from .simulate import Controller, simulate
 from .sweep import Perturbation, sweep
 
-__version__ = "0.1.0"
+try:
+    __version__ = version("mmrbd")  # one place: pyproject.toml
+except PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "BaseModel",
