@@ -113,7 +113,7 @@ class DifferentialDrive(BaseModel):
     Constraint (no lateral slip at O):   ẋ sin θ − ẏ cos θ = 0.
     Null space:  q̇_b = S_b ν_b,  S_b = [[cos θ, 0], [sin θ, 0], [0, 1]],
     ν_b = [v, ω]  [m/s, rad/s].
-    Inputs [τ_right, τ_left] [N m], wheel torques about each wheel's axle, positive driving forward:
+    Inputs [τ_right, τ_left] (N m), wheel torques about each wheel's axle, positive driving forward:
     B_b = (1/R) [[cos θ, cos θ], [sin θ, sin θ], [b, −b]]   (Morales et al. (5), Dong–Xu B11).
 
     The wheels themselves are rigid with the base (their spin inertia is not modelled; a URDF's
@@ -183,7 +183,7 @@ class DifferentialDrive(BaseModel):
         B[1, 0] = B[1, 1] = s / r
 
     def wheel_rates(self, nub: FloatArray) -> FloatArray:
-        """Wheel angular rates [φ̇_right, φ̇_left] [rad/s] for ν_b = [v, ω]: (v ± b ω)/R."""
+        """Wheel angular rates [φ̇_right, φ̇_left] (rad/s) for ν_b = [v, ω]: (v ± b ω)/R."""
         v, w = float(nub[0]), float(nub[1])
         return np.array([v + self.half_track * w, v - self.half_track * w]) / self.wheel_radius
 
@@ -269,7 +269,7 @@ class Holonomic(BaseModel):
     """Unconstrained planar base (omnidirectional, or Rigatos' four-wheel steered vehicle).
 
     q_b = [x, y, θ], ν_b = q̇_b, no constraint (k = 0, S_b = I). Inputs are the generalized forces
-    [F_X, F_Y, T_Z] [N, N, N m] along the world x, y axes and about the vertical
+    [F_X, F_Y, T_Z] (N, N, N m) along the world x, y axes and about the vertical
     (Rigatos (22)-(24)).
     """
 

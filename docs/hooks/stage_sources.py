@@ -1,0 +1,31 @@
+"""MkDocs hook: stage the package as it is installed, for mkdocstrings.
+
+The wheel maps the source folders ``controllers/`` and ``urdf/`` into the package as
+``mmrbd.controllers`` and ``mmrbd.urdf`` (pyproject.toml, ``package-dir``). griffe, which reads the
+sources for mkdocstrings, looks for ``mmrbd.controllers`` under ``mmrbd/`` only, so this hook builds
+``build/docs-src/mmrbd``, a copy with the installed layout, before the pages render (griffe
+resolves symbolic links, so they would not do).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+STAGE = ROOT / "build" / "docs-src"
+LAYOUT = {"mmrbd": ROOT / "mmrbd", "mmrbd/controllers": ROOT / "controllers",
+          "mmrbd/urdf": ROOT / "urdf"}
+
+
+def _copy_sources(source: Path, dest: Path) -> None:
+    shutil.copytree(source, dest, dirs_exist_ok=True,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.urdf"))
+
+
+def on_config(config: Any) -> Any:
+    shutil.rmtree(STAGE, ignore_errors=True)
+    for target, source in LAYOUT.items():
+        _copy_sources(source, STAGE / target)
+    return config
