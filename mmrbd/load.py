@@ -8,6 +8,7 @@ from typing import Any
 
 from .bases import BaseModel
 from .compose import build_pinocchio, compose, package_search_dirs
+from .errors import UnknownNameError
 from .robot import PassiveJoint, Robot
 from .urdf_io import read_urdf
 
@@ -64,7 +65,8 @@ def load_robot(
 
     Raises:
         URDFError: missing/malformed file, invalid inertia, a moving link without inertia, ...
-        UnknownNameError: ``mount`` is not a link of the base (the message lists them).
+        UnknownNameError: ``mount`` is not a link of the base, or a ``xacro_args`` name is
+            not declared by any of the xacro files (the message lists the valid ones).
         ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
     """
     dirs = package_search_dirs(package_dirs)
@@ -72,6 +74,10 @@ def load_robot(
         None if src is None else read_urdf(src, what, xacro_args=xacro_args, package_dirs=dirs)
         for src, what in ((urdf, "urdf"), (base, "base"), (arm, "arm"))
     )
+    declared = {a for s in (whole, base_src, arm_src) if s is not None for a in s.xacro_args}
+    unknown = sorted(set(xacro_args or {}) - declared)
+    if unknown:
+        raise UnknownNameError("xacro arg", unknown[0], declared)
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),

@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import re
 import threading
 import warnings
 from collections import Counter
@@ -45,6 +46,7 @@ MAX_ELEMENTS = 5000
 INERTIA_TOLERANCE = 1e-6
 
 _MOVING = ("revolute", "continuous", "prismatic")
+_XACRO_ARG = re.compile(rb"""<xacro:arg\b[^>]*?\bname\s*=\s*["']([^"']+)["']""")
 _XACRO_LOCK = threading.Lock()  # xacro and xacrodoc keep module-level state
 _KNOWN_TYPES = (*_MOVING, "fixed", "floating", "planar")
 
@@ -52,12 +54,15 @@ _KNOWN_TYPES = (*_MOVING, "fixed", "floating", "planar")
 class UrdfSource:
     """A parsed URDF and where it came from (``path`` is None for XML passed as a string)."""
 
-    __slots__ = ("label", "path", "robot")
+    __slots__ = ("label", "path", "robot", "xacro_args")
 
-    def __init__(self, robot: yourdfpy.Robot, label: str, path: Path | None) -> None:
+    def __init__(self, robot: yourdfpy.Robot, label: str, path: Path | None,
+                 xacro_args: frozenset[str] = frozenset()) -> None:
         self.robot = robot
         self.label = label
         self.path = path
+        #: the ``<xacro:arg>`` names the xacro source (and its includes) declares
+        self.xacro_args = xacro_args
 
     @property
     def directory(self) -> Path | None:
@@ -97,8 +102,9 @@ def expand_xacro(
     path: Path | None = None,
     args: Mapping[str, Any] | None = None,
     package_dirs: Sequence[Path] = (),
-) -> bytes:
-    """Expand a xacro document into URDF XML (bytes), without ROS.
+) -> tuple[bytes, frozenset[str]]:
+    """Expand a xacro document into URDF XML (bytes), without ROS; also returns the names of
+    the ``<xacro:arg>`` s that it and its included files declare.
 
     Args:
         text: the xacro XML (the top-level file's content; refused if it declares a DTD).
@@ -125,18 +131,21 @@ def expand_xacro(
         packages.reset()
         packages.update_package_cache(_package_roots(package_dirs, path))
         xacro.init_stacks(str(path) if path is not None else None)
+        xacro.all_includes.clear()
         try:
             doc = xacrodoc.XacroDoc.from_string(
                 text.decode("utf-8"), subargs=mappings, resolve_packages=False
             )
             out = doc.dom.toxml()
+            sources = [text, *(Path(f).read_bytes() for f in set(xacro.all_includes))]
         except Exception as exc:  # xacro raises XacroException, ExpatError, KeyError, ...
             raise URDFError(f"xacro expansion failed: {type(exc).__name__}: {exc}",
                             label) from None
         finally:
             xacro.init_stacks(None)
             packages.reset()
-    return out.encode("utf-8")
+    declared = frozenset(m.decode() for src in sources for m in _XACRO_ARG.findall(src))
+    return out.encode("utf-8"), declared
 
 
 def _is_xacro(data: bytes, path: Path | None, args: Mapping[str, Any] | None) -> bool:
@@ -187,14 +196,16 @@ def read_urdf(
         data = path.read_bytes()
     if len(data) > MAX_URDF_BYTES:
         raise URDFError(f"URDF is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}", label)
+    declared: frozenset[str] = frozenset()
     if _is_xacro(data, path, xacro_args):
-        data = expand_xacro(data, label, path=path, args=xacro_args, package_dirs=package_dirs)
+        data, declared = expand_xacro(data, label, path=path, args=xacro_args,
+                                      package_dirs=package_dirs)
         if len(data) > MAX_URDF_BYTES:
             raise URDFError(
                 f"the expanded xacro is {len(data)} bytes, over the limit of {MAX_URDF_BYTES}",
                 label,
             )
-    return UrdfSource(_parse_urdf(data, label), label, path)
+    return UrdfSource(_parse_urdf(data, label), label, path, declared)
 
 
 def _parse_urdf(data: bytes, label: str) -> yourdfpy.Robot:

@@ -165,6 +165,19 @@ def test_bad_xacro_is_a_clear_error(body, match):
         mmrbd.load_robot(f'<robot name="x" {XMLNS}>{body}</robot>', geometry=False)
 
 
+def test_unknown_xacro_arg_is_refused_with_the_valid_ones(tmp_path):
+    with pytest.raises(mmrbd.UnknownNameError, match="unknown xacro arg 'half_trak'; valid "
+                       "xacro args are: half_track"):
+        mmrbd.load_robot(base=XACRO_BASE, arm=ARM, mount="arm_mount",
+                         xacro_args={"half_trak": 0.3})
+    # an arg declared in an included file counts
+    wrapper = tmp_path / "wrapper.urdf.xacro"
+    wrapper.write_text(f'<robot name="w" {XMLNS}><xacro:include filename="{XACRO_BASE}"/></robot>')
+    r = mmrbd.load_robot(base=wrapper, arm=ARM, mount="arm_mount", package_dirs=[DATA],
+                         xacro_args={"half_track": 0.25})
+    assert r.base_model.half_track == pytest.approx(0.25, abs=1e-15)
+
+
 def test_xacro_args_must_be_a_mapping():
     with pytest.raises(mmrbd.URDFError, match="xacro_args must be a mapping"):
         mmrbd.load_robot(base=XACRO_BASE, arm=ARM, mount="arm_mount",
