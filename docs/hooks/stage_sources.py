@@ -13,6 +13,8 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from mkdocs.plugins import event_priority
+
 ROOT = Path(__file__).resolve().parents[2]
 STAGE = ROOT / "build" / "docs-src"
 LAYOUT = {"mmrbd": ROOT / "mmrbd", "mmrbd/controllers": ROOT / "controllers",
@@ -24,6 +26,7 @@ def _copy_sources(source: Path, dest: Path) -> None:
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.urdf"))
 
 
+@event_priority(100)  # before mkdocstrings reads its `paths` (a missing folder is dropped)
 def on_config(config: Any) -> Any:
     shutil.rmtree(STAGE, ignore_errors=True)
     for target, source in LAYOUT.items():
