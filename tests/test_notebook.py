@@ -32,7 +32,7 @@ def test_tour_notebook_runs_headless(tmp_path, monkeypatch):
                             resources={"metadata": {"path": str(tmp_path)}}).execute()
     text = [_outputs(c) for c in nb.cells if c.cell_type == "code"]
     assert "nq = nv = 5" in text[1]                       # the summary
-    assert "‖J S‖" in text[2] or "pass" in text[2].lower()   # the checks and their numbers
+    assert "‖J S‖" in text[2] or "checks pass" in text[2]     # the checks and their numbers
     assert "samples, real-time factor" in text[3] and "final |e|" in text[3]
     assert "[image/png]" in text[4]                       # the plot
     assert "<iframe srcdoc=" in text[5] and "animation.html" in text[5]
