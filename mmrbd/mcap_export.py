@@ -1,4 +1,4 @@
-"""A run as an MCAP file of ROS 2 messages, for robotics viewers (Foxglove, rosbag2, RViz).
+"""A run as an MCAP file of ROS 2 messages, for robotics viewers (Foxglove, ROS 2 tools).
 
 :func:`export_mcap` writes one file that Foxglove opens as it is. Topics (ROS 2 types):
 
@@ -169,8 +169,9 @@ def export_mcap(robot: Robot, result: SimulationResult, path: str | os.PathLike[
     """Write ``result`` (a run of ``robot``) as an MCAP file of ROS 2 messages; returns the path.
 
     The topics and their units are listed in the module docstring. Open the file in Foxglove
-    (its 3D panel shows the robot from ``/robot_description`` and ``/tf``) or play it with
-    ``ros2 bag play``.
+    (its 3D panel shows the robot from ``/robot_description`` and ``/tf``), or in ROS 2 tools
+    that read MCAP (the file uses the ``ros2`` profile and ``cdr`` encoding; it has no rosbag2
+    QoS metadata: mcap-ros2-support's writer does not write channel metadata).
 
     Args:
         robot: the robot that was simulated (its URDF and kinematics).
