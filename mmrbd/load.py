@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from .bases import BaseModel
 from .compose import build_pinocchio, compose, package_search_dirs
 from .errors import UnknownNameError
 from .robot import PassiveJoint, Robot
-from .urdf_io import read_urdf
+from .urdf_io import UrdfSource, read_urdf
 
 __all__ = ["load_robot"]
 
@@ -70,14 +71,7 @@ def load_robot(
         ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
     """
     dirs = package_search_dirs(package_dirs)
-    whole, base_src, arm_src = (
-        None if src is None else read_urdf(src, what, xacro_args=xacro_args, package_dirs=dirs)
-        for src, what in ((urdf, "urdf"), (base, "base"), (arm, "arm"))
-    )
-    declared = {a for s in (whole, base_src, arm_src) if s is not None for a in s.xacro_args}
-    unknown = sorted(set(xacro_args or {}) - declared)
-    if unknown:
-        raise UnknownNameError("xacro arg", unknown[0], declared)
+    whole, base_src, arm_src = _read_sources((urdf, base, arm), xacro_args, dirs)
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),
@@ -94,3 +88,17 @@ def load_robot(
         params=dict(params or {}),
         name=name or composed.robot.name,
     )
+
+
+def _read_sources(
+    sources: tuple[Any, Any, Any], xacro_args: Mapping[str, Any] | None, dirs: list[Path]
+) -> list[UrdfSource | None]:
+    """Read (urdf, base, arm), expanding xacro; refuse ``xacro_args`` no file declares."""
+    read = [None if src is None else read_urdf(src, what, xacro_args=xacro_args,
+                                                package_dirs=dirs)
+            for src, what in zip(sources, ("urdf", "base", "arm"))]
+    declared = {a for s in read if s is not None for a in s.xacro_args}
+    unknown = sorted(set(xacro_args or {}) - declared)
+    if unknown:
+        raise UnknownNameError("xacro arg", unknown[0], declared)
+    return read
