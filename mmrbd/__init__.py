@@ -1,5 +1,7 @@
 """mmrbd: rigid-body dynamics and control of wheeled mobile manipulators, on Pinocchio."""
 
+from importlib.metadata import PackageNotFoundError, version
+
 from .angles import wrap_angle
 from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
 from .check import CheckReport, CheckResult, check_robot
@@ -14,6 +16,7 @@ from .errors import (
     URDFError,
 )
 from .load import load_robot
+from .mcap_export import export_mcap
 from .metrics import compute_metrics
 from .paper_robots import load_paper_robot
 from .reduced import (
@@ -30,7 +33,10 @@ from .scenarios import ScenarioSetup, list_scenarios, load_scenario, run_scenari
 from .simulate import Controller, simulate
 from .sweep import Perturbation, sweep
 
-__version__ = "0.1.0"
+try:
+    __version__ = version("mmrbd")  # one place: pyproject.toml
+except PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "BaseModel",
@@ -59,6 +65,7 @@ __all__ = [
     "check_robot",
     "compute_metrics",
     "constraint_force",
+    "export_mcap",
     "inertial_bodies",
     "list_scenarios",
     "load_paper_robot",
