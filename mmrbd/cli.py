@@ -106,8 +106,8 @@ def prepare_out(out: str | Path) -> Path:
     return path
 
 
-def _write_outputs(name: str, result: Any, robot: Any, out: Path, plots: bool, html: bool
-                   ) -> dict[str, Any]:
+def _write_outputs(name: str, result: Any, robot: Any, out: Path, plots: bool, html: bool,
+                   mcap: bool = False) -> dict[str, Any]:
     from .metrics import compute_metrics
 
     path = result.save(out / "result.npz")
@@ -123,6 +123,10 @@ def _write_outputs(name: str, result: Any, robot: Any, out: Path, plots: bool, h
         from .viz import export_html
 
         files.append(str(export_html(robot, result, out / "animation.html")))
+    if mcap:
+        from .mcap_export import export_mcap
+
+        files.append(str(export_mcap(robot, result, out / "run.mcap")))
     metrics["_files"] = files
     return metrics
 
@@ -157,7 +161,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     faults = [parse_fault(f, setup.plant) for f in args.fault]
     result = run_scenario(setup, progress=not args.no_progress, faults=faults)
     m = _write_outputs(str(setup.meta.get("scenario", stem)), result, setup.robot, out,
-                       plots=not args.no_plots, html=not args.no_html)
+                       plots=not args.no_plots, html=not args.no_html, mcap=args.mcap)
     print(_summary(m))
     return 0
 
@@ -334,6 +338,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.add_argument("--no-html", action="store_true",
                     help="do not write the Meshcat animation (animation.html)")
+    sp.add_argument("--mcap", action="store_true",
+                    help="also write run.mcap (ROS 2 messages: joint states, tf, torques) for "
+                         "Foxglove")
     sp.add_argument("--fault", action="append", default=[],
                     help="inject a fault (repeatable): stuck:INPUT@T, weak:INPUT@T*FACTOR, "
                          "payload:MASS@T[:LINK], impulse:COORD=FORCE@T+DURATION, noise:STD")

@@ -131,3 +131,17 @@ def test_result_of_another_robot_is_refused(tmp_path):
                             np.zeros(5), np.zeros(4), duration=0.01, dt=1e-3)
     with pytest.raises(mmrbd.ShapeError, match=r"result.q \(was the result simulated with"):
         mmrbd.export_mcap(robot, result, tmp_path / "x.mcap")
+
+
+def test_cli_run_mcap_writes_a_readable_recording(tmp_path):
+    from mmrbd.cli import main
+
+    assert main(["run", "gpi", "--duration", "0.2", "--out", str(tmp_path), "--no-progress",
+                 "--no-plots", "--no-html", "--mcap"]) == 0
+    result = mmrbd.SimulationResult.load(tmp_path / "result.npz")
+    with open(tmp_path / "run.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {c.topic: summary.statistics.channel_message_counts[i]
+              for i, c in summary.channels.items()}
+    assert counts["/joint_states"] == len(result) == 21
+    assert counts["/robot_description"] == 1

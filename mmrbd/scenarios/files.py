@@ -40,12 +40,12 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
 
 ``[reference]`` — the base's path (a differential drive or a holonomic base; the heading
 follows the path's tangent) and the arm's joints:
-    base  { kind = "circle", radius [m], speed [m/s], start = [x, y] [m] } (counter-clockwise,
+    base  { kind = "circle", radius [m], speed [m/s], start = [x, y] (m) } (counter-clockwise,
               from ``start`` heading along +x)
           | { kind = "line", speed [m/s], heading [rad], start [m], turn_after [m],
               turn_angle [rad, + left], turn_radius [m] } (optional single eased turn)
           | { kind = "figure-eight", length [m], width [m], period [s], start [m] }
-          | { kind = "waypoints", points = [[x, y], …] [m], speed [m/s], closed = bool }
+          | { kind = "waypoints", points = [[x, y], …] (m), speed [m/s], closed = bool }
               (C² cubic spline through the points)
     arm   { kind = "sinusoid", amplitude = axes [rad], period = axes [s], phase = axes [rad],
               offset = axes [rad] }: q* = neutral + offset + amplitude sin(2π t / period + phase)
