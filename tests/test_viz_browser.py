@@ -147,7 +147,7 @@ def test_file_keyframes_are_the_forward_kinematics(exported):
 
 # one snapshot of the page: animation time, every action's time, every visual's world pose
 # (z-up world: the inverse of the scene's rotation applied), column-major 4×4
-SNAPSHOT = """(() => {
+SNAPSHOT = """((viewer) => {
   const a = viewer.animator, scene = viewer.scene;
   scene.updateMatrixWorld(true);
   const inv = scene.matrixWorld.clone().invert();
@@ -158,16 +158,26 @@ SNAPSHOT = """(() => {
   }
   return {time: a.time, playing: a.playing, duration: a.duration,
           actions: a.actions.map((x) => x.time), poses: poses};
-})()"""
+})"""
 
-# Playback on a clock that advances a fixed step per drawn frame, not with the wall clock: the
-# poses the test reads then do not depend on how fast this machine draws. The hook replaces
-# THREE.Clock.getDelta as soon as meshcat's script defines window.MeshCat.
-FRAME_CLOCK = """(() => {
+# Playback on a clock that advances a fixed step per drawn frame, not with the wall clock, so
+# that what the test reads does not depend on how fast this machine draws; and a snapshot of
+# the scene right after every frame drawn while the animation plays. The hook is installed as
+# soon as meshcat's script defines window.MeshCat, before the page's own script runs.
+INSTRUMENT = """(() => {
   let meshcat;
+  window.samples = [];
   Object.defineProperty(window, "MeshCat", {configurable: true,
     get() { return meshcat; },
-    set(m) { m.THREE.Clock.prototype.getDelta = function () { return %r; }; meshcat = m; }});
+    set(m) {
+      m.THREE.Clock.prototype.getDelta = function () { return %r; };
+      const render = m.Viewer.prototype.render;
+      m.Viewer.prototype.render = function () {
+        render.call(this);
+        if (this.animator.playing) window.samples.push((%s)(this));
+      };
+      meshcat = m;
+    }});
 })()"""
 THROTTLE = float(os.environ.get("MMRBD_TEST_THROTTLE", "8"))
 STEP = 0.37  # [s] of animation per frame: 10 frames while playing, none on a keyframe
@@ -177,18 +187,6 @@ READY = """(() => {
   if (window.mmrbd) return (window.mmrbd.ready || window.mmrbd.error) ? window.mmrbd : null;
   return (typeof viewer !== "undefined" && viewer.animator.duration > 0) ? {error: null} : null;
 })()"""
-
-# from the first frame on, a snapshot on every frame drawn while the animation plays
-RECORD = """(() => {
-  window.samples = [];
-  const rec = () => {
-    const playing = typeof viewer !== "undefined" && viewer.animator.playing;
-    if (playing) window.samples.push(%s);
-    if (playing || window.samples.length === 0) requestAnimationFrame(rec);
-  };
-  requestAnimationFrame(rec);
-})()"""
-
 
 def expected_pose(keys, lift: np.ndarray, tau: float) -> np.ndarray:
     """The pose three.js must show at animation time tau: positions interpolated linearly,
@@ -219,9 +217,9 @@ def test_meshed_robot_plays_whole_in_chromium(exported, tmp_path):
     keys = keyframes(cmds)
     lift = node_transform(cmds, "/meshcat")
     paths = list(visual_paths(robot).values())
-    snap = SNAPSHOT % json.dumps(paths)
+    snap = SNAPSHOT % json.dumps(paths)  # a function of the viewer
     with Chromium(width=800, height=500, timeout=300) as browser:
-        browser.init_scripts += [FRAME_CLOCK % STEP, RECORD % snap]
+        browser.init_scripts.append(INSTRUMENT % (STEP, snap))
         browser.open(path, cpu_throttling=THROTTLE)
         state = browser.wait_for(READY)
         assert state.get("error") is None, state["error"]
@@ -231,7 +229,7 @@ def test_meshed_robot_plays_whole_in_chromium(exported, tmp_path):
         browser.evaluate("new Promise((done) => { let n = 0; const f = () => "
                          "(++n < 4 ? requestAnimationFrame(f) : done(n)); "
                          "requestAnimationFrame(f); })")
-        end = browser.evaluate(snap)
+        end = browser.evaluate(f"({snap})(viewer)")
         browser.screenshot(tmp_path / "ur5_end.png")
     duration = DURATION
     playing = [s for s in samples if 0.0 < s["time"] < duration]
