@@ -6,6 +6,7 @@ Errors are one line on stderr with exit code 2 (``--debug`` shows the traceback)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from collections.abc import Sequence
@@ -247,19 +248,19 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    import time
-
-    from .viz import RobotViewer
+    from .viz import RobotViewer, StopSignals
 
     robot = _load_cli_robot(args, geometry=True)
-    with RobotViewer(robot) as viewer:
-        print(f"Meshcat viewer for {robot.name!r}: {viewer.url}   (Ctrl-C to stop)",
-              flush=True)
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            print("stopped")
+    # SIGINT, SIGTERM and SIGHUP, also during start-up, end the wait; the server then stops
+    with StopSignals() as stop:
+        with RobotViewer(robot) as viewer:
+            if not stop.requested:
+                print(f"Meshcat viewer for {robot.name!r}: {viewer.url}   (Ctrl-C to stop)\n"
+                      f"  scripts can draw into it: meshcat.Visualizer(zmq_url="
+                      f"{viewer.zmq_url!r})", flush=True)
+            stop.wait()
+    with contextlib.suppress(OSError):  # after SIGHUP the terminal may be gone
+        print("stopped", flush=True)
     return 0
 
 

@@ -277,6 +277,11 @@ class RobotViewer:
         """The loopback URL of the live viewer ("" when not live)."""
         return "" if self.server is None else self.server.web_url
 
+    @property
+    def zmq_url(self) -> str:
+        """Where scripts send meshcat commands to the live viewer ("" when not live)."""
+        return "" if self.server is None else self.server.zmq_url
+
     def display(self, q: Any) -> None:
         """Show configuration q (nq,)."""
         self.pviz.display(self.robot.check_q(q))

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import runpy
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +15,8 @@ import pytest
 
 import mmrbd
 from mmrbd.cli import main
+
+from .processes import meshcat_server_child, port_of, session_ports, stopped, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -91,16 +95,60 @@ def test_cli_inspect(capsys):
     assert "passive" in out and "M(q) at the neutral configuration" in out
 
 
-def test_cli_view_prints_loopback_url_and_stops_on_ctrl_c():
-    import signal
-
+def _start_view() -> subprocess.Popen[str]:
     exe = Path(sys.executable).with_name("mmrbd")
-    proc = subprocess.Popen([str(exe), "view", "gpi"], stdout=subprocess.PIPE, text=True)
+    return subprocess.Popen([str(exe), "view", "gpi"], stdout=subprocess.PIPE, text=True)
+
+
+def _finish(proc: subprocess.Popen[str]) -> tuple[int, str]:
     try:
-        line = proc.stdout.readline()
-        assert "http://127.0.0.1:" in line
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
+        out, _ = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait()
+    return proc.returncode, out
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_cli_view_prints_loopback_url_and_stops_with_its_server_on(sig):
+    """`mmrbd view` prints the URL; the signal stops it (exit 0) and its meshcat server, and
+    frees both ports."""
+    proc = _start_view()
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, line
+        zmq = proc.stdout.readline()
+        assert "zmq_url='tcp://127.0.0.1:" in zmq, zmq
+        ports = [port_of(line.split()[-4]), port_of(zmq.split("'")[1])]
+        server = meshcat_server_child(proc.pid)
+        assert server is not None and set(ports) <= session_ports(server)
+        proc.send_signal(getattr(signal, sig))
+    finally:
+        rc, out = _finish(proc)
+    assert rc == 0 and "stopped" in out
+    wait_until(lambda: stopped(server, ports), f"the server and its ports {ports} to go")
+
+
+def test_cli_view_stops_both_processes_on_a_signal_during_start_up():
+    """SIGINT while `mmrbd view` waits for its server to start: both processes still stop.
+
+    The server is frozen (SIGSTOP) before it has bound any port, so the viewer is certainly
+    still starting when SIGINT arrives; then the server is let go (SIGCONT)."""
+    for _attempt in range(5):
+        proc = _start_view()
+        server = None
+        try:
+            server = wait_until(lambda: meshcat_server_child(proc.pid), "the meshcat server")
+            os.kill(server, signal.SIGSTOP)
+            early = not session_ports(server)  # frozen before binding, so before its URLs
+            proc.send_signal(signal.SIGINT)
+            os.kill(server, signal.SIGCONT)
+        finally:
+            rc, out = _finish(proc)
+        assert rc == 0 and "stopped" in out
+        wait_until(lambda: stopped(server), "the server and its ports to go")
+        if early:
+            assert "http://" not in out  # it never reported a viewer that was stopping
+            return
+    pytest.fail("the meshcat server bound its ports before it could be frozen, 5 times")
