@@ -122,12 +122,23 @@ class LegendEntry:
 
 @dataclass(frozen=True)
 class Framing:
-    """What the camera must show: an axis-aligned box (world frame, z up) [m], seen from the
-    direction ``view`` (pointing from the box towards the camera)."""
+    """What the camera must show: ``points`` (N, 3) [m] (world frame, z up), each with a
+    margin ``pad`` [m] around it, seen from the direction ``view`` (from the points towards
+    the camera), looking at the centre of their bounding box. With ``follow`` (a scene node's
+    path) the camera then moves with that node, which is at ``follow_start`` [m] when the
+    points are framed."""
 
-    lo: tuple[float, float, float]
-    hi: tuple[float, float, float]
-    view: tuple[float, float, float] = (1.0, -1.0, 0.75)
+    points: tuple[tuple[float, float, float], ...]
+    pad: float = 0.0
+    view: tuple[float, float, float] = (1.0, -1.0, 0.6)
+    follow: str | None = None
+    follow_start: tuple[float, ...] = (0.0, 0.0, 0.0)
+
+    def to_json(self) -> str:
+        return json.dumps({"points": [[round(float(x), 4) for x in p] for p in self.points],
+                           "pad": float(self.pad), "view": list(self.view),
+                           "follow": self.follow,
+                           "follow_start": [float(x) for x in self.follow_start]})
 
 
 def _blob(commands: list[bytes]) -> str:
@@ -152,25 +163,44 @@ window.mmrbd = {ready: false, error: null};
 function mmrbdFrame(f) {
   // world (x, y, z), z up  ->  three.js (x, z, -y): meshcat's scene is rotated about x
   const three = (p) => new MeshCat.THREE.Vector3(p[0], p[2], -p[1]);
-  const lo = f.lo, hi = f.hi;
-  const target = three([0, 1, 2].map((i) => 0.5 * (lo[i] + hi[i])));
+  const pts = f.points.map(three);
+  const box = new MeshCat.THREE.Box3().setFromPoints(pts);
+  const target = box.getCenter(new MeshCat.THREE.Vector3());
   const w = three(f.view).normalize();
   const cam = viewer.camera;
   const tanV = Math.tan(0.5 * cam.fov * Math.PI / 180);
   const tanH = tanV * Math.max(cam.aspect, 1e-3);
   const u = new MeshCat.THREE.Vector3().crossVectors(cam.up, w).normalize();
   const v = new MeshCat.THREE.Vector3().crossVectors(w, u);
-  let d = 0;
-  for (const x of [lo[0], hi[0]]) for (const y of [lo[1], hi[1]]) for (const z of [lo[2], hi[2]]) {
-    const p = three([x, y, z]).sub(target);
-    d = Math.max(d, p.dot(w) + Math.abs(p.dot(u)) / tanH, p.dot(w) + Math.abs(p.dot(v)) / tanV);
+  let d = 0;  // the nearest distance along w at which every padded point is in view
+  for (const q of pts) {
+    const p = q.clone().sub(target);
+    const h = p.dot(w) + f.pad;
+    d = Math.max(d, h + (Math.abs(p.dot(u)) + f.pad) / tanH,
+                 h + (Math.abs(p.dot(v)) + f.pad) / tanV);
   }
-  d *= 1.08;
+  d *= 1.05;
   cam.position.copy(target).addScaledVector(w, d);
   cam.far = Math.max(cam.far, 10 * d);
   viewer.controls.target.copy(target);
   viewer.controls.update();
   viewer.set_dirty();
+}
+function mmrbdFollow(f) {  // keep the camera's offset to a moving node (the user may orbit)
+  const node = viewer.scene_tree.find(f.follow.split("/").filter((s) => s)).object;
+  let last = new MeshCat.THREE.Vector3(f.follow_start[0], f.follow_start[2], -f.follow_start[1]);
+  const track = () => {
+    const p = node.getWorldPosition(new MeshCat.THREE.Vector3());
+    const d = p.clone().sub(last);
+    if (d.lengthSq() > 0) {
+      viewer.camera.position.add(d);
+      viewer.controls.target.add(d);
+      viewer.set_dirty();
+    }
+    last = p;
+    requestAnimationFrame(track);
+  };
+  requestAnimationFrame(track);
 }
 (async function () {
   const res = await fetch("data:application/gzip;base64," + document.getElementById(
@@ -187,6 +217,7 @@ function mmrbdFrame(f) {
   const framing = JSON.parse(document.getElementById("mmrbd-framing").textContent);
   viewer.set_3d_pane_size();
   if (framing) mmrbdFrame(framing);
+  if (framing && framing.follow) mmrbdFollow(framing);
   window.addEventListener("resize", () => { if (framing) mmrbdFrame(framing); });
   window.mmrbd.commands = n;
   window.mmrbd.ready = true;
@@ -208,8 +239,7 @@ def page(recorder: SceneRecorder, framing: Framing | None = None,
         f"{html.escape(e.label)}</div>" for e in legend)
     legend_html = (f'<div id="mmrbd-legend"><div class="title">{html.escape(title)}</div>'
                    f"{rows}</div>")
-    frame_json = json.dumps(None if framing is None else {
-        "lo": list(framing.lo), "hi": list(framing.hi), "view": list(framing.view)})
+    frame_json = "null" if framing is None else framing.to_json()
     return (
         "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>"
         f"{html.escape(title)}</title><style>{_STYLE}</style></head>\n<body>\n"

@@ -353,25 +353,58 @@ PATHS = {
 }
 
 
-def _motion_box(robot: Robot, result: SimulationResult, idx: np.ndarray,
-                lines: list[np.ndarray], ground: float) -> tuple[np.ndarray, np.ndarray]:
-    """Box (lo, hi) [m] around the lines and every visual's origin at the animation frames,
-    padded for the meshes' size and down to the ground (at z = ``ground``)."""
+def _visual_origins(robot: Robot, qs: np.ndarray) -> np.ndarray:
+    """World positions (len(qs), n_visuals, 3) [m] of every visual geometry's origin."""
     import pinocchio as pin
 
     model, gmodel = robot.model, robot.visual_model
     data, gdata = model.createData(), pin.GeometryData(gmodel)
-    pts = [*lines]
-    for i in idx:
-        pin.forwardKinematics(model, data, result.q[i])
+    out = []
+    for q in qs:
+        pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, gmodel, gdata)
-        pts.append(np.array([M.translation for M in gdata.oMg]))
-    allp = np.vstack(pts)
-    lo, hi = allp.min(axis=0), allp.max(axis=0)
-    pad = 0.1 + 0.1 * float(np.max(hi - lo))
-    lo, hi = lo - pad, hi + pad
-    lo[2] = min(lo[2] + pad, ground)
-    return lo, hi
+        out.append(np.array([M.translation for M in gdata.oMg]))  # copies, not views
+    return np.array(out)
+
+
+def _base_visual(robot: Robot) -> int | None:
+    """Index of a visual geometry carried by the chassis (the body moved by θ), if any."""
+    theta = next((j for j in range(1, robot.model.njoints)
+                  if robot.model.joints[j].idx_q == 2), None)
+    for k, g in enumerate(robot.visual_model.geometryObjects):
+        if g.parentJoint == theta:
+            return k
+    return None
+
+
+def _framing(robot: Robot, result: SimulationResult, idx: np.ndarray,
+             lines: list[np.ndarray], ground: float, lift: float) -> Framing:
+    """The camera's view: the whole motion when the path is not much larger than the robot;
+    otherwise the robot with some room around it, and the camera follows the chassis.
+
+    Robot size: the extent of its visual origins relative to the base's (x, y), over the
+    frames; each point framed with a margin of 15 % of it + 5 cm for the meshes around those
+    origins. Points in world coordinates with the scene's ``lift`` applied."""
+    origins = _visual_origins(robot, result.q[idx])                     # (K, G, 3)
+    base = np.column_stack([result.q[idx, 0], result.q[idx, 1], np.zeros(len(idx))])
+    rel = (origins - base[:, None, :]).reshape(-1, 3)
+    size = float(np.max(np.ptp(rel, axis=0)))
+    pad = 0.05 + 0.15 * size
+    lift3 = np.array([0.0, 0.0, lift])
+    ground_pts = np.column_stack([base[:, :2], np.full(len(base), ground)])
+    allp = np.vstack([*lines, origins.reshape(-1, 3), ground_pts])
+    span = float(np.max(np.ptp(allp[:, :2], axis=0)))
+    follow = _base_visual(robot)
+    if span <= 3.0 * (size + 2 * pad) or follow is None:
+        step = max(1, len(allp) // 3000)
+        return Framing(tuple(map(tuple, allp[::step] + lift3)), pad)
+    # the robot in every pose it takes, placed at the start, and some room around it
+    near = np.vstack([rel, rel * [1.25, 1.25, 1.0], [[0.0, 0.0, ground]]]) + base[0]
+    step = max(1, len(near) // 3000)
+    g = robot.visual_model.geometryObjects[follow]
+    return Framing(tuple(map(tuple, near[::step] + lift3)), pad,
+                   follow=f"/meshcat/{robot.name}/visuals/{g.name}",
+                   follow_start=tuple(origins[0, follow] + lift3))
 
 
 def export_html(robot: Robot, result: SimulationResult, path: str | os.PathLike[str],
@@ -381,8 +414,9 @@ def export_html(robot: Robot, result: SimulationResult, path: str | os.PathLike[
 
     Lines (named in the page's legend): the base's reference path (red, from ``y_ref`` when
     the result tracks x, y), the base's simulated path (blue) and the end effector's simulated
-    path (orange; ``end_effector`` frame, default the last link). The camera frames the box
-    around the robot over the whole motion (zoom with the mouse wheel). No server is started.
+    path (orange; ``end_effector`` frame, default the last link). The camera frames the whole
+    motion, or, when the path is much larger than the robot, frames the robot and follows its
+    chassis (orbit and zoom with the mouse either way). No server is started.
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -404,15 +438,14 @@ def export_html(robot: Robot, result: SimulationResult, path: str | os.PathLike[
             if name in lines:
                 viewer.draw_path(name, lines[name], PATHS[name][0])
         idx = frame_indices(result, fps, max_frames)
-        lo, hi = _motion_box(robot, result, idx, list(lines.values()), ground=-lift)
-        lo[2] += lift
-        hi[2] += lift
+        framing = _framing(robot, result, idx, list(lines.values()), -lift, lift)
         T = np.eye(4)
         T[2, 3] = lift
         viewer.vis.set_transform(T)  # the node /meshcat: robot and lines
-        viewer.fit_grid(lo, hi)
+        every_xy = np.vstack([lines["base"], framing.points])
+        viewer.fit_grid(every_xy.min(axis=0) - framing.pad, every_xy.max(axis=0) + framing.pad)
         viewer.animate(result, fps=fps, max_frames=max_frames)
         legend = tuple(LegendEntry(*PATHS[n]) for n in PATHS if n in lines)
-        html = viewer.static_html(Framing(tuple(lo), tuple(hi)), legend)
+        html = viewer.static_html(framing, legend)
     out.write_text(html, encoding="utf-8")
     return out
