@@ -41,7 +41,7 @@ def parent_death_signal(signum: int = signal.SIGTERM) -> bool:
 def _bridge_class() -> Any:
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
+    class LoopbackBridge(ZMQWebSocketBridge):
         """ZMQWebSocketBridge whose web server binds to 127.0.0.1."""
 
         def make_app(self) -> Any:

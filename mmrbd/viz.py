@@ -367,13 +367,13 @@ def _visual_origins(robot: Robot, qs: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _base_visual(robot: Robot) -> int | None:
-    """Index of a visual geometry carried by the chassis (the body moved by θ), if any."""
+def _base_visual(robot: Robot) -> tuple[str, int] | None:
+    """Name and index of a visual geometry carried by the chassis (the body moved by θ)."""
     theta = next((j for j in range(1, robot.model.njoints)
                   if robot.model.joints[j].idx_q == 2), None)
-    for k, g in enumerate(robot.visual_model.geometryObjects):
+    for k, g in enumerate(getattr(robot.visual_model, "geometryObjects", [])):
         if g.parentJoint == theta:
-            return k
+            return str(g.name), k
     return None
 
 
@@ -401,10 +401,9 @@ def _framing(robot: Robot, result: SimulationResult, idx: np.ndarray,
     # the robot in every pose it takes, placed at the start, and some room around it
     near = np.vstack([rel, rel * [1.25, 1.25, 1.0], [[0.0, 0.0, ground]]]) + base[0]
     step = max(1, len(near) // 3000)
-    g = robot.visual_model.geometryObjects[follow]
     return Framing(tuple(map(tuple, near[::step] + lift3)), pad,
-                   follow=f"/meshcat/{robot.name}/visuals/{g.name}",
-                   follow_start=tuple(origins[0, follow] + lift3))
+                   follow=f"/meshcat/{robot.name}/visuals/{follow[0]}",
+                   follow_start=tuple(origins[0, follow[1]] + lift3))
 
 
 def export_html(robot: Robot, result: SimulationResult, path: str | os.PathLike[str],

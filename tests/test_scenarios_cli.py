@@ -139,7 +139,7 @@ def test_cli_view_stops_both_processes_on_a_signal_during_start_up():
         proc = _start_view()
         server = None
         try:
-            server = wait_until(lambda: meshcat_server_child(proc.pid), "the meshcat server")
+            server = wait_until(lambda p=proc: meshcat_server_child(p.pid), "the meshcat server")
             os.kill(server, signal.SIGSTOP)
             early = not session_ports(server)  # frozen before binding, so before its URLs
             proc.send_signal(signal.SIGINT)
@@ -147,7 +147,7 @@ def test_cli_view_stops_both_processes_on_a_signal_during_start_up():
         finally:
             rc, out = _finish(proc)
         assert rc == 0 and "stopped" in out
-        wait_until(lambda: stopped(server), "the server and its ports to go")
+        wait_until(lambda s=server: stopped(s), "the server and its ports to go")
         if early:
             assert "http://" not in out  # it never reported a viewer that was stopping
             return

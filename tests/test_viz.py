@@ -14,6 +14,8 @@ import pytest
 import mmrbd
 from mmrbd.viz import MeshcatServer, RobotViewer, export_html
 
+from .test_viz_browser import scene_commands
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
@@ -47,9 +49,12 @@ def test_viewer_needs_geometry(dongxu):
 
 def test_html_is_self_contained_with_animation(dongxu_html):
     html = dongxu_html.read_text()
-    assert "set_animation" in html
+    cmds = scene_commands(html)
+    assert cmds[-1]["type"] == "set_animation"  # replayed after everything it animates
     assert 'src="http' not in html and "src='http" not in html  # nothing fetched: inlined
     assert 50_000 < dongxu_html.stat().st_size < 20_000_000
+    for label in ("base reference path", "base path, simulated", "end-effector path"):
+        assert label in html  # the legend names the three lines
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs the "

@@ -212,7 +212,7 @@ def pose_errors(snapshot: dict, keys: dict, lift: np.ndarray) -> tuple[float, fl
 
 @pytest.mark.skipif(CHROMIUM is None, reason=SKIP_REASON)
 def test_meshed_robot_plays_whole_in_chromium(exported, tmp_path):
-    robot, res, path = exported
+    robot, _, path = exported
     cmds = scene_commands(path.read_text())
     keys = keyframes(cmds)
     lift = node_transform(cmds, "/meshcat")
