@@ -26,7 +26,24 @@ from mmrbd._checks import FloatArray
 from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
 from mmrbd.errors import ControllerError, ModelError
 
-__all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain"]
+__all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain", "solve2"]
+
+
+def solve2(A: FloatArray, b: FloatArray) -> FloatArray:
+    """x (2,) with A x = b for a nonsingular (2, 2) A: Gaussian elimination with partial
+    pivoting, written out (np.linalg.solve costs several µs of dispatch on 2 × 2)."""
+    a11, a12, a21, a22 = float(A[0, 0]), float(A[0, 1]), float(A[1, 0]), float(A[1, 1])
+    b1, b2 = float(b[0]), float(b[1])
+    if abs(a21) > abs(a11):
+        a11, a12, a21, a22, b1, b2 = a21, a22, a11, a12, b2, b1
+    if a11 == 0.0:
+        raise ControllerError("singular chained-form map φ2 (zero column)")
+    piv = a21 / a11
+    u22 = a22 - piv * a12
+    if u22 == 0.0:
+        raise ControllerError("singular chained-form map φ2 (det φ2 = 0)")
+    x2 = (b2 - piv * b1) / u22
+    return np.array([(b1 - a12 * x2) / a11, x2])
 
 
 class ChainedForm(ABC):
@@ -67,7 +84,7 @@ class ChainedForm(ABC):
 
     def u(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
         """u = φ2⁻¹ ν_I, (2,)."""
-        return np.asarray(np.linalg.solve(self.phi2(qI), nuI))
+        return solve2(self.phi2(qI), nuI)
 
     def nu(self, qI: FloatArray, u: FloatArray) -> FloatArray:
         """ν_I = φ2 u, (2,) (the inverse of :meth:`u`)."""
@@ -79,8 +96,20 @@ class ChainedForm(ABC):
 
     def omega_dot(self, qI: FloatArray, nuI: FloatArray) -> FloatArray:
         """dΩ_I/dt along q̇_I = f ν_I, (n_base, 2)."""
-        return np.asarray(self.f_dot(qI, nuI) @ self.phi2(qI)
-                          + self.f(qI) @ self.phi2_dot(qI, nuI))
+        return self._omega_dot(qI, nuI, self.phi2(qI), self.f(qI))
+
+    def _omega_dot(self, qI: FloatArray, nuI: FloatArray, P: FloatArray, f: FloatArray
+                   ) -> FloatArray:
+        """Ω̇_I = ḟ φ2 + f φ̇2 given P = φ2(q_I) and f = f(q_I)."""
+        return np.asarray(self.f_dot(qI, nuI) @ P + f @ self.phi2_dot(qI, nuI))
+
+    def maps(self, qI: FloatArray, nuI: FloatArray
+             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """z, u, Ω_I, Ω̇_I at (q_I, ν_I) in one pass (φ2 and f evaluated once; a controller's
+        step): the same numbers as :meth:`z`, :meth:`u`, :meth:`omega`, :meth:`omega_dot`."""
+        P, f = self.phi2(qI), self.f(qI)
+        return (self.z(qI), solve2(P, nuI), np.asarray(f @ P),
+                self._omega_dot(qI, nuI, P, f))
 
     def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -89,9 +118,9 @@ class ChainedForm(ABC):
         u = φ2⁻¹ ν  ⇒  u̇ = φ2⁻¹ (ν̇ − φ̇2 u).
         """
         P = self.phi2(qI)
-        u = np.linalg.solve(P, nuI)
-        ud = np.linalg.solve(P, nuI_dot - self.phi2_dot(qI, nuI) @ u)
-        return self.z(qI), np.asarray(u, dtype=float), np.asarray(ud, dtype=float)
+        u = solve2(P, nuI)
+        ud = solve2(P, nuI_dot - self.phi2_dot(qI, nuI) @ u)
+        return self.z(qI), u, ud
 
 
 @dataclass(frozen=True)

@@ -51,16 +51,16 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh
+from scipy.linalg.lapack import dsygvd as _dsygvd
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
 from mmrbd.regressor import (
+    SlotineLiRegressor,
     inertial_bodies,
     link_bodies,
     parameter_vector,
-    slotine_li_regressor,
 )
 from mmrbd.robot import Robot
 
@@ -111,6 +111,17 @@ class DongXuGains:
 def _inv(x: float) -> float:
     """1/x with 1/0 = ∞ and 1/∞ = 0."""
     return math.inf if x == 0 else 1.0 / x
+
+
+def _generalized_eig(G: FloatArray, M2: FloatArray, vectors: bool = False
+                     ) -> tuple[FloatArray, FloatArray]:
+    """Eigenvalues (ascending) and, with ``vectors``, M2-orthonormal eigenvectors of
+    G v = λ M2 v: LAPACK dsygvd exactly as ``scipy.linalg.eigh(G, M2)`` calls it (same numbers),
+    without its per-call validation (the controller's arrays are finite by construction)."""
+    w, V, info = _dsygvd(G, M2, jobz="V" if vectors else "N")
+    if info != 0:
+        raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK dsygvd info {info})")
+    return w, V
 
 
 def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
@@ -230,6 +241,10 @@ class DongXuRobust:
         if self.rho < 0 or np.any(np.asarray(self.c1) < 0) or np.any(np.asarray(self.c2) < 0):
             raise ModelError(f"need ρ, c1, c2 ≥ 0; got rho={rho}, c1={c1}, c2={c2}")
         self._ws = model.workspace()
+        self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
+        self._Kp_matrix = np.diag(self.Kp)
+        self._eye = np.eye(self.m)
+        self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
         self.reset()
 
@@ -290,7 +305,8 @@ class DongXuRobust:
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         """
         g, chain, model = self.g, self.chain, self.model
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
+        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
+                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
             raise ControllerError("non-finite state given to the controller (the integration "
                                   "diverged: step too large for the gains?)")
         p = float(xc[0])
@@ -298,8 +314,7 @@ class DongXuRobust:
         chain.check(qI)
         ref = self.reference(t)
         chain.check(ref.q[:3])
-        z = chain.z(qI)
-        uI = chain.u(qI, nuI)
+        z, uI, OmI, OmdI = chain.maps(qI, nuI)
         zs, us, uds = chain.reference(ref.q[:3], ref.nu[:2], ref.nudot[:2])
         min_rate = getattr(chain, "min_rate", 0.0)
         if abs(us[0]) < min_rate:
@@ -323,10 +338,11 @@ class DongXuRobust:
         eta_dot[2:] = ref.nudot[2:] - self.K_II * eII_dot
         Lam = np.concatenate(([g.mu1 * e[0] + e[1] * z[2], e[2] / g.k1], eII))
         u = np.concatenate((uI, nu[2:]))
-        Om, Omd = _block_omega(chain, q, nu, self.n2)
+        Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
+        Om[:3, :2] = OmI
+        Omd[:3, :2] = OmdI
         qdot = Om @ u
-        Y = slotine_li_regressor(model, q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot, self._ws,
-                                 self.bodies)
+        Y = self._regressor(q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot)
         Y2 = Om.T @ Y
         B2 = Om.T @ model.input_matrix(q)
         ut = u - eta
@@ -344,10 +360,11 @@ class DongXuRobust:
             raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})") from None
         V = 0.5 * (p * p + g.mu1 * e[0] ** 2 + e[1] ** 2 + e[2] ** 2 / g.k1 + eII @ eII
                    + ut @ M2 @ ut)
-        self._log = {"V": V, "p": p, "e_chain": e.copy(), "u_tilde": ut.copy(), "eta": eta.copy(),
-                     "eta_dot": eta_dot.copy(),
+        # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
+        self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
+                     "eta_dot": eta_dot,
                      "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
-                     "qdot": qdot.copy(),
+                     "qdot": qdot,
                      "qdot_ref": np.concatenate((chain.f(ref.q[:3]) @ ref.nu[:2], ref.nu[2:]))}
         return np.asarray(tau), np.array([pdot])
 
@@ -355,7 +372,7 @@ class DongXuRobust:
         """λ of the held loop: λmax(G, M2) (generalised) or λmax(G)/λmin(M2) (ERRATA)."""
         if self.guard == "errata":
             return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
-        return float(eigh(G, M2, eigvals_only=True)[-1])
+        return float(_generalized_eig(G, M2)[0][-1])
 
     def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                      ) -> tuple[float, float | None]:
@@ -365,9 +382,9 @@ class DongXuRobust:
         so Newton's method started right of the root (x0 = limit/λmax(A, M2)) decreases
         monotonically onto it. x = 0 when Kp alone reaches the limit; for the guard that is a
         ``ControllerError``."""
-        Kp = np.diag(self.Kp)
-        lam_kp = float(eigh(Kp, M2, eigvals_only=True)[-1])
-        lam_a = float(eigh(A, M2, eigvals_only=True)[-1])
+        Kp = self._Kp_matrix
+        lam_kp = float(_generalized_eig(Kp, M2)[0][-1])
+        lam_a = float(_generalized_eig(A, M2)[0][-1])
 
         def solve(limit: float) -> float:
             if lam_kp >= limit:
@@ -376,7 +393,7 @@ class DongXuRobust:
                 return math.inf
             x = limit / lam_a
             for _ in range(30):
-                w, V = eigh(Kp + x * A, M2)
+                w, V = _generalized_eig(Kp + x * A, M2, vectors=True)
                 f, v = float(w[-1]), V[:, -1]
                 if f - limit <= 1e-6 * limit:
                     break
@@ -406,7 +423,7 @@ class DongXuRobust:
         # only while T λmax(Kp + G/δ, M2)/2 < 1, i.e. for δ > δ_c (generalised eigenvalues;
         # ERRATA's form, ``guard="errata"``, bounds λ by λmax(G)/λmin(M2) and leaves Kp out).
         # The guard keeps T λmax(Kp + G/δ, M2)/2 at 1/sampling_margin.
-        G = self.rho * (Y2 @ Y2.T) + chi1**2 * np.eye(self.m)
+        G = self.rho * (Y2 @ Y2.T) + chi1**2 * self._eye
         if self.guard == "errata":
             delta_c = self._lam(G, M2) * self.dt / 2.0
             if sampled:

@@ -18,14 +18,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from ._checks import FloatArray, as_array
 
 if TYPE_CHECKING:
     from .robot import Robot, Workspace
 
-__all__ = ["PARAMETER_NAMES", "inertial_bodies", "link_bodies", "parameter_vector",
-           "slotine_li_regressor"]
+__all__ = ["PARAMETER_NAMES", "SlotineLiRegressor", "inertial_bodies", "link_bodies",
+           "parameter_vector", "slotine_li_regressor"]
 
 PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
@@ -57,8 +58,31 @@ def parameter_vector(robot: Robot, bodies: tuple[int, ...] | None = None) -> Flo
                            for j in bodies])
 
 
-def _columns(bodies: tuple[int, ...]) -> FloatArray:
+def _columns(bodies: tuple[int, ...]) -> NDArray[np.intp]:
     return np.concatenate([np.arange(10 * (j - 1), 10 * j) for j in bodies])
+
+
+class SlotineLiRegressor:
+    """Y(q, q̇, ξ, ξ̇) of one robot and body set, with its own ``pin.Data``: the hot path of a
+    controller that evaluates the regressor every step (three RNEA regressors, the columns of
+    ``bodies`` only, no argument checks: pass finite (nv,) float arrays). Not shared across
+    threads (one per controller)."""
+
+    def __init__(self, robot: Robot, bodies: tuple[int, ...] | None = None,
+                 ws: Workspace | None = None) -> None:
+        self.model = robot.model
+        self.data = (robot.workspace() if ws is None else ws).data
+        self.cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
+        self._zero = np.zeros(robot.nv)
+
+    def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
+                 ) -> FloatArray:
+        """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
+        m, d, cols, zero = self.model, self.data, self.cols, self._zero
+        Y = pin.computeJointTorqueRegressor(m, d, q, zero, xi_dot)[:, cols]
+        Y += 0.25 * pin.computeJointTorqueRegressor(m, d, q, v + xi, zero)[:, cols]
+        Y -= 0.25 * pin.computeJointTorqueRegressor(m, d, q, v - xi, zero)[:, cols]
+        return np.asarray(Y)
 
 
 def slotine_li_regressor(robot: Robot, q: Any, v: Any, xi: Any, xi_dot: Any,
@@ -68,11 +92,4 @@ def slotine_li_regressor(robot: Robot, q: Any, v: Any, xi: Any, xi_dot: Any,
     q, v = robot.check_q(q), robot.check_v(v)
     xi = as_array("xi", xi, (robot.nv,))
     xi_dot = as_array("xi_dot", xi_dot, (robot.nv,))
-    w = robot._ws(ws)
-    m, d = robot.model, w.data
-    zero = np.zeros(robot.nv)
-    Y = np.array(pin.computeJointTorqueRegressor(m, d, q, zero, xi_dot))
-    Y += 0.25 * np.array(pin.computeJointTorqueRegressor(m, d, q, v + xi, zero))
-    Y -= 0.25 * np.array(pin.computeJointTorqueRegressor(m, d, q, v - xi, zero))
-    cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
-    return np.asarray(Y[:, cols])
+    return SlotineLiRegressor(robot, bodies, ws)(q, v, xi, xi_dot)
