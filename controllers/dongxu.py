@@ -392,39 +392,35 @@ class DongXuRobust:
                      ) -> tuple[float, float | None]:
         """(x_c, x_g), x ≥ 0 with λmax(Kp + x A, M2) = 2/T (x_c: the held loop's stability
         limit) and = 2/(T·margin) (x_g: the guard; None unless ``guarded`` and margin > 0).
-        A ⪰ 0 is the robust terms' held gain per unit 1/δ. λmax is convex and increasing in x,
-        so Newton's method started right of the root (x0 = limit/λmax(A, M2)) decreases
-        monotonically onto it. x = 0 when Kp alone reaches the limit; for the guard that is a
-        ``ControllerError``."""
-        Kp = self._Kp_matrix
-        lam_kp = float(_generalized_eig(Kp, M2)[0][-1])
-        lam_a = float(_generalized_eig(A, M2)[0][-1])
+        A ⪰ 0 is the robust terms' held gain per unit 1/δ.
 
-        def solve(limit: float) -> float:
-            if lam_kp >= limit:
-                return 0.0
-            if lam_a <= 0:
-                return math.inf
-            x = limit / lam_a
-            for _ in range(30):
-                w, V = _generalized_eig(Kp + x * A, M2, vectors=True)
-                f, v = float(w[-1]), V[:, -1]
-                if f - limit <= 1e-6 * limit:
-                    break
-                x -= (f - limit) / float(v @ A @ v)
-            return x
-
-        x_c = solve(2.0 / self.dt)
+        In closed form, one generalised eigenproblem per limit L: λmax(Kp + x A, M2) ≤ L ⟺
+        Kp + x A ⪯ L M2 ⟺ x A ⪯ N = L M2 − Kp, and for N ≻ 0 that holds iff
+        x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, M2) at L exactly (∞ when
+        A = 0). N not positive definite means λmax(Kp, M2) ≥ L: Kp alone reaches the limit,
+        x = 0; for the guard that is a ``ControllerError``."""
+        x_c = self._gain_scale(A, M2, 2.0 / self.dt)
         if not (guarded and self.sampling_margin > 0):
             return x_c, None
-        x_g = solve(2.0 / (self.dt * self.sampling_margin))
+        x_g = self._gain_scale(A, M2, 2.0 / (self.dt * self.sampling_margin))
         if x_g == 0.0:
+            lam_kp = float(_generalized_eig(self._Kp_matrix, M2)[0][-1])
             raise ControllerError(
                 f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
                 f"{self.dt * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
                 f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()}); "
                 f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
         return x_c, x_g
+
+    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
+        """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
+        w, _, info = _dsygvd(A, limit * M2 - self._Kp_matrix, jobz="N")
+        if info > self.m:  # dsygvd: the metric's Cholesky factorisation failed
+            return 0.0
+        if info != 0:
+            raise ControllerError(f"the sampling guard's eigenproblem failed (dsygvd info {info})")
+        lam = float(w[-1])
+        return math.inf if lam <= 0 else 1.0 / lam
 
     def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
                      M2: FloatArray, delta: float, sampled: bool
