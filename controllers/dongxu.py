@@ -51,7 +51,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dsygvd as _dsygvd
+from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
@@ -259,6 +261,9 @@ class DongXuRobust:
         self._Kp_matrix = np.diag(self.Kp)
         self._eye = np.eye(self.m)
         self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
+        # the split form's groups as arrays: body position (among self.bodies) and ρ_k
+        self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
+        self._group_rho = np.array([r for _, r in self._groups], dtype=float)
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
         self.reset()
 
@@ -468,34 +473,25 @@ class DongXuRobust:
         held loop, Kp plus all terms, sits at T λmax(Kp + Σ G/δ, M2)/2 = 1/``sampling_margin``.
         A light wrist then no longer throttles the heavy base and shoulder directions.
         """
+        m, gr = self.m, self._group_rho
+        ng = gr.size
         chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-        Gs: list[FloatArray] = []
-        vecs: list[tuple[str, Any, float]] = []
-        lams: list[float] = []
-        for cols, r in self._groups:
-            Yk = Y2[:, cols]
-            Gs.append(r * (Yk @ Yk.T))
-            vecs.append(("rho", Yk, r))
-            lams.append(self._lam(Gs[-1], M2))
-        live_axes = np.flatnonzero(chi > 0)
-        if live_axes.size:
-            # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
-            inv_diag = (np.full(self.m, 1.0 / float(np.linalg.eigvalsh(M2)[0]))
-                        if self.guard == "errata" else np.diag(np.linalg.inv(M2)))
-        for i in live_axes:
-            G = np.zeros((self.m, self.m))
-            G[i, i] = chi[i] ** 2
-            Gs.append(G)
-            vecs.append(("chi", i, float(chi[i])))
-            lams.append(float(chi[i] ** 2 * inv_diag[i]))
-        lam_k = np.array(lams)
-        deltas = np.full(len(Gs), delta)
+        axes = np.flatnonzero(chi > 0)
+        # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
+        Yg = Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2)
+        H = Yg @ Yg.transpose(0, 2, 1)
+        lam_h, inv_diag = self._term_eigs(H, M2)
+        # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
+        lam_k = np.concatenate((gr * lam_h, chi[axes] ** 2 * inv_diag[axes]))
+        deltas = np.full(lam_k.size, delta)
         delta_c = 0.0
         live = lam_k > 0
         if live.any():
-            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget
-            A = np.asarray(sum(G / lk for G, lk, ok in zip(Gs, lam_k, live, strict=True)
-                               if ok))
+            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget;
+            # G_k/λ_k = H_k/λmax(H_k, M2), and χ_i² e_i e_iᵀ/λ_i = e_i e_iᵀ/(M2⁻¹)_ii
+            wh = np.divide(1.0, lam_h, out=np.zeros(ng), where=live[:ng])
+            A = np.tensordot(wh, H, 1) if ng else np.zeros((m, m))
+            A[axes, axes] += 1.0 / inv_diag[axes]
             if self.guard == "errata":
                 scale_c = self._lam(A, M2) * self.dt / 2.0
                 scale = self.sampling_margin * scale_c
@@ -507,15 +503,32 @@ class DongXuRobust:
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)
         rhs = Y2 @ self.a0
-        for (kind, what, r), d in zip(vecs, deltas, strict=True):
-            if kind == "rho":
-                w = what.T @ ut
-                rhs = rhs - r * (what @ w) / (np.linalg.norm(w) + d)
-            else:
-                rhs[what] -= r * r * ut[what] / (r * abs(ut[what]) + d)
+        if ng:
+            W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
+            coef = gr / (np.sqrt((W * W).sum(axis=1)) + deltas[:ng])
+            rhs -= coef @ (Yg @ W[:, :, None])[:, :, 0]
+        if axes.size:
+            c, ua = chi[axes], ut[axes]
+            rhs[axes] -= c * c * ua / (c * np.abs(ua) + deltas[ng:])
         self._deltas = deltas
         return rhs, float(deltas.max()) if deltas.size else delta, delta_c, float(
             np.linalg.norm(chi))
+
+    def _term_eigs(self, H: FloatArray, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(λmax(H_k, M2) for each H_k of the stack H (ng, m, m), diag(M2⁻¹) (m,)) from one
+        Cholesky factor M2 = L Lᵀ: λ(H, M2) = λ(L⁻¹ H L⁻ᵀ) and M2⁻¹ = L⁻ᵀ L⁻¹. ERRATA's guard:
+        λmax(H_k)/λmin(M2) and 1/λmin(M2)."""
+        if self.guard == "errata":
+            lmin = float(np.linalg.eigvalsh(M2)[0])
+            lam = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
+            return lam, np.full(self.m, 1.0 / lmin)
+        L, info = _dpotrf(M2, lower=1, clean=1)
+        if info == 0:
+            Li, info = _dtrtri(L, lower=1)
+        if info != 0:
+            raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
+        lam = (np.linalg.eigvalsh(Li @ H @ Li.T)[:, -1] if H.shape[0] else np.zeros(0))
+        return lam, (Li * Li).sum(axis=0)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ."""
