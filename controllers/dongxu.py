@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dsygvd as _dsygvd
 from scipy.linalg.lapack import dtrtri as _dtrtri
@@ -260,6 +261,8 @@ class DongXuRobust:
         self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
         self._Kp_matrix = np.diag(self.Kp)
         self._eye = np.eye(self.m)
+        self._B = model.input_matrix(model.neutral())
+        self._no_columns = np.zeros((self.m, 0))
         self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
         # the split form's groups as arrays: body position (among self.bodies) and ρ_k
         self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
@@ -361,22 +364,26 @@ class DongXuRobust:
         Om[:3, :2] = OmI
         Omd[:3, :2] = OmdI
         qdot = Om @ u
-        Y = self._regressor(q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot)
-        Y2 = Om.T @ Y
-        B2 = Om.T @ model.input_matrix(q)
+        xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
+        if self.rho > 0:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+            Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
+            nominal = Y2 @ self.a0
+        else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
+            Y2 = self._no_columns
+            nominal = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
+        model.base_model.fill_input_matrix(qI, self._B)  # arm block constant
+        B2 = Om.T @ self._B
         ut = u - eta
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
         guarded = sampled or self.step_guard
-        if self.form == "paper":
-            rhs, delta, delta_c, chi1 = self._paper_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        else:
-            rhs, delta, delta_c, chi1 = self._split_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        rhs = rhs - self.Kp * ut - Lam
-        try:
-            tau = np.linalg.solve(B2, rhs)
-        except np.linalg.LinAlgError:
-            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})") from None
+        terms = self._paper_terms if self.form == "paper" else self._split_terms
+        rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
+        rhs -= self.Kp * ut
+        rhs -= Lam
+        _, _, tau, info = _dgesv(B2, rhs)
+        if info != 0:
+            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
         V = 0.5 * (p * p + g.mu1 * e[0] ** 2 + e[1] ** 2 + e[2] ** 2 / g.k1 + eII @ eII
                    + ut @ M2 @ ut)
         # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
@@ -428,7 +435,8 @@ class DongXuRobust:
         return math.inf if lam <= 0 else 1.0 / lam
 
     def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """Y2 a0 − ρ Y2 w/(‖w‖ + δ) − χ1² ũ/(χ1 ‖ũ‖ + δ), w = Y2ᵀ ũ: one ρ, one δ (the paper)."""
         chi1 = np.linalg.norm(Om, 2) * (self.c1 + self.c2 * (np.linalg.norm(qdot[:3])
@@ -450,7 +458,7 @@ class DongXuRobust:
                 delta = max(delta, _inv(x_g))
         else:
             delta_c = 0.0
-        rhs = Y2 @ self.a0
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
         if self.rho > 0:
             w = Y2.T @ ut
             rhs = rhs - self.rho * (Y2 @ w) / (np.linalg.norm(w) + delta)
@@ -459,7 +467,8 @@ class DongXuRobust:
         return rhs, delta, delta_c, float(chi1)
 
     def _split_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """The split form: one ρ-term per uncertain body k and one χ-term per axis i,
 
@@ -478,7 +487,8 @@ class DongXuRobust:
         chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
         axes = np.flatnonzero(chi > 0)
         # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
-        Yg = Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2)
+        Yg = (Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2) if ng
+              else np.zeros((0, m, 10)))
         H = Yg @ Yg.transpose(0, 2, 1)
         lam_h, inv_diag = self._term_eigs(H, M2)
         # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
@@ -502,7 +512,7 @@ class DongXuRobust:
             delta_c = float(scale_c * lam_k.max())
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)
-        rhs = Y2 @ self.a0
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
         if ng:
             W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
             coef = gr / (np.sqrt((W * W).sum(axis=1)) + deltas[:ng])

@@ -64,11 +64,16 @@ class SinusoidJoints:
     frequency: Sequence[float]
     phase: Sequence[float] | None = None
 
-    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def __post_init__(self) -> None:  # the arrays once, not per call (a controller's hot path)
         o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
+        object.__setattr__(self, "_arrays", (o, a, w, ph, a * w, -a * w * w))
+
+    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        o, a, w, ph, aw, aww = self._arrays  # type: ignore[attr-defined]
         arg = w * t + ph
-        return o + a * np.sin(arg), a * w * np.cos(arg), -a * w * w * np.sin(arg)
+        s = np.sin(arg)
+        return o + a * s, aw * np.cos(arg), aww * s
 
 
 @dataclass

@@ -1,19 +1,23 @@
 """The Slotine–Li regressor: M(q) ξ̇ + C(q, q̇) ξ + G(q) = Y(q, q̇, ξ, ξ̇) a, for any URDF.
 
-Pinocchio has only the RNEA regressor Y_rnea(q, v, a) with RNEA(q, v, a) = Y_rnea a. Since
-Pinocchio's C is the Christoffel one, C(q, q̇) ξ = Γ(q̇, ξ) for the symmetric bilinear form Γ with
-Γ(v, v) = C(q, v) v, and polarisation gives Γ(q̇, ξ) = ¼ [Γ(q̇+ξ, q̇+ξ) − Γ(q̇−ξ, q̇−ξ)]:
+Pinocchio has only the RNEA regressor Y_rnea(q, v, a) with RNEA(q, v, a) = Y_rnea a
+= M a + Γ(v, v) + G. Since Pinocchio's C is the Christoffel one, C(q, q̇) ξ = Γ(q̇, ξ) for the
+symmetric bilinear form Γ with Γ(v, v) = C(q, v) v, and polarisation, Γ(q̇, ξ) =
+¼ [Γ(q̇+ξ, q̇+ξ) − Γ(q̇−ξ, q̇−ξ)], gives Y from two RNEA regressors (Γ is quadratic, so
+2 Γ(k (q̇+ξ)) with k = 1/(2√2) is ¼ Γ(q̇+ξ), and the gravity columns enter as 2 G − G = G):
 
-    Y(q, q̇, ξ, ξ̇) = Y_rnea(q, 0, ξ̇) + ¼ [Y_rnea(q, q̇ + ξ, 0) − Y_rnea(q, q̇ − ξ, 0)]
+    Y(q, q̇, ξ, ξ̇) = 2 Y_rnea(q, (q̇ + ξ)/(2√2), ξ̇/2) − Y_rnea(q, (q̇ − ξ)/2, 0)
 
-(the gravity columns cancel in the difference). Parameters per body, in Pinocchio's order
-``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` (inertia about the joint frame);
-only bodies that carry mass or inertia are kept (the massless planar-base links are dropped).
-Springs and dampers are not inertial parameters and are not part of Y a.
+and, with the robot's own parameters, Y a from two RNEA calls the same way. Parameters per
+body, in Pinocchio's order ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]``
+(inertia about the joint frame); only bodies that carry mass or inertia are kept (the massless
+planar-base links are dropped). Springs and dampers are not inertial parameters and are not
+part of Y a.
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -64,7 +68,7 @@ def _columns(bodies: tuple[int, ...]) -> NDArray[np.intp]:
 
 class SlotineLiRegressor:
     """Y(q, q̇, ξ, ξ̇) of one robot and body set, with its own ``pin.Data``: the hot path of a
-    controller that evaluates the regressor every step (three RNEA regressors, the columns of
+    controller that evaluates the regressor every step (two RNEA regressors, the columns of
     ``bodies`` only, no argument checks: pass finite (nv,) float arrays). Not shared across
     threads (one per controller)."""
 
@@ -78,11 +82,24 @@ class SlotineLiRegressor:
     def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
                  ) -> FloatArray:
         """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
-        m, d, cols, zero = self.model, self.data, self.cols, self._zero
-        Y = pin.computeJointTorqueRegressor(m, d, q, zero, xi_dot)[:, cols]
-        Y += 0.25 * pin.computeJointTorqueRegressor(m, d, q, v + xi, zero)[:, cols]
-        Y -= 0.25 * pin.computeJointTorqueRegressor(m, d, q, v - xi, zero)[:, cols]
+        m, d, cols = self.model, self.data, self.cols
+        Y = pin.computeJointTorqueRegressor(m, d, q, _K * (v + xi), 0.5 * xi_dot)[:, cols]
+        Y *= 2.0
+        Y -= pin.computeJointTorqueRegressor(m, d, q, 0.5 * (v - xi), self._zero)[:, cols]
         return np.asarray(Y)
+
+    def torque(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
+               ) -> FloatArray:
+        """Y a for the robot's own parameters a, (nv,): M ξ̇ + C(q, q̇) ξ + G from two RNEA
+        (the same polarisation; no regressor needed when only the nominal torque is)."""
+        m, d = self.model, self.data
+        out = 2.0 * pin.rnea(m, d, q, _K * (v + xi), 0.5 * xi_dot)
+        out -= pin.rnea(m, d, q, 0.5 * (v - xi), self._zero)
+        return np.asarray(out)
+
+
+#: k = 1/(2√2): Γ(k x, k x) = Γ(x, x)/8, so 2 Γ(k (q̇+ξ)) = ¼ Γ(q̇+ξ)
+_K = 1.0 / (2.0 * math.sqrt(2.0))
 
 
 def slotine_li_regressor(robot: Robot, q: Any, v: Any, xi: Any, xi_dot: Any,
