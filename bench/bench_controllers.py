@@ -21,6 +21,9 @@ from mmrbd.faults import simulate_with_faults
 from mmrbd.scenarios import ScenarioSetup, scenario
 
 SPAN = 3.0  # simulated seconds per run
+#: wall time; `--cpu` switches to this process's CPU time (steadier when other jobs share the
+#: cores: a wall-time ratio then mixes in how long each run waited for a core)
+CLOCK = time.perf_counter
 REPEATS = 3
 
 #: (scenario, what, target ratio)
@@ -37,18 +40,18 @@ CASES = (
 
 def _open_loop(setup: ScenarioSetup) -> float:
     zero = np.zeros(setup.plant.n_inputs)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     mmrbd.simulate(setup.plant, lambda t, q, nu: zero, setup.q0, setup.nu0, setup.duration,
                    setup.dt, friction=setup.friction, disturbance=setup.disturbance,
                    record_every=setup.record_every, progress=False)
-    return time.perf_counter() - t0
+    return CLOCK() - t0
 
 
 def _closed_loop(name: str) -> float:
     setup = scenario(name).build(duration=SPAN)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     simulate_with_faults(setup, progress=False)
-    return time.perf_counter() - t0
+    return CLOCK() - t0
 
 
 def controller_ratio(name: str) -> tuple[float, float, float]:

@@ -160,6 +160,33 @@ class ThetaChain(ChainedForm):
         z2dot = z[2] * nuI[1]  # ż2 = z3 u1, u1 = ω
         return np.array([[z2dot, 0.0], [0.0, 0.0]])
 
+    # closed forms of the generic maps (a controller's hot path; tests check them against
+    # ChainedForm's): φ2 = [[z2, 1], [1, 0]], φ2⁻¹ = [[0, 1], [1, −z2]], f = S_b (unicycle)
+    def _trig(self, qI: FloatArray) -> tuple[float, float, float, float, float]:
+        x, y, th = float(qI[0]) - self.origin[0], float(qI[1]) - self.origin[1], float(qI[2])
+        c, s = math.cos(th), math.sin(th)
+        return th, c, s, x * s - y * c, x * c + y * s
+
+    def maps(self, qI: FloatArray, nuI: FloatArray
+             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """u = [ω, v − z2 ω], Ω_I = [[c z2, c], [s z2, s], [1, 0]],
+        Ω̇_I = ω [[z3 c − z2 s, −s], [z3 s + z2 c, c], [0, 0]]  (c, s = cos θ, sin θ)."""
+        th, c, s, z2, z3 = self._trig(qI)
+        v, w = float(nuI[0]), float(nuI[1])
+        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
+                np.array([[c * z2, c], [s * z2, s], [1.0, 0.0]]),
+                np.array([[w * (z3 * c - z2 * s), -s * w], [w * (z3 * s + z2 * c), c * w],
+                          [0.0, 0.0]]))
+
+    def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """u* = [ω*, v* − z2* ω*], u̇* = φ2⁻¹ (ν̇* − φ̇2 u*) = [ω̇*, v̇* − z3* ω*² − z2* ω̇*]."""
+        th, _, _, z2, z3 = self._trig(qI)
+        v, w = float(nuI[0]), float(nuI[1])
+        vd, wd = float(nuI_dot[0]), float(nuI_dot[1])
+        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
+                np.array([wd, vd - z3 * w * w - z2 * wd]))
+
 
 @dataclass(frozen=True)
 class XChain(ChainedForm):

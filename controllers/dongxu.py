@@ -128,6 +128,14 @@ def _generalized_eig(G: FloatArray, M2: FloatArray, vectors: bool = False
     return w, V
 
 
+def _norm2(Om: FloatArray) -> float:
+    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (3, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
+    eigenvalue in closed form)."""
+    OmI = Om[:3, :2]
+    (a, b), (_, d) = (OmI.T @ OmI).tolist()
+    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
+
+
 def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
                  ) -> tuple[FloatArray, FloatArray]:
     m = 2 + n2
@@ -262,6 +270,7 @@ class DongXuRobust:
         self._Kp_matrix = np.diag(self.Kp)
         self._eye = np.eye(self.m)
         self._B = model.input_matrix(model.neutral())
+        self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
         self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
         # the split form's groups as arrays: body position (among self.bodies) and ρ_k
@@ -335,31 +344,34 @@ class DongXuRobust:
         qI, nuI = q[:3], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
-        chain.check(ref.q[:3])
+        rq, rnu, rnud = ref.q, ref.nu, ref.nudot
+        chain.check(rq[:3])
         z, uI, OmI, OmdI = chain.maps(qI, nuI)
-        zs, us, uds = chain.reference(ref.q[:3], ref.nu[:2], ref.nudot[:2])
-        min_rate = getattr(chain, "min_rate", 0.0)
-        if abs(us[0]) < min_rate:
+        zs, us, uds = chain.reference(rq[:3], rnu[:2], rnud[:2])
+        # the chain's scalars as Python floats (numpy scalars cost more per operation)
+        z3, (u1, u2), (us1, us2), (uds1, uds2) = float(z[2]), uI.tolist(), us.tolist(), \
+            uds.tolist()
+        if abs(us1) < self._min_rate:
             raise ControllerError(
-                f"reference u1* = {us[0]:.3g} is too small (|u1*| < {min_rate}): the z1 = "
+                f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
                 f"{chain.name} chain needs u1* bounded away from zero (e.g. ω* ≠ 0)"
             )
         e = z - zs
-        eII = q[3:] - ref.q[3:]
-        eII_dot = nu[2:] - ref.nu[2:]
-        eta = np.empty(self.m)
-        eta[0] = us[0] + p
-        eta[1] = us[1] - g.mu3 * e[2] - g.k1 * us[0] * e[1]
-        eta[2:] = ref.nu[2:] - self.K_II * eII
-        pdot = -g.mu2 * p - g.mu1 * e[0] - e[1] * z[2]
-        e2d = z[2] * uI[0] - zs[2] * us[0]
-        e3d = uI[1] - us[1]
-        eta_dot = np.empty(self.m)
-        eta_dot[0] = uds[0] + pdot
-        eta_dot[1] = uds[1] - g.mu3 * e3d - g.k1 * (uds[0] * e[1] + us[0] * e2d)
-        eta_dot[2:] = ref.nudot[2:] - self.K_II * eII_dot
-        Lam = np.concatenate(([g.mu1 * e[0] + e[1] * z[2], e[2] / g.k1], eII))
-        u = np.concatenate((uI, nu[2:]))
+        e1, e2, e3 = e.tolist()
+        eII = q[3:] - rq[3:]
+        m = self.m
+        eta, eta_dot, Lam, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        eta[0] = us1 + p
+        eta[1] = us2 - g.mu3 * e3 - g.k1 * us1 * e2
+        np.subtract(rnu[2:], self.K_II * eII, out=eta[2:])
+        pdot = -g.mu2 * p - g.mu1 * e1 - e2 * z3
+        e2d = z3 * u1 - float(zs[2]) * us1
+        e3d = u2 - us2
+        eta_dot[0] = uds1 + pdot
+        eta_dot[1] = uds2 - g.mu3 * e3d - g.k1 * (uds1 * e2 + us1 * e2d)
+        np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
+        Lam[0], Lam[1], Lam[2:] = g.mu1 * e1 + e2 * z3, e3 / g.k1, eII
+        u[0], u[1], u[2:] = u1, u2, nu[2:]
         Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
         Om[:3, :2] = OmI
         Omd[:3, :2] = OmdI
@@ -384,7 +396,7 @@ class DongXuRobust:
         _, _, tau, info = _dgesv(B2, rhs)
         if info != 0:
             raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
-        V = 0.5 * (p * p + g.mu1 * e[0] ** 2 + e[1] ** 2 + e[2] ** 2 / g.k1 + eII @ eII
+        V = 0.5 * (p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
                    + ut @ M2 @ ut)
         # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
         self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
@@ -439,8 +451,9 @@ class DongXuRobust:
                      nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """Y2 a0 − ρ Y2 w/(‖w‖ + δ) − χ1² ũ/(χ1 ‖ũ‖ + δ), w = Y2ᵀ ũ: one ρ, one δ (the paper)."""
-        chi1 = np.linalg.norm(Om, 2) * (self.c1 + self.c2 * (np.linalg.norm(qdot[:3])
-                                                            + np.linalg.norm(qdot[3:])))
+        chi1 = (_norm2(Om) * (self.c1 + self.c2 * (math.sqrt(qdot[:3].dot(qdot[:3]))
+                                                   + math.sqrt(qdot[3:].dot(qdot[3:]))))
+                if self.c1 or self.c2 else 0.0)
         # ERRATA: held over T, the robust terms act near ũ = 0 as the gain
         # (ρ Y2 Y2ᵀ + χ1² I)/δ on ũ through M2⁻¹, on top of Kp; the sampled loop is stable
         # only while T λmax(Kp + G/δ, M2)/2 < 1, i.e. for δ > δ_c (generalised eigenvalues;
