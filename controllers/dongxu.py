@@ -53,6 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dsyevd as _dsyevd
 from scipy.linalg.lapack import dsygvd as _dsygvd
 from scipy.linalg.lapack import dtrtri as _dtrtri
 
@@ -277,6 +278,8 @@ class DongXuRobust:
         self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
         self._group_rho = np.array([r for _, r in self._groups], dtype=float)
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
+        self._has_chi = bool(np.any(np.asarray(self.c1) > 0) or np.any(np.asarray(self.c2) > 0))
+        self._zero_m, self._no_axes = np.zeros(self.m), np.zeros(0, dtype=np.intp)
         self.reset()
 
     def _body_groups(self, rho: float, rho_bodies: Mapping[str, float] | None
@@ -497,8 +500,11 @@ class DongXuRobust:
         """
         m, gr = self.m, self._group_rho
         ng = gr.size
-        chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-        axes = np.flatnonzero(chi > 0)
+        if self._has_chi:
+            chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
+            axes = np.flatnonzero(chi > 0)
+        else:
+            chi, axes = self._zero_m, self._no_axes
         # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
         Yg = (Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2) if ng
               else np.zeros((0, m, 10)))
@@ -513,7 +519,7 @@ class DongXuRobust:
             # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget;
             # G_k/λ_k = H_k/λmax(H_k, M2), and χ_i² e_i e_iᵀ/λ_i = e_i e_iᵀ/(M2⁻¹)_ii
             wh = np.divide(1.0, lam_h, out=np.zeros(ng), where=live[:ng])
-            A = np.tensordot(wh, H, 1) if ng else np.zeros((m, m))
+            A = (wh @ H.reshape(ng, m * m)).reshape(m, m) if ng else np.zeros((m, m))
             A[axes, axes] += 1.0 / inv_diag[axes]
             if self.guard == "errata":
                 scale_c = self._lam(A, M2) * self.dt / 2.0
@@ -550,7 +556,8 @@ class DongXuRobust:
             Li, info = _dtrtri(L, lower=1)
         if info != 0:
             raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
-        lam = (np.linalg.eigvalsh(Li @ H @ Li.T)[:, -1] if H.shape[0] else np.zeros(0))
+        # one LAPACK dsyevd per term: a batched np.linalg.eigvalsh costs more on a few 5 × 5
+        lam = np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T])
         return lam, (Li * Li).sum(axis=0)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
