@@ -18,11 +18,12 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd.errors import ModelError
-from mmrbd.reduced import reduced_inverse_dynamics
+from mmrbd.reduced import ProjectedDynamics
 from mmrbd.robot import Robot
 
 from .references import RefSample
@@ -81,38 +82,50 @@ class ComputedTorque:
                 f"rank is {np.linalg.matrix_rank(Bbar)} < m = {model.n_reduced}"
                 + (f" (passive joints: {passive})" if passive else "")
             )
-        self._ws = model.workspace()
+        # the controller's own evaluator (its pin.Data): M̄ ν̇ + C̄ ν + Ḡ in one RNEA, and S, B
+        # at the same q; B̄ = SᵀB square (every reduced coordinate actuated once) → LU solve
+        self._ev = ProjectedDynamics(model)
+        self._square = Bbar.shape[0] == Bbar.shape[1]
+        self._kp_base, self._kd_base = self.kp[:2].tolist(), self.kd[:2].tolist()
         self._last: dict[str, FloatArray] = {}
 
     def reset(self) -> None:
         self._last = {}
 
-    def _lookahead(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray,
-                                                                FloatArray, FloatArray]:
-        c, s = math.cos(q[2]), math.sin(q[2])
+    def _lookahead(self, q: FloatArray, nu: FloatArray, nudot: FloatArray | None = None
+                   ) -> tuple[float, float, float, float, float, float, float, float]:
+        """p_L, ṗ_L = T ν_I and T ν̇_I + Ṫ ν_I (Ṫ ν_I alone without ``nudot``), as floats
+        (px, py, ṗx, ṗy, ax, ay), plus cos θ, sin θ; Ṫ = ω [[−sθ, −L cθ], [cθ, −L sθ]]."""
         L = self.L
-        p = np.array([q[0] + L * c, q[1] + L * s])
-        T = np.array([[c, -L * s], [s, L * c]])
-        Td = nu[1] * np.array([[-s, -L * c], [c, -L * s]])
-        return p, T @ nu[:2], T, Td
+        c, s = math.cos(q[2]), math.sin(q[2])
+        v, w = float(nu[0]), float(nu[1])
+        ax, ay = w * (-s * v - L * c * w), w * (c * v - L * s * w)
+        if nudot is not None:
+            vd, wd = float(nudot[0]), float(nudot[1])
+            ax, ay = ax + c * vd - L * s * wd, ay + s * vd + L * c * wd
+        return (float(q[0]) + L * c, float(q[1]) + L * s, c * v - L * s * w, s * v + L * c * w,
+                ax, ay, c, s)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
         ref = self.reference(t)
         kp, kd = self.kp, self.kd
         a = np.empty(self.model.n_reduced)
         if self._dd:
-            p, pd, T, Td = self._lookahead(q, nu)
-            ps, pds, Ts, Tds = self._lookahead(ref.q, ref.nu)
-            pdds = Ts @ ref.nudot[:2] + Tds @ ref.nu[:2]
-            acc = pdds + kd[:2] * (pds - pd) + kp[:2] * (ps - p)
-            a[:2] = np.linalg.solve(T, acc - Td @ nu[:2])
+            px, py, pdx, pdy, tnx, tny, c, s = self._lookahead(q, nu)
+            psx, psy, pdsx, pdsy, pddx, pddy, _, _ = self._lookahead(ref.q, ref.nu, ref.nudot)
+            (kpx, kpy), (kdx, kdy) = self._kp_base, self._kd_base
+            # p̈_L,d − Ṫ ν_I, then [v̇, ω̇]_d = T⁻¹ (·) with T⁻¹ = [[cθ, sθ], [−sθ/L, cθ/L]]
+            r0 = pddx + kdx * (pdsx - pdx) + kpx * (psx - px) - tnx
+            r1 = pddy + kdy * (pdsy - pdy) + kpy * (psy - py) - tny
+            a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
             # arm joints: ν[2:] = q̇[3:]
             a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[3:] - q[3:])
         else:  # holonomic: ν = q̇
             a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
-        w = reduced_inverse_dynamics(self.model, q, nu, a, self._ws)
-        Bbar = self.model.null_space(q).T @ self.model.input_matrix(q)
-        tau = np.linalg.lstsq(Bbar, w, rcond=None)[0]
+        w = self._ev.inverse(q, nu, a)
+        Bbar = self._ev.S.T.dot(self._ev.B)  # S, B filled at q by inverse()
+        tau = _dgesv(Bbar, w)[2] if self._square else np.linalg.lstsq(Bbar, w, rcond=None)[0]
         self._last = {"nudot_des": a, "q_ref": ref.q}
         return np.asarray(tau)
 

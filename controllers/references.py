@@ -87,7 +87,9 @@ class UnicycleReference:
 
     def __call__(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)
-        v = math.hypot(pd[0], pd[1])
+        # Python floats: this runs every control step, and numpy scalars cost more per operation
+        x1, y1, x2, y2 = float(pd[0]), float(pd[1]), float(pdd[0]), float(pdd[1])
+        v = math.hypot(x1, y1)
         if v < self.min_speed:
             raise ControllerError(
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
@@ -97,20 +99,20 @@ class UnicycleReference:
         if heading is not None:
             th = float(heading(t))
         else:
-            th = math.atan2(pd[1], pd[0])
+            th = math.atan2(y1, x1)
             if self._last_heading is not None:
                 th += 2 * math.pi * round((self._last_heading - th) / (2 * math.pi))
             self._last_heading = th
-        cross = pd[0] * pdd[1] - pd[1] * pdd[0]
-        dot = pd[0] * pdd[0] + pd[1] * pdd[1]
+        cross = x1 * y2 - y1 * x2
+        dot = x1 * x2 + y1 * y2
         w = cross / v**2
         vd = dot / v
         # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
-        crossd = pd[0] * pddd[1] - pd[1] * pddd[0]
+        crossd = x1 * float(pddd[1]) - y1 * float(pddd[0])
         wd = crossd / v**2 - 2.0 * cross * dot / v**4
         qa, qad, qadd = self.arm(t)
         return RefSample(
-            q=np.concatenate(([p[0], p[1], th], qa)),
-            nu=np.concatenate(([v, w], qad)),
-            nudot=np.concatenate(([vd, wd], qadd)),
+            q=np.concatenate(((float(p[0]), float(p[1]), th), qa)),
+            nu=np.concatenate(((v, w), qad)),
+            nudot=np.concatenate(((vd, wd), qadd)),
         )
