@@ -70,6 +70,9 @@ class GPIObserver:
         E = expm(aug * self.dt)
         self.Phi = E[:N, :N]
         self._g_bu, self._g_c0, self._g_c1 = E[:N, N], E[:N, N + 1], E[:N, N + 2]
+        # one matrix-vector product per update: z⁺ = [Φ, g_bu, g_c0, g_c1] [z, bu, y⁻, ẏ]
+        self._step = np.ascontiguousarray(E[:N, : N + 3])
+        self._x = np.zeros(N + 3)
         self.z = np.zeros(N)
         self._y_prev = 0.0
 
@@ -93,8 +96,10 @@ class GPIObserver:
         """Advance one period to the new measurement ``y``; ``bu`` is the known input term b·u
         that was held over that period. Returns the estimate at the new sample time."""
         y = float(y)
-        self.z = (self.Phi @ self.z + self._g_bu * bu + self._g_c0 * self._y_prev
-                  + self._g_c1 * ((y - self._y_prev) / self.dt))
+        x, N = self._x, self.N
+        x[:N] = self.z
+        x[N], x[N + 1], x[N + 2] = bu, self._y_prev, (y - self._y_prev) / self.dt
+        self.z = self._step.dot(x)  # a new array each period (callers may hold the old one)
         self._y_prev = y
         return self.z
 

@@ -35,11 +35,12 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError
-from mmrbd.reduced import reduced_dynamics
+from mmrbd.reduced import ProjectedDynamics, reduced_dynamics
 from mmrbd.robot import Robot
 
 from .clutch import Clutch
@@ -110,16 +111,19 @@ class GPIFlatController:
                       ChainTracker(4, rate=tracking_rate)]
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
-        self._ws = model.workspace()
+        self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
         self.reset()
 
     def reset(self) -> None:
         self._t0: float | None = None
         self.tau_a = 0.0
         self._bu = np.zeros(3)
-        self._log: dict[str, FloatArray] = {}
+        # what log() reports of the last step: the observers' state arrays (each update makes
+        # new ones, so holding them is safe) and the scalars; the dict is built only when asked
+        self._logged: tuple[tuple[FloatArray, ...], float, float, float, float, float] | None = None
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
         th, v = float(q[2]), float(nu[0])
         meas = (float(q[0]), float(q[1]), float(q[2] + q[3] + q[4]))
         if self._t0 is None:
@@ -145,23 +149,32 @@ class GPIFlatController:
         c, s = math.cos(th), math.sin(th)
         g = self.k2 / self.a4
         Delta = np.array([[c, -v * s, 0.0], [s, v * c, 0.0], [0.0, g, g]])
-        tau_a_dot, tau_b, tau_c = np.linalg.solve(Delta, theta)
+        # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
+        tx, ty, tF = theta.tolist()
+        tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
+        tau_c = tF / g - tau_b
         # torques from the nominal reduced model, rows 1-3, with the passive row closing ν̇
-        red = reduced_dynamics(self.model, q, nu, self._ws)
+        red = self._ev.terms(q, nu)  # q, ν: the simulator's checked arrays
         h = red.C @ nu + red.G
         nud = np.array([self.tau_a, tau_b, tau_c, 0.0])
         nud[3] = -(red.M[3, :3] @ nud[:3] + h[3]) / red.M[3, 3]
-        tau = np.linalg.solve(red.B[:3], red.M[:3] @ nud + h[:3])
+        _, _, tau, info = _dgesv(red.B[:3], red.M[:3] @ nud + h[:3])
+        if info != 0:
+            raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
         self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])
-        self._log = {
-            "x_hat": self.obs[0].y_hat.copy(), "y_hat": self.obs[1].y_hat.copy(),
-            "F_hat": self.obs[2].y_hat.copy(),
-            "phi_hat": np.array([o.disturbance[0] for o in self.obs]),
-            "clutch": np.array(sf), "tau_a": np.array(self.tau_a),
-            "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([self.tau_a, tau_b, tau_c]),
-        }
+        self._logged = (tuple(o.z for o in self.obs), sf, self.tau_a, tau_a_dot, tau_b, tau_c)
         self.tau_a += self.dt * tau_a_dot
         return np.asarray(tau)
 
     def log(self) -> dict[str, FloatArray]:
-        return dict(self._log)
+        if self._logged is None:
+            return {}
+        zs, sf, tau_a, tau_a_dot, tau_b, tau_c = self._logged
+        ns = [o.n for o in self.obs]  # z = [ŷ (n), disturbance states]
+        return {
+            "x_hat": zs[0][: ns[0]].copy(), "y_hat": zs[1][: ns[1]].copy(),
+            "F_hat": zs[2][: ns[2]].copy(),
+            "phi_hat": np.array([z[n] for z, n in zip(zs, ns)]),
+            "clutch": np.array(sf), "tau_a": np.array(tau_a),
+            "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([tau_a, tau_b, tau_c]),
+        }
