@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import FloatArray, as_array
+from mmrbd.errors import ControllerError
 
 __all__ = ["LinearKalmanFilter", "discretize", "discretize_noise"]
 
@@ -56,14 +58,20 @@ class LinearKalmanFilter:
         self.x = np.zeros(n) if x0 is None else as_array("x0", x0, (n,)).copy()
         self.P = np.eye(n) if P0 is None else as_array("P0", P0, (n, n)).copy()
         self.K = np.zeros((n, k))
+        self._I = np.eye(n)
 
     def correct(self, z: FloatArray) -> FloatArray:
         """Measurement update with z (k,); returns the posterior x̂."""
         C, P = self.C, self.P
-        S = C @ P @ C.T + self.R
-        K = np.linalg.solve(S, C @ P).T
+        CP = C @ P
+        S = CP @ C.T + self.R
+        _, _, Kt, info = _dgesv(S, CP)  # K = (S⁻¹ C P)ᵀ, S = C P Cᵀ + R ≻ 0
+        if info != 0:
+            raise ControllerError(f"Kalman innovation covariance C P Cᵀ + R is singular "
+                                  f"(LAPACK dgesv info {info})")
+        K = Kt.T
         self.x = self.x + K @ (np.asarray(z, float) - C @ self.x)
-        IKC = np.eye(P.shape[0]) - K @ C
+        IKC = self._I - K @ C
         self.P = IKC @ P @ IKC.T + K @ self.R @ K.T
         self.K = K
         return self.x

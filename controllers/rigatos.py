@@ -82,22 +82,41 @@ class RigatosModel:
         return float(p["Iz"] + p["I1"] + p["I2"] + p["m1"] * p["lc1"] ** 2
                      + p["m2"] * (p["l1"] + p["lc2"] * math.cos(th2)) ** 2)
 
-    def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
+    def _terms(self, y: FloatArray, yd: FloatArray
+               ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        """J(θ2), D, D⁻¹ (the 2 × 2 inverse written out) and F̃ (5,) at (y, ẏ)."""
         p = self.p
-        mt = p["M"] + p["m1"] + p["m2"]
         J = self.yaw_inertia(y[4])
         D, h, g = self.arm_terms(y[3:], yd[3:], yd[2])
-        Dinv = np.linalg.inv(D)
+        (d11, d12), (_, d22) = D.tolist()
+        det = d11 * d22 - d12 * d12
+        Dinv = np.array([[d22 / det, -d12 / det], [-d12 / det, d11 / det]])
         s2, c2 = math.sin(y[4]), math.cos(y[4])
         F = np.zeros(5)
         F[2] = 2 * p["m2"] * p["lc2"] * s2 * (p["l1"] + p["lc2"] * c2) * yd[4] * yd[2] / J
         F[3:] = -Dinv @ (h + g)
+        return J, D, Dinv, F
+
+    def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
+        p = self.p
+        mt = p["M"] + p["m1"] + p["m2"]
+        J, _, Dinv, F = self._terms(y, yd)
         G = np.zeros((5, 5))
         G[0, 0] = G[1, 1] = 1.0 / mt
         G[2, 2] = 1.0 / J
         G[3:, 3:] = Dinv
         return F, G
+
+    def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
+        """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
+        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve."""
+        p = self.p
+        mt = p["M"] + p["m1"] + p["m2"]
+        J, D, _, F = self._terms(y, yd)
+        r = v - F
+        r0, r1, r2 = float(r[0]), float(r[1]), float(r[2])
+        return np.concatenate(((mt * r0, mt * r1, J * r2), D @ r[3:]))
 
 
 def extended_model() -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -219,8 +238,7 @@ class RigatosFlatController:
         v = ref.ydd - self.k1 * (yd_hat - ref.yd) - self.k2 * (y_hat - ref.y)
         if self.compensate:
             v = v - d_hat
-        F, G = self.model.drift_and_gain(y_hat, yd_hat)
-        u = np.linalg.solve(G, v - F)
+        u = self.model.inputs(y_hat, yd_hat, v)
         self.kf.predict(v)
         self._log = {"d_hat": d_hat.copy(), "v": v.copy(), "y_hat": y_hat.copy(),
                      "yd_hat": yd_hat.copy()}
