@@ -22,6 +22,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/bench_dynamics.py
+	$(PY) bench/bench_controllers.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mmrbd controllers tests examples bench

@@ -76,7 +76,8 @@ def bench_controllers() -> None:
 
 
 def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
-    """Samples/s per worker of a small sweep on a 2-worker LocalCluster."""
+    """Samples/s per worker of a small sweep on a 2-worker LocalCluster, each worker building
+    the scenario per sample (reuse_setup=False, as before) or copying its one build."""
     from distributed import Client, LocalCluster
 
     from mmrbd.sweep import Perturbation, sweep
@@ -89,11 +90,18 @@ def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
                       dashboard_address=None) as cluster, Client(cluster) as client:
         for name in ("dongxu-ct-nominal", "dongxu"):
             sweep(name, client=client, **{**kw, "samples": 2})  # warm-up: imports
-            res = sweep(name, client=client, **kw)
-            per_worker = res.summary["samples_per_second"] / res.summary["workers"]
-            print(f"  {name:20s}: {per_worker:6.2f} samples/s per worker")
+            rates = []
+            for reuse in (False, True):
+                res = sweep(name, client=client, reuse_setup=reuse, **kw)
+                rates.append(res.summary["samples_per_second"] / res.summary["workers"])
+            print(f"  {name:20s}: {rates[0]:6.2f} built per sample, {rates[1]:6.2f} copied "
+                  f"from the worker's build ({rates[1] / rates[0]:.2f}×)")
 
 
 if __name__ == "__main__":
+    import sys
+
+    if "--cpu" in sys.argv:
+        CLOCK = time.process_time
     bench_controllers()
     bench_sweep()

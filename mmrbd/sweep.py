@@ -10,6 +10,11 @@ returns one row of metrics. A sample that raises (NaN, a controller singularity,
 budget) is recorded with its reason; it does not stop the sweep. ``run_sample(name, seed, …)``
 re-runs one sample exactly.
 
+Per-sample set-up: each worker process builds a scenario once (loading and parsing its robots'
+URDFs) and gives every sample a deep copy of that build — the same setup a fresh build gives
+(a scenario's builder is deterministic), with its own controller, reference and robot state;
+the plant's perturbed masses are still rebuilt per sample. ``reuse_setup=False`` builds afresh.
+
 Scheduling: with no ``client``, a ``distributed.LocalCluster`` sized to the machine (one worker
 process per core, one thread each, scheduler and workers on 127.0.0.1, no dashboard); with a
 ``client`` (or ``mmrbd sweep --scheduler tcp://HOST:8786``), the user's cluster — its workers
@@ -18,6 +23,7 @@ need mmrbd installed. Results are gathered as they finish, with a progress bar.
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import math
@@ -113,18 +119,40 @@ def _perturb(setup: Any, perturb: Perturbation, rng: np.random.Generator) -> dic
     return info
 
 
+#: this process's built scenarios, {(Scenario, duration): ScenarioSetup}, copied per sample
+_BUILT: dict[tuple[Any, float | None], Any] = {}
+_BUILT_MAX = 8
+
+
+def _fresh_setup(name: str, duration: float | None, reuse: bool) -> Any:
+    """A ScenarioSetup for ``name``: a deep copy of this process's first build (reuse), or a
+    new build. The registry's Scenario is part of the key, so a re-registered name rebuilds."""
+    from .scenarios import scenario
+
+    sc = scenario(name)
+    kw = {"duration": duration} if duration is not None else {}
+    if not reuse:
+        return sc.build(**kw)
+    key = (sc, duration)
+    if key not in _BUILT:
+        if len(_BUILT) >= _BUILT_MAX:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = sc.build(**kw)
+    return copy.deepcopy(_BUILT[key])
+
+
 def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
                duration: float | None = None, tolerance: float = 0.05,
-               budget_s: float = 600.0, index: int = 0) -> dict[str, Any]:
+               budget_s: float = 600.0, index: int = 0, reuse_setup: bool = True
+               ) -> dict[str, Any]:
     """Run one perturbed sample of scenario ``name``; returns its row (never raises for a
-    failing simulation: ``success`` False and ``reason`` say why)."""
+    failing simulation: ``success`` False and ``reason`` say why). ``reuse_setup``: start
+    from a copy of this process's build of the scenario (see the module docstring)."""
     from .faults import simulate_with_faults
-    from .scenarios import scenario
 
     perturb = perturb or Perturbation()
     rng = np.random.default_rng(seed)
-    sc = scenario(name)
-    setup = sc.build(**({"duration": duration} if duration is not None else {}))
+    setup = _fresh_setup(name, duration, reuse_setup)
     row: dict[str, Any] = {"index": index, "seed": int(seed), "scenario": name}
     row.update(_perturb(setup, perturb, rng))
     ctrl = setup.controller
@@ -212,21 +240,24 @@ def _write(result: SweepResult, out: Path) -> list[str]:
 def sweep(scenario: str, samples: int = 100, perturb: Perturbation | None = None,
           seed: int = 0, client: Any = None, duration: float | None = None,
           tolerance: float = 0.05, out: str | os.PathLike[str] | None = None,
-          progress: bool = True, budget_s: float = 600.0, workers: int | None = None
-          ) -> SweepResult:
+          progress: bool = True, budget_s: float = 600.0, workers: int | None = None,
+          reuse_setup: bool = True) -> SweepResult:
     """Run ``samples`` perturbed runs of ``scenario`` on Dask (see the module docstring).
 
     Args:
         client: a ``distributed.Client``, a scheduler address ("tcp://HOST:8786"), "serial"
             (no Dask: in this process, one after another), or None (a LocalCluster).
         workers: LocalCluster size (default: the machine's cores).
+        reuse_setup: each worker copies its one build of the scenario for every sample
+            (False: a fresh build, URDFs parsed again, per sample).
     """
     from .scenarios import scenario as lookup
 
     lookup(scenario)  # fail early on an unknown name
     perturb = perturb or Perturbation()
     seeds = _seeds(seed, samples)
-    args = [(scenario, s, perturb, duration, tolerance, budget_s, i) for i, s in enumerate(seeds)]
+    args = [(scenario, s, perturb, duration, tolerance, budget_s, i, reuse_setup)
+            for i, s in enumerate(seeds)]
     rows: list[dict[str, Any]] = []
     bar = None
     if progress:

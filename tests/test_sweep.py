@@ -45,3 +45,17 @@ def test_seed_reproduces_a_sample():
 def test_unknown_scenario():
     with pytest.raises(mmrbd.UnknownNameError):
         sweep("nope", samples=1, client="serial", progress=False)
+
+
+def test_reused_setup_gives_the_rows_of_fresh_builds():
+    """Samples that start from copies of one per-process build give exactly the rows of fresh
+    builds (the URDFs parsed per sample), in any order, the first build's sample included."""
+    pert = Perturbation(mass_spread=0.1, friction=0.2, disturbance=0.5, initial_state=0.01)
+    strip = ("wall_time",)
+    for name in ("dongxu", "gpi"):
+        fresh = {s: run_sample(name, s, pert, duration=0.1, reuse_setup=False) for s in (1, 2)}
+        for s in (1, 2, 1):
+            again = run_sample(name, s, pert, duration=0.1)
+            assert again["success"] and fresh[s]["success"]
+            assert {k: v for k, v in again.items() if k not in strip} == \
+                {k: v for k, v in fresh[s].items() if k not in strip}
