@@ -50,10 +50,12 @@ __all__ = [
 class Mechanism(Protocol):
     """What the evaluator needs of a robot (:class:`mmrbd.Robot` provides it)."""
 
-    model: pin.Model
-    base_model: Any
-    passive: Any
-
+    @property
+    def model(self) -> pin.Model: ...
+    @property
+    def base_model(self) -> Any: ...
+    @property
+    def passive(self) -> Any: ...
     @property
     def nv(self) -> int: ...
     @property
@@ -145,10 +147,10 @@ class ProjectedDynamics:
         self.w = np.zeros(self.T.shape[1])
 
     def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w."""
-        nb = self.nb
-        self.base.fill_null_space(q[:nb], nu[: self.mb], self.S, self.Sd)
-        self.base.fill_input_matrix(q[:nb], self.B)
+        """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w. The base fills read only the
+        leading (base) entries of q and ν, so the full vectors are passed."""
+        self.base.fill_null_space(q, nu, self.S, self.Sd)
+        self.base.fill_input_matrix(q, self.B)
         if self.basis is None:
             return nu
         self.basis.fill(q, nu, self.T, self.Td)
@@ -157,9 +159,15 @@ class ProjectedDynamics:
     def applied(self, q: FloatArray, nu: FloatArray, tau: FloatArray
                 ) -> tuple[FloatArray, FloatArray]:
         """(q̇, B τ − K(q − q_rest) − D q̇), both (nv,) and new arrays; refreshes the blocks."""
-        self.w = self._fill(q, nu)
+        S = self.S
+        if self.basis is None:  # the simulator's case, inlined
+            self.base.fill_null_space(q, nu, S, self.Sd)
+            self.base.fill_input_matrix(q, self.B)
+            self.w = nu
+        else:
+            self.w = self._fill(q, nu)
         # ndarray.dot is about twice as fast as @ on these tiny operands
-        v = self.S.dot(nu)
+        v = S.dot(nu)
         gen = self.B.dot(tau)
         if self.passive:
             self.robot.passive_forces(q, v, add_to=gen)
@@ -190,7 +198,7 @@ class ProjectedDynamics:
         C = pin.computeCoriolisMatrix(model, data, q, v)
         G = pin.computeGeneralizedGravity(model, data, q)
         if self.passive:
-            G -= self.robot.passive_forces(q, np.zeros_like(v))
+            G -= self.robot.passive_forces(q, np.zeros_like(v), add_to=np.zeros_like(v))
         Tt = T.T
         TtM = Tt.dot(M)
         return ReducedDynamics(M=TtM.dot(T), C=TtM.dot(Td) + Tt.dot(C).dot(T),
@@ -202,7 +210,7 @@ class ProjectedDynamics:
         v = self.S.dot(nu)
         full = pin.rnea(self.model, self.data, q, v, self.T.dot(wdot) + self.Td.dot(w))
         if self.passive:
-            full -= self.robot.passive_forces(q, v)
+            full -= self.robot.passive_forces(q, v, add_to=np.zeros_like(v))
         return np.asarray(self.T.T.dot(full))
 
     def multiplier(self, q: FloatArray, nu: FloatArray, tau: FloatArray,

@@ -42,6 +42,7 @@ import numpy as np
 
 from ._checks import FloatArray, as_array, as_positive
 from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
+from .metrics import saturation_report
 from .reduced import ProjectedDynamics
 from .result import SimulationResult
 from .robot import Robot
@@ -103,13 +104,15 @@ class ControlLaw:
         self.input_names, self.shape = input_names, (len(input_names),)
         self._reset = getattr(controller, "reset", None)
         self.log: Callable[[], dict[str, Any]] | None = getattr(controller, "log", None)
-        self.xc_shape: tuple[int, ...] | None = (0,)
-        self._xc0: tuple[int, ...] = (0,)
+        self._xc_unchecked: tuple[int, ...] | None = None  # ẋ_c's shape, until checked once
 
     @classmethod
     def wrap(cls, controller: Any, robot: Robot, continuous: bool = False) -> ControlLaw:
         """Adapt a plain callable or a controller object (see the module docstring)."""
         if isinstance(controller, ControlLaw):
+            if controller.continuous != continuous:
+                raise ConfigurationError(f"the ControlLaw is continuous={controller.continuous}"
+                                         f" but simulate() was given continuous={continuous}")
             return controller
         if continuous and not (hasattr(controller, "evaluate")
                                and hasattr(controller, "initial_state")):
@@ -128,8 +131,7 @@ class ControlLaw:
         if not self.continuous:
             return _EMPTY
         xc = np.asarray(self.controller.initial_state(t, q, nu), dtype=float)
-        self.xc_shape = None  # evaluate()'s first ẋ_c is checked against it
-        self._xc0 = xc.shape
+        self._xc_unchecked = xc.shape  # evaluate()'s first ẋ_c is checked against it
         return xc.ravel()
 
     def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray
@@ -142,9 +144,10 @@ class ControlLaw:
         raw, xcd = self.controller.evaluate(t, q.copy(), nu.copy(), xc.copy())
         tau = raw if _fast(raw, self.shape) else _first_return(
             "the controller's evaluate()", "tau", raw, self.shape, t)
-        if self.xc_shape is None:
-            xcd = _first_return("the controller's evaluate()", "xc_dot", xcd, self._xc0, t)
-            self.xc_shape = self._xc0
+        if self._xc_unchecked is not None:
+            xcd = _first_return("the controller's evaluate()", "xc_dot", xcd,
+                                self._xc_unchecked, t)
+            self._xc_unchecked = None
         return tau, np.asarray(xcd, dtype=float).ravel()
 
 
@@ -158,6 +161,7 @@ class PlantRHS:
         self.ev = ProjectedDynamics(robot)
         self.nq, self.nx, self.nv = robot.nq, robot.nq + robot.n_reduced, robot.nv
         self.law = law
+        self.continuous = law is not None and law.continuous
         self.tau = np.zeros(robot.n_inputs)
         self.forces = [self._checking(k, name, fn) for k, (name, fn) in enumerate(forces)]
 
@@ -171,16 +175,17 @@ class PlantRHS:
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         nq, nx = self.nq, self.nx
         q, nu = x[:nq], x[nq:nx]
-        if self.law is not None and self.law.continuous:
+        xcd = None
+        if self.continuous:
+            assert self.law is not None
             self.tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
             _check_tau(self.tau, t, self.law)
-        else:
-            xcd = _EMPTY
         ev = self.ev
         v, gen = ev.applied(q, nu, self.tau)
         for hook in self.forces:
             gen += hook(t, q, v)
-        return np.concatenate((v, ev.acceleration(q, v, gen, t), xcd))
+        nud = ev.acceleration(q, v, gen, t)
+        return np.concatenate((v, nud) if xcd is None else (v, nud, xcd))
 
 
 def _first_bad(name: str, x: FloatArray, names: tuple[str, ...]) -> str:
@@ -321,8 +326,6 @@ class _Recorder:
         return y, yr
 
     def result(self, sched: _Schedule, wall: float) -> SimulationResult:
-        from .metrics import saturation_report
-
         robot, n = self.robot, len(self.T)
         sat = saturation_report(self.T, self.TAU, robot.input_names, robot.input_limits)
         duration = sched.duration
