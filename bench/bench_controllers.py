@@ -13,6 +13,7 @@ with and without the per-worker cache of the nominal robot and the plant's URDF 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -21,9 +22,6 @@ from mmrbd.faults import simulate_with_faults
 from mmrbd.scenarios import ScenarioSetup, scenario
 
 SPAN = 3.0  # simulated seconds per run
-#: wall time; `--cpu` switches to this process's CPU time (steadier when other jobs share the
-#: cores: a wall-time ratio then mixes in how long each run waited for a core)
-CLOCK = time.perf_counter
 REPEATS = 3
 
 #: (scenario, what, target ratio)
@@ -38,41 +36,49 @@ CASES = (
 )
 
 
-def _open_loop(setup: ScenarioSetup) -> float:
+def _timed(fn: Callable[[], object]) -> np.ndarray:
+    """(wall, CPU of this process) seconds of fn()."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return np.array([time.perf_counter() - w0, time.process_time() - c0])
+
+
+def _open_loop(setup: ScenarioSetup) -> np.ndarray:
     zero = np.zeros(setup.plant.n_inputs)
-    t0 = CLOCK()
-    mmrbd.simulate(setup.plant, lambda t, q, nu: zero, setup.q0, setup.nu0, setup.duration,
-                   setup.dt, friction=setup.friction, disturbance=setup.disturbance,
-                   record_every=setup.record_every, progress=False)
-    return CLOCK() - t0
+    return _timed(lambda: mmrbd.simulate(
+        setup.plant, lambda t, q, nu: zero, setup.q0, setup.nu0, setup.duration, setup.dt,
+        friction=setup.friction, disturbance=setup.disturbance,
+        record_every=setup.record_every, progress=False))
 
 
-def _closed_loop(name: str) -> float:
+def _closed_loop(name: str) -> np.ndarray:
     setup = scenario(name).build(duration=SPAN)
-    t0 = CLOCK()
-    simulate_with_faults(setup, progress=False)
-    return CLOCK() - t0
+    return _timed(lambda: simulate_with_faults(setup, progress=False))
 
 
-def controller_ratio(name: str) -> tuple[float, float, float]:
-    """(closed-loop s, open-loop s, ratio), best of REPEATS alternating runs."""
+def controller_ratio(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(closed-loop s, open-loop s, ratio), each as [wall, CPU], best of REPEATS alternating
+    runs."""
     setup = scenario(name).build(duration=SPAN)
     closed, opened = [], []
     for _ in range(REPEATS):
         opened.append(_open_loop(setup))
         closed.append(_closed_loop(name))
-    c, o = min(closed), min(opened)
+    c, o = np.min(closed, axis=0), np.min(opened, axis=0)
     return c, o, c / o
 
 
 def bench_controllers() -> None:
     print(f"\nControllers against an open-loop run of the same plant ({SPAN:g} s simulated, "
           f"best of {REPEATS}, same process)")
-    print(f"  {'scenario':20s} {'closed':>8s} {'open':>8s} {'ratio':>7s}  target")
+    print("  ratio = closed-loop / open-loop time, in CPU time of this process (wall time in "
+          "brackets: it also counts waiting for a core when other jobs share the machine)")
+    print(f"  {'scenario':20s} {'closed':>7s} {'open':>7s} {'ratio':>7s} {'(wall)':>8s}  target")
     for name, what, target in CASES:
         c, o, r = controller_ratio(name)
-        verdict = "met" if r <= target else "NOT met"
-        print(f"  {name:20s} {c:7.2f}s {o:7.2f}s {r:6.2f}×  ≤ {target:g}× {verdict}   ({what})")
+        verdict = "met" if r[1] <= target else "NOT met"
+        print(f"  {name:20s} {c[1]:6.2f}s {o[1]:6.2f}s {r[1]:6.2f}× ({r[0]:5.2f}×)  ≤ {target:g}× "
+              f"{verdict}   {what}")
 
 
 def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
@@ -99,9 +105,5 @@ def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
 
 
 if __name__ == "__main__":
-    import sys
-
-    if "--cpu" in sys.argv:
-        CLOCK = time.process_time
     bench_controllers()
     bench_sweep()

@@ -204,6 +204,14 @@ class DongXuRobust:
             0.5. The default 1.25 keeps a 25 % reserve.
         guard: "generalized" (default): the above, with generalised eigenvalues; "errata":
             δ ≥ margin × (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)), ERRATA's bound, without Kp.
+        guard_period: [s] hold the guard's δ (per term) between evaluations for up to this
+            long (0: every step). The guard is mmrbd's sampled-data addition, not part of the
+            proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not; what the hold costs
+            is that the held-loop number T λmax(Kp + Σ G/δ, M2)/2, set to 1/margin at the
+            evaluation, drifts with the state until the next one — inside the margin's 25 %
+            reserve at 10 ms on the scenarios (README). It is re-evaluated early when the
+            robust gain's trace, trace(Σ G), grows or min diag(M2) falls by more than 5 %
+            since the last evaluation, or when the set of live terms changes.
         step_guard: in the continuous mode too, keep δ above the guard with T = ``dt`` (pass
             the integration step): an explicit integrator cannot follow a gain ≫ 1/h any more
             than a sampled one can (RK4: |λ h| < 2.8). Default True; False gives the paper's
@@ -216,8 +224,8 @@ class DongXuRobust:
                  c2: float | Sequence[float] = 0.0, delta: RobustnessBound | None = None,
                  gains: DongXuGains | None = None, sampling_margin: float = 1.25,
                  guard: str = "generalized", form: str = "paper",
-                 rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True
-                 ) -> None:
+                 rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True,
+                 guard_period: float = 0.01) -> None:
         if not isinstance(model.base_model, DifferentialDrive):
             raise ModelError(f"DongXuRobust needs a differential-drive base, got "
                              f"{model.base_model!r}")
@@ -242,6 +250,9 @@ class DongXuRobust:
             raise ModelError(f"guard must be 'generalized' or 'errata', got {guard!r}")
         self.guard = guard
         self.step_guard = bool(step_guard)
+        if not (guard_period >= 0 and math.isfinite(guard_period)):
+            raise ModelError(f"guard_period must be ≥ 0 s, got {guard_period}")
+        self.guard_period = float(guard_period)
         self.n2 = model.nv - 3
         self.m = model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
@@ -277,6 +288,8 @@ class DongXuRobust:
         # the split form's groups as arrays: body position (among self.bodies) and ρ_k
         self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
         self._group_rho = np.array([r for _, r in self._groups], dtype=float)
+        self._groups_are_bodies = bool(np.array_equal(self._group_body,
+                                                      np.arange(len(self.bodies))))
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
         self._has_chi = bool(np.any(np.asarray(self.c1) > 0) or np.any(np.asarray(self.c2) > 0))
         self._zero_m, self._no_axes = np.zeros(self.m), np.zeros(0, dtype=np.intp)
@@ -323,6 +336,9 @@ class DongXuRobust:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         self.p = 0.0
+        # the held guard: (time of its evaluation, δ per term, δ_c, trace(Σ G), min diag M2)
+        self._held: tuple[float, FloatArray, float, float, float] | None = None
+        self._t_now: float | None = None  # set by evaluate(): may the held guard be used
         self._log: dict[str, Any] = {}
 
     def initial_state(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
@@ -393,7 +409,11 @@ class DongXuRobust:
         delta = self.delta(t)
         guarded = sampled or self.step_guard
         terms = self._paper_terms if self.form == "paper" else self._split_terms
-        rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
+        self._t_now = t if self.guard_period > 0 else None
+        try:
+            rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
+        finally:
+            self._t_now = None
         rhs -= self.Kp * ut
         rhs -= Lam
         _, _, tau, info = _dgesv(B2, rhs)
@@ -414,6 +434,24 @@ class DongXuRobust:
         if self.guard == "errata":
             return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
         return float(_generalized_eig(G, M2)[0][-1])
+
+    def _held_guard(self, n_terms: int, gain_trace: float, M2: FloatArray
+                    ) -> tuple[FloatArray, float] | None:
+        """The held guard (δ per term, δ_c) if evaluate() allows it at this time and nothing
+        moved past the 5 % triggers since its evaluation (see ``guard_period``), else None."""
+        t, held = self._t_now, self._held
+        if t is None or held is None:
+            return None
+        t0, g, dc, tr0, m0 = held
+        if (0.0 <= t - t0 < self.guard_period and g.size == n_terms
+                and gain_trace <= 1.05 * tr0 and float(np.diag(M2).min()) >= 0.95 * m0):
+            return g, dc
+        return None
+
+    def _hold_guard(self, g: FloatArray, delta_c: float, gain_trace: float,
+                    M2: FloatArray) -> None:
+        if self._t_now is not None:
+            self._held = (self._t_now, g, delta_c, gain_trace, float(np.diag(M2).min()))
 
     def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                      ) -> tuple[float, float | None]:
@@ -463,15 +501,23 @@ class DongXuRobust:
         # ERRATA's form, ``guard="errata"``, bounds λ by λmax(G)/λmin(M2) and leaves Kp out).
         # The guard keeps T λmax(Kp + G/δ, M2)/2 at 1/sampling_margin.
         G = self.rho * (Y2 @ Y2.T) + chi1**2 * self._eye
-        if self.guard == "errata":
+        gain_trace = float(np.trace(G))
+        held = self._held_guard(1, gain_trace, M2) if sampled else None
+        if held is not None:
+            delta_c = held[1]
+            delta = max(delta, float(held[0][0]))
+        elif self.guard == "errata":
             delta_c = self._lam(G, M2) * self.dt / 2.0
             if sampled:
                 delta = max(delta, self.sampling_margin * delta_c)
+                self._hold_guard(np.array([self.sampling_margin * delta_c]), delta_c,
+                                 gain_trace, M2)
         elif self.rho > 0 or chi1 > 0:
             x_c, x_g = self._gain_scales(G, M2, sampled)
             delta_c = _inv(x_c)
             if x_g is not None:
                 delta = max(delta, _inv(x_g))
+                self._hold_guard(np.array([_inv(x_g)]), delta_c, gain_trace, M2)
         else:
             delta_c = 0.0
         rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
@@ -506,8 +552,19 @@ class DongXuRobust:
         else:
             chi, axes = self._zero_m, self._no_axes
         # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
-        Yg = (Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2) if ng
-              else np.zeros((0, m, 10)))
+        if not ng:
+            Yg = np.zeros((0, m, 10))
+        elif self._groups_are_bodies:  # every body uncertain, in order: a view
+            Yg = Y2.reshape(m, ng, 10).transpose(1, 0, 2)
+        else:
+            Yg = Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2)
+        # trace(Σ G) = Σ ρ_k ‖Y2k‖_F² + Σ χ_i²: the held guard's trigger
+        gain_trace = float(gr @ (Yg * Yg).sum(axis=(1, 2)) + chi @ chi)
+        held = self._held_guard(ng + axes.size, gain_trace, M2) if sampled else None
+        if held is not None:
+            deltas = np.maximum(delta, held[0])
+            return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
+                deltas.max()) if deltas.size else delta, held[1], float(np.linalg.norm(chi))
         H = Yg @ Yg.transpose(0, 2, 1)
         lam_h, inv_diag = self._term_eigs(H, M2)
         # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
@@ -531,6 +588,16 @@ class DongXuRobust:
             delta_c = float(scale_c * lam_k.max())
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)
+                self._hold_guard(scale * lam_k, delta_c, gain_trace, M2)
+        return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
+            deltas.max()) if deltas.size else delta, delta_c, float(np.linalg.norm(chi))
+
+    def _split_rhs(self, Y2: FloatArray, ut: FloatArray, Yg: FloatArray, chi: FloatArray,
+                   axes: NDArray[np.intp], deltas: FloatArray, nominal: FloatArray | None
+                   ) -> FloatArray:
+        """Y2 a0 minus the split form's robust terms for the δ per term ``deltas``."""
+        gr = self._group_rho
+        ng = gr.size
         rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
         if ng:
             W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
@@ -540,8 +607,7 @@ class DongXuRobust:
             c, ua = chi[axes], ut[axes]
             rhs[axes] -= c * c * ua / (c * np.abs(ua) + deltas[ng:])
         self._deltas = deltas
-        return rhs, float(deltas.max()) if deltas.size else delta, delta_c, float(
-            np.linalg.norm(chi))
+        return rhs
 
     def _term_eigs(self, H: FloatArray, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(λmax(H_k, M2) for each H_k of the stack H (ng, m, m), diag(M2⁻¹) (m,)) from one

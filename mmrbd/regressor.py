@@ -77,14 +77,17 @@ class SlotineLiRegressor:
         self.model = robot.model
         self.data = (robot.workspace() if ws is None else ws).data
         self.cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
+        c = self.cols  # consecutive columns (the usual case): a slice, not a fancy index
+        self._cols: slice | NDArray[np.intp] = (
+            slice(int(c[0]), int(c[-1]) + 1) if c.size and np.array_equal(
+                c, np.arange(c[0], c[-1] + 1)) else c)
         self._zero = np.zeros(robot.nv)
 
     def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
                  ) -> FloatArray:
         """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
-        m, d, cols = self.model, self.data, self.cols
-        Y = pin.computeJointTorqueRegressor(m, d, q, _K * (v + xi), 0.5 * xi_dot)[:, cols]
-        Y *= 2.0
+        m, d, cols = self.model, self.data, self._cols
+        Y = 2.0 * pin.computeJointTorqueRegressor(m, d, q, _K * (v + xi), 0.5 * xi_dot)[:, cols]
         Y -= pin.computeJointTorqueRegressor(m, d, q, 0.5 * (v - xi), self._zero)[:, cols]
         return np.asarray(Y)
 
