@@ -406,3 +406,96 @@ def test_dongxu_figures_show_velocity_errors_and_v(tmp_path):
     np.testing.assert_allclose(qd_ref[5:-5], fd[5:-5], atol=1e-5)
     names = {p.name for p in plot_result(res, tmp_path)}
     assert {"errors.png", "velocity_errors.png", "lyapunov.png", "inputs.png"} <= names
+
+
+@pytest.mark.parametrize("chain", [ThetaChain(), ThetaChain(origin=(0.3, -1.2))],
+                         ids=["theta", "theta-shifted"])
+def test_theta_chain_closed_forms_equal_the_generic_maps(chain):
+    """ThetaChain's closed-form maps and reference against ChainedForm's generic path
+    (φ2, f, ḟ, φ̇2 and a 2 × 2 solve), which the kinematics tests check by finite differences."""
+    from mmrbd.controllers.chained import ChainedForm
+
+    rng = np.random.default_rng(38)
+    for _ in range(50):
+        qI, nuI, nud = rng.uniform(-3, 3, 3), rng.standard_normal(2), rng.standard_normal(2)
+        for fast, generic in ((chain.maps(qI, nuI), ChainedForm.maps(chain, qI, nuI)),
+                              (chain.reference(qI, nuI, nud),
+                               ChainedForm.reference(chain, qI, nuI, nud))):
+            for a, b in zip(fast, generic, strict=True):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
+        z, u, Om, Omd = chain.maps(qI, nuI)
+        np.testing.assert_allclose(Om, chain.omega(qI), atol=1e-13)
+        np.testing.assert_allclose(Omd, chain.omega_dot(qI, nuI), atol=1e-13)
+        np.testing.assert_allclose(u, np.linalg.solve(chain.phi2(qI), nuI), atol=1e-13)
+
+
+def test_nominal_torque_from_two_rnea(dongxu):
+    """SlotineLiRegressor.torque = M ξ̇ + C(q, q̇) ξ + G (Pinocchio's M, Christoffel C, G) and
+    = Y a0: the certainty-equivalence path that skips the regressor."""
+    from mmrbd.regressor import SlotineLiRegressor
+
+    reg = SlotineLiRegressor(dongxu)
+    a0 = parameter_vector(dongxu)
+    rng = np.random.default_rng(39)
+    for _ in range(10):
+        q, _ = random_state(dongxu, rng)
+        v, xi, xid = (rng.standard_normal(dongxu.nv) for _ in range(3))
+        ref = dongxu.mass_matrix(q) @ xid + dongxu.coriolis_matrix(q, v) @ xi + dongxu.gravity(q)
+        tol = 1e-10 * max(1.0, np.abs(ref).max())
+        np.testing.assert_allclose(reg.torque(q, v, xi, xid), ref, atol=tol)
+        np.testing.assert_allclose(reg(q, v, xi, xid) @ a0, ref, atol=tol)
+
+
+def test_held_guard_stays_near_the_per_step_guard():
+    """guard_period = 10 ms against the guard evaluated every step (guard_period = 0): the
+    same run to 1e-4, δ within 15 % and above 1.2 δ_c at every step; a bad period is
+    refused."""
+    from mmrbd.faults import simulate_with_faults
+    from mmrbd.scenarios import scenario
+
+    runs = {}
+    for period in (0.0, 0.01):
+        setup = scenario("dongxu-friction").build(duration=1.5)
+        setup.controller.guard_period = period
+        runs[period] = simulate_with_faults(setup, progress=False)
+    exact, held = runs[0.0], runs[0.01]
+    assert np.abs(exact.q - held.q).max() < 1e-4
+    np.testing.assert_allclose(held.delta, exact.delta, rtol=0.15)
+    # the held δ never came near the held loop's stability limit δ_c of the current state
+    # (evaluated every step in the other run, 1e-4 away): 1.25 at each evaluation
+    assert np.all(held.delta > 1.2 * exact.delta_c)
+    with pytest.raises(mmrbd.ModelError, match="guard_period"):
+        DongXuRobust(mmrbd.load_paper_robot("dongxu", geometry=False), _ref(), 1e-3,
+                     guard_period=-1.0)
+
+
+def test_computed_torque_against_its_formula(dongxu):
+    """ComputedTorque on the differential drive: τ = B̄⁻¹ (M̄ ν̇_d + C̄ ν + Ḡ) with ν̇_d from the
+    look-ahead point, rebuilt here from robot.reduced and a numpy solve of T."""
+    from mmrbd.controllers.computed_torque import ComputedTorque
+
+    ref = _ref()
+    L, kp, kd = 0.2, np.array([4.0, 5.0, 6.0, 7.0, 8.0]), np.array([3.0, 2.0, 1.0, 2.0, 3.0])
+    ctrl = ComputedTorque(dongxu, ref, kp=kp, kd=kd, lookahead=L)
+    rng = np.random.default_rng(41)
+
+    def point(q, nu):
+        c, s = math.cos(q[2]), math.sin(q[2])
+        T = np.array([[c, -L * s], [s, L * c]])
+        Td = nu[1] * np.array([[-s, -L * c], [c, -L * s]])
+        return np.array([q[0] + L * c, q[1] + L * s]), T, Td
+
+    for k in range(5):
+        t = 0.7 * k
+        q, nu = random_state(dongxu, rng)
+        r = ref(t)
+        p, T, Td = point(q, nu)
+        ps, Ts, Tds = point(r.q, r.nu)
+        acc = (Ts @ r.nudot[:2] + Tds @ r.nu[:2] + kd[:2] * (Ts @ r.nu[:2] - T @ nu[:2])
+               + kp[:2] * (ps - p))
+        nud = np.concatenate((np.linalg.solve(T, acc - Td @ nu[:2]),
+                              r.nudot[2:] + kd[2:] * (r.nu[2:] - nu[2:])
+                              + kp[2:] * (r.q[3:] - q[3:])))
+        red = dongxu.reduced(q, nu)
+        want = np.linalg.solve(red.B, red.M @ nud + red.C @ nu + red.G)
+        np.testing.assert_allclose(ctrl(t, q, nu), want, rtol=1e-10, atol=1e-10)

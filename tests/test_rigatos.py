@@ -145,3 +145,17 @@ def test_rigatos_figures(runs, tmp_path):
             "inputs.png"} <= names
     res = runs["rigatos-3"]
     assert res.logs["ee"].shape == res.logs["ee_ref"].shape == (len(res), 3)
+
+
+def test_inputs_by_block_structure_equal_the_full_solve(rigatos):
+    """RigatosModel.inputs (G⁻¹ = diag(mt, mt, J, D)) against u = G⁻¹ (v − F̃) by a 5 × 5
+    solve of drift_and_gain's G; D⁻¹ written out against numpy's inverse."""
+    model = RigatosModel(rigatos.params)
+    rng = np.random.default_rng(40)
+    for _ in range(20):
+        y, yd, v = rng.uniform(-1.5, 1.5, 5), rng.standard_normal(5), rng.standard_normal(5)
+        F, G = model.drift_and_gain(y, yd)
+        np.testing.assert_allclose(model.inputs(y, yd, v), np.linalg.solve(G, v - F),
+                                   rtol=1e-12, atol=1e-12)
+        D = model.arm_terms(y[3:], yd[3:], yd[2])[0]
+        np.testing.assert_allclose(G[3:, 3:], np.linalg.inv(D), rtol=1e-12)
