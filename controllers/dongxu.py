@@ -616,15 +616,16 @@ class DongXuRobust:
         if self.guard == "errata":
             lmin = float(np.linalg.eigvalsh(M2)[0])
             lam = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
-            return lam, np.full(self.m, 1.0 / lmin)
+            return np.asarray(lam, dtype=float), np.full(self.m, 1.0 / lmin)
         L, info = _dpotrf(M2, lower=1, clean=1)
         if info == 0:
             Li, info = _dtrtri(L, lower=1)
         if info != 0:
             raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
         # one LAPACK dsyevd per term: a batched np.linalg.eigvalsh costs more on a few 5 × 5
-        lam = np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T])
-        return lam, (Li * Li).sum(axis=0)
+        lam = np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T],
+                       dtype=float)
+        return lam, np.asarray((Li * Li).sum(axis=0), dtype=float)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ."""

@@ -423,7 +423,7 @@ def test_theta_chain_closed_forms_equal_the_generic_maps(chain):
                                ChainedForm.reference(chain, qI, nuI, nud))):
             for a, b in zip(fast, generic, strict=True):
                 np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
-        z, u, Om, Omd = chain.maps(qI, nuI)
+        _, u, Om, Omd = chain.maps(qI, nuI)
         np.testing.assert_allclose(Om, chain.omega(qI), atol=1e-13)
         np.testing.assert_allclose(Omd, chain.omega_dot(qI, nuI), atol=1e-13)
         np.testing.assert_allclose(u, np.linalg.solve(chain.phi2(qI), nuI), atol=1e-13)
