@@ -615,8 +615,8 @@ class DongXuRobust:
         λmax(H_k)/λmin(M2) and 1/λmin(M2)."""
         if self.guard == "errata":
             lmin = float(np.linalg.eigvalsh(M2)[0])
-            lam = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
-            return np.asarray(lam, dtype=float), np.full(self.m, 1.0 / lmin)
+            top = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
+            return np.asarray(top, dtype=float), np.full(self.m, 1.0 / lmin)
         L, info = _dpotrf(M2, lower=1, clean=1)
         if info == 0:
             Li, info = _dtrtri(L, lower=1)
