@@ -282,6 +282,7 @@ class DongXuRobust:
         self._Kp_matrix = np.diag(self.Kp)
         self._eye = np.eye(self.m)
         self._B = model.input_matrix(model.neutral())
+        self._Sb, self._Sbd = np.zeros((3, 2)), np.zeros((3, 2))
         self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
         self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
@@ -426,8 +427,13 @@ class DongXuRobust:
                      "eta_dot": eta_dot,
                      "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
                      "qdot": qdot,
-                     "qdot_ref": np.concatenate((chain.f(ref.q[:3]) @ ref.nu[:2], ref.nu[2:]))}
+                     "qdot_ref": np.concatenate((self._qdot_base(rq, rnu), rnu[2:]))}
         return np.asarray(tau), np.array([pdot])
+
+    def _qdot_base(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        """q̇_I = f(q_I) ν_I = S_b ν_I (3,), S_b filled by the base model into scratch."""
+        self.model.base_model.fill_null_space(q[:3], nu[:2], self._Sb, self._Sbd)
+        return np.asarray(self._Sb.dot(nu[:2]))
 
     def _lam(self, G: FloatArray, M2: FloatArray) -> float:
         """λ of the held loop: λmax(G, M2) (generalised) or λmax(G)/λmin(M2) (ERRATA)."""
