@@ -84,8 +84,22 @@ class UnicycleReference:
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
     _last_heading: float | None = field(default=None, init=False, repr=False)
+    #: the last (t, sample): a controller and the scenario's outputs ask for the same t
+    _memo: tuple[float, RefSample] | None = field(default=None, init=False, repr=False)
 
     def __call__(self, t: float) -> RefSample:
+        """The sample at t. Its arrays are read-only: the last sample is shared with the next
+        caller at the same t."""
+        memo = self._memo
+        if memo is not None and memo[0] == t:
+            return memo[1]
+        sample = self._sample(t)
+        for a in sample:
+            a.flags.writeable = False
+        self._memo = (t, sample)
+        return sample
+
+    def _sample(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)
         # Python floats: this runs every control step, and numpy scalars cost more per operation
         x1, y1, x2, y2 = float(pd[0]), float(pd[1]), float(pdd[0]), float(pdd[1])
