@@ -81,6 +81,26 @@ def bench_controllers() -> None:
               f"{verdict}   {what}")
 
 
+def bench_sweep_serial(samples: int = 5, duration: float = 1.0) -> None:
+    """Samples per CPU-second of one process running samples back to back (what one worker
+    does), each sample building the scenario (reuse_setup=False) or copying one build."""
+    from mmrbd.sweep import Perturbation, run_sample
+
+    pert = Perturbation(mass_spread=0.1)
+    print(f"\nMonte Carlo samples in one process, {samples} samples of {duration:g} s simulated "
+          "(samples per CPU-second of the process)")
+    for name in ("dongxu-ct-nominal", "dongxu"):
+        run_sample(name, 0, pert, duration=duration)  # warm-up: imports, this process's build
+        rates = []
+        for reuse in (False, True):
+            c0 = time.process_time()
+            for seed in range(1, samples + 1):
+                run_sample(name, seed, pert, duration=duration, reuse_setup=reuse)
+            rates.append(samples / (time.process_time() - c0))
+        print(f"  {name:20s}: {rates[0]:6.2f} built per sample, {rates[1]:6.2f} copied from "
+              f"the process's build ({rates[1] / rates[0]:.2f}×)")
+
+
 def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
     """Samples/s per worker of a small sweep on a 2-worker LocalCluster, each worker building
     the scenario per sample (reuse_setup=False, as before) or copying its one build."""
@@ -106,4 +126,5 @@ def bench_sweep(samples: int = 8, duration: float = 1.0) -> None:
 
 if __name__ == "__main__":
     bench_controllers()
+    bench_sweep_serial()
     bench_sweep()
