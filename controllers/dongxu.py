@@ -36,10 +36,12 @@ the control period) and continuous (``initial_state`` / ``evaluate``, integrated
 Sampling guard (mmrbd's addition; ERRATA's "sampling matters"): near ũ = 0 the robust terms act
 as the gain G/δ (G = ρ Y2 Y2ᵀ + χ1² I in the paper's form), on top of Kp. Held over a period T
 the loop M2 ũ̇ = −(Kp + G/δ) ũ is forward Euler, stable only while T λmax(Kp + G/δ, M2)/2 < 1,
-i.e. for δ > δ_c. Each step δ is raised to where that number is 1/``sampling_margin`` (T is the
-control period, or the integration step in the continuous mode). Measured on the ``dongxu``
-scenario, the paper's form chatters just below δ_c (at 0.7 δ_c) and not at δ_c, at
-0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1²) T/(2 λmin(M2)) is 3.8 × δ_c there.
+i.e. for δ > δ_c. δ is raised to where that number is 1/``sampling_margin`` (T is the
+control period, or the integration step in the continuous mode), in closed form
+(x = 1/λmax(A, L·M2 − Kp)) and held for ``guard_period`` (10 ms) between evaluations.
+Measured on the ``dongxu`` scenario, the paper's form chatters just below δ_c (at 0.7 δ_c)
+and not at δ_c, at 0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1²) T/(2 λmin(M2))
+is 3.8 × δ_c there.
 """
 
 from __future__ import annotations
