@@ -36,10 +36,12 @@ the control period) and continuous (``initial_state`` / ``evaluate``, integrated
 Sampling guard (mmrbd's addition; ERRATA's "sampling matters"): near ũ = 0 the robust terms act
 as the gain G/δ (G = ρ Y2 Y2ᵀ + χ1² I in the paper's form), on top of Kp. Held over a period T
 the loop M2 ũ̇ = −(Kp + G/δ) ũ is forward Euler, stable only while T λmax(Kp + G/δ, M2)/2 < 1,
-i.e. for δ > δ_c. Each step δ is raised to where that number is 1/``sampling_margin`` (T is the
-control period, or the integration step in the continuous mode). Measured on the ``dongxu``
-scenario, the paper's form chatters just below δ_c (at 0.7 δ_c) and not at δ_c, at
-0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1²) T/(2 λmin(M2)) is 3.8 × δ_c there.
+i.e. for δ > δ_c. δ is raised to where that number is 1/``sampling_margin`` (T is the
+control period, or the integration step in the continuous mode), in closed form
+(x = 1/λmax(A, L·M2 − Kp)) and held for ``guard_period`` (10 ms) between evaluations.
+Measured on the ``dongxu`` scenario, the paper's form chatters just below δ_c (at 0.7 δ_c)
+and not at δ_c, at 0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1²) T/(2 λmin(M2))
+is 3.8 × δ_c there.
 """
 
 from __future__ import annotations
@@ -51,17 +53,21 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh
+from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dsyevd as _dsyevd
+from scipy.linalg.lapack import dsygvd as _dsygvd
+from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
+    SlotineLiRegressor,
     inertial_bodies,
     link_bodies,
     parameter_vector,
-    slotine_li_regressor,
 )
 from mmrbd.robot import Robot
 
@@ -112,6 +118,25 @@ class DongXuGains:
 def _inv(x: float) -> float:
     """1/x with 1/0 = ∞ and 1/∞ = 0."""
     return math.inf if x == 0 else 1.0 / x
+
+
+def _generalized_eig(G: FloatArray, M2: FloatArray, vectors: bool = False
+                     ) -> tuple[FloatArray, FloatArray]:
+    """Eigenvalues (ascending) and, with ``vectors``, M2-orthonormal eigenvectors of
+    G v = λ M2 v: LAPACK dsygvd exactly as ``scipy.linalg.eigh(G, M2)`` calls it (same numbers),
+    without its per-call validation (the controller's arrays are finite by construction)."""
+    w, V, info = _dsygvd(G, M2, jobz="V" if vectors else "N")
+    if info != 0:
+        raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK dsygvd info {info})")
+    return w, V
+
+
+def _norm2(Om: FloatArray) -> float:
+    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (3, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
+    eigenvalue in closed form)."""
+    OmI = Om[:3, :2]
+    (a, b), (_, d) = (OmI.T @ OmI).tolist()
+    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
 
 
 def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
@@ -181,6 +206,14 @@ class DongXuRobust:
             0.5. The default 1.25 keeps a 25 % reserve.
         guard: "generalized" (default): the above, with generalised eigenvalues; "errata":
             δ ≥ margin × (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)), ERRATA's bound, without Kp.
+        guard_period: [s] hold the guard's δ (per term) between evaluations for up to this
+            long (0: every step). The guard is mmrbd's sampled-data addition, not part of the
+            proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not; what the hold costs
+            is that the held-loop number T λmax(Kp + Σ G/δ, M2)/2, set to 1/margin at the
+            evaluation, drifts with the state until the next one — inside the margin's 25 %
+            reserve at 10 ms on the scenarios (README). It is re-evaluated early when the
+            robust gain's trace, trace(Σ G), grows or min diag(M2) falls by more than 5 %
+            since the last evaluation, or when the set of live terms changes.
         step_guard: in the continuous mode too, keep δ above the guard with T = ``dt`` (pass
             the integration step): an explicit integrator cannot follow a gain ≫ 1/h any more
             than a sampled one can (RK4: |λ h| < 2.8). Default True; False gives the paper's
@@ -193,8 +226,8 @@ class DongXuRobust:
                  c2: float | Sequence[float] = 0.0, delta: RobustnessBound | None = None,
                  gains: DongXuGains | None = None, sampling_margin: float = 1.25,
                  guard: str = "generalized", form: str = "paper",
-                 rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True
-                 ) -> None:
+                 rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True,
+                 guard_period: float = 0.01) -> None:
         if not isinstance(model.base_model, DifferentialDrive):
             raise ModelError(f"DongXuRobust needs a differential-drive base, got "
                              f"{model.base_model!r}")
@@ -219,6 +252,9 @@ class DongXuRobust:
             raise ModelError(f"guard must be 'generalized' or 'errata', got {guard!r}")
         self.guard = guard
         self.step_guard = bool(step_guard)
+        if not (guard_period >= 0 and math.isfinite(guard_period)):
+            raise ModelError(f"guard_period must be ≥ 0 s, got {guard_period}")
+        self.guard_period = float(guard_period)
         self.n2 = model.nv - 3
         self.m = model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
@@ -244,7 +280,22 @@ class DongXuRobust:
         if self.rho < 0 or np.any(np.asarray(self.c1) < 0) or np.any(np.asarray(self.c2) < 0):
             raise ModelError(f"need ρ, c1, c2 ≥ 0; got rho={rho}, c1={c1}, c2={c2}")
         self._ws = model.workspace()
+        self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
+        self._Kp_matrix = np.diag(self.Kp)
+        self._eye = np.eye(self.m)
+        self._B = model.input_matrix(model.neutral())
+        self._Sb, self._Sbd = np.zeros((3, 2)), np.zeros((3, 2))
+        self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
+        self._no_columns = np.zeros((self.m, 0))
+        self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
+        # the split form's groups as arrays: body position (among self.bodies) and ρ_k
+        self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
+        self._group_rho = np.array([r for _, r in self._groups], dtype=float)
+        self._groups_are_bodies = bool(np.array_equal(self._group_body,
+                                                      np.arange(len(self.bodies))))
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
+        self._has_chi = bool(np.any(np.asarray(self.c1) > 0) or np.any(np.asarray(self.c2) > 0))
+        self._zero_m, self._no_axes = np.zeros(self.m), np.zeros(0, dtype=np.intp)
         self.reset()
 
     def _body_groups(self, rho: float, rho_bodies: Mapping[str, float] | None
@@ -288,6 +339,9 @@ class DongXuRobust:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         self.p = 0.0
+        # the held guard: (time of its evaluation, δ per term, δ_c, trace(Σ G), min diag M2)
+        self._held: tuple[float, FloatArray, float, float, float] | None = None
+        self._t_now: float | None = None  # set by evaluate(): may the held guard be used
         self._log: dict[str, Any] = {}
 
     def initial_state(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
@@ -304,104 +358,126 @@ class DongXuRobust:
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         """
         g, chain, model = self.g, self.chain, self.model
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
+        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
+                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
             raise ControllerError("non-finite state given to the controller (the integration "
                                   "diverged: step too large for the gains?)")
         p = float(xc[0])
         qI, nuI = q[:3], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
-        chain.check(ref.q[:3])
-        z = chain.z(qI)
-        uI = chain.u(qI, nuI)
-        zs, us, uds = chain.reference(ref.q[:3], ref.nu[:2], ref.nudot[:2])
-        min_rate = getattr(chain, "min_rate", 0.0)
-        if abs(us[0]) < min_rate:
+        rq, rnu, rnud = ref.q, ref.nu, ref.nudot
+        chain.check(rq[:3])
+        z, uI, OmI, OmdI = chain.maps(qI, nuI)
+        zs, us, uds = chain.reference(rq[:3], rnu[:2], rnud[:2])
+        # the chain's scalars as Python floats (numpy scalars cost more per operation)
+        z3, (u1, u2), (us1, us2), (uds1, uds2) = float(z[2]), uI.tolist(), us.tolist(), \
+            uds.tolist()
+        if abs(us1) < self._min_rate:
             raise ControllerError(
-                f"reference u1* = {us[0]:.3g} is too small (|u1*| < {min_rate}): the z1 = "
+                f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
                 f"{chain.name} chain needs u1* bounded away from zero (e.g. ω* ≠ 0)"
             )
         e = z - zs
-        eII = q[3:] - ref.q[3:]
-        eII_dot = nu[2:] - ref.nu[2:]
-        eta = np.empty(self.m)
-        eta[0] = us[0] + p
-        eta[1] = us[1] - g.mu3 * e[2] - g.k1 * us[0] * e[1]
-        eta[2:] = ref.nu[2:] - self.K_II * eII
-        pdot = -g.mu2 * p - g.mu1 * e[0] - e[1] * z[2]
-        e2d = z[2] * uI[0] - zs[2] * us[0]
-        e3d = uI[1] - us[1]
-        eta_dot = np.empty(self.m)
-        eta_dot[0] = uds[0] + pdot
-        eta_dot[1] = uds[1] - g.mu3 * e3d - g.k1 * (uds[0] * e[1] + us[0] * e2d)
-        eta_dot[2:] = ref.nudot[2:] - self.K_II * eII_dot
-        Lam = np.concatenate(([g.mu1 * e[0] + e[1] * z[2], e[2] / g.k1], eII))
-        u = np.concatenate((uI, nu[2:]))
-        Om, Omd = _block_omega(chain, q, nu, self.n2)
+        e1, e2, e3 = e.tolist()
+        eII = q[3:] - rq[3:]
+        m = self.m
+        eta, eta_dot, Lam, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        eta[0] = us1 + p
+        eta[1] = us2 - g.mu3 * e3 - g.k1 * us1 * e2
+        np.subtract(rnu[2:], self.K_II * eII, out=eta[2:])
+        pdot = -g.mu2 * p - g.mu1 * e1 - e2 * z3
+        e2d = z3 * u1 - float(zs[2]) * us1
+        e3d = u2 - us2
+        eta_dot[0] = uds1 + pdot
+        eta_dot[1] = uds2 - g.mu3 * e3d - g.k1 * (uds1 * e2 + us1 * e2d)
+        np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
+        Lam[0], Lam[1], Lam[2:] = g.mu1 * e1 + e2 * z3, e3 / g.k1, eII
+        u[0], u[1], u[2:] = u1, u2, nu[2:]
+        Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
+        Om[:3, :2] = OmI
+        Omd[:3, :2] = OmdI
         qdot = Om @ u
-        Y = slotine_li_regressor(model, q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot, self._ws,
-                                 self.bodies)
-        Y2 = Om.T @ Y
-        B2 = Om.T @ model.input_matrix(q)
+        xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
+        if self.rho > 0:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+            Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
+            nominal = Y2 @ self.a0
+        else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
+            Y2 = self._no_columns
+            nominal = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
+        model.base_model.fill_input_matrix(qI, self._B)  # arm block constant
+        B2 = Om.T @ self._B
         ut = u - eta
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
         guarded = sampled or self.step_guard
-        if self.form == "paper":
-            rhs, delta, delta_c, chi1 = self._paper_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        else:
-            rhs, delta, delta_c, chi1 = self._split_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        rhs = rhs - self.Kp * ut - Lam
+        terms = self._paper_terms if self.form == "paper" else self._split_terms
+        self._t_now = t if self.guard_period > 0 else None
         try:
-            tau = np.linalg.solve(B2, rhs)
-        except np.linalg.LinAlgError:
-            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})") from None
-        V = 0.5 * (p * p + g.mu1 * e[0] ** 2 + e[1] ** 2 + e[2] ** 2 / g.k1 + eII @ eII
+            rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
+        finally:
+            self._t_now = None
+        rhs -= self.Kp * ut
+        rhs -= Lam
+        _, _, tau, info = _dgesv(B2, rhs)
+        if info != 0:
+            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
+        V = 0.5 * (p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
                    + ut @ M2 @ ut)
-        self._log = {"V": V, "p": p, "e_chain": e.copy(), "u_tilde": ut.copy(), "eta": eta.copy(),
-                     "eta_dot": eta_dot.copy(),
+        # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
+        self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
+                     "eta_dot": eta_dot,
                      "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
-                     "qdot": qdot.copy(),
-                     "qdot_ref": np.concatenate((chain.f(ref.q[:3]) @ ref.nu[:2], ref.nu[2:]))}
+                     "qdot": qdot,
+                     "qdot_ref": np.concatenate((self._qdot_base(rq, rnu), rnu[2:]))}
         return np.asarray(tau), np.array([pdot])
+
+    def _qdot_base(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        """q̇_I = f(q_I) ν_I = S_b ν_I (3,), S_b filled by the base model into scratch."""
+        self.model.base_model.fill_null_space(q[:3], nu[:2], self._Sb, self._Sbd)
+        return np.asarray(self._Sb.dot(nu[:2]))
 
     def _lam(self, G: FloatArray, M2: FloatArray) -> float:
         """λ of the held loop: λmax(G, M2) (generalised) or λmax(G)/λmin(M2) (ERRATA)."""
         if self.guard == "errata":
             return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
-        return float(eigh(G, M2, eigvals_only=True)[-1])
+        return float(_generalized_eig(G, M2)[0][-1])
+
+    def _held_guard(self, n_terms: int, gain_trace: float, M2: FloatArray
+                    ) -> tuple[FloatArray, float] | None:
+        """The held guard (δ per term, δ_c) if evaluate() allows it at this time and nothing
+        moved past the 5 % triggers since its evaluation (see ``guard_period``), else None."""
+        t, held = self._t_now, self._held
+        if t is None or held is None:
+            return None
+        t0, g, dc, tr0, m0 = held
+        if (0.0 <= t - t0 < self.guard_period and g.size == n_terms
+                and gain_trace <= 1.05 * tr0 and float(np.diag(M2).min()) >= 0.95 * m0):
+            return g, dc
+        return None
+
+    def _hold_guard(self, g: FloatArray, delta_c: float, gain_trace: float,
+                    M2: FloatArray) -> None:
+        if self._t_now is not None:
+            self._held = (self._t_now, g, delta_c, gain_trace, float(np.diag(M2).min()))
 
     def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                      ) -> tuple[float, float | None]:
         """(x_c, x_g), x ≥ 0 with λmax(Kp + x A, M2) = 2/T (x_c: the held loop's stability
         limit) and = 2/(T·margin) (x_g: the guard; None unless ``guarded`` and margin > 0).
-        A ⪰ 0 is the robust terms' held gain per unit 1/δ. λmax is convex and increasing in x,
-        so Newton's method started right of the root (x0 = limit/λmax(A, M2)) decreases
-        monotonically onto it. x = 0 when Kp alone reaches the limit; for the guard that is a
-        ``ControllerError``."""
-        Kp = np.diag(self.Kp)
-        lam_kp = float(eigh(Kp, M2, eigvals_only=True)[-1])
-        lam_a = float(eigh(A, M2, eigvals_only=True)[-1])
+        A ⪰ 0 is the robust terms' held gain per unit 1/δ.
 
-        def solve(limit: float) -> float:
-            if lam_kp >= limit:
-                return 0.0
-            if lam_a <= 0:
-                return math.inf
-            x = limit / lam_a
-            for _ in range(30):
-                w, V = eigh(Kp + x * A, M2)
-                f, v = float(w[-1]), V[:, -1]
-                if f - limit <= 1e-6 * limit:
-                    break
-                x -= (f - limit) / float(v @ A @ v)
-            return x
-
-        x_c = solve(2.0 / self.dt)
+        In closed form, one generalised eigenproblem per limit L: λmax(Kp + x A, M2) ≤ L ⟺
+        Kp + x A ⪯ L M2 ⟺ x A ⪯ N = L M2 − Kp, and for N ≻ 0 that holds iff
+        x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, M2) at L exactly (∞ when
+        A = 0). N not positive definite means λmax(Kp, M2) ≥ L: Kp alone reaches the limit,
+        x = 0; for the guard that is a ``ControllerError``."""
+        x_c = self._gain_scale(A, M2, 2.0 / self.dt)
         if not (guarded and self.sampling_margin > 0):
             return x_c, None
-        x_g = solve(2.0 / (self.dt * self.sampling_margin))
+        x_g = self._gain_scale(A, M2, 2.0 / (self.dt * self.sampling_margin))
         if x_g == 0.0:
+            lam_kp = float(_generalized_eig(self._Kp_matrix, M2)[0][-1])
             raise ControllerError(
                 f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
                 f"{self.dt * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
@@ -409,30 +485,50 @@ class DongXuRobust:
                 f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
         return x_c, x_g
 
+    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
+        """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
+        w, _, info = _dsygvd(A, limit * M2 - self._Kp_matrix, jobz="N")
+        if info > self.m:  # dsygvd: the metric's Cholesky factorisation failed
+            return 0.0
+        if info != 0:
+            raise ControllerError(f"the sampling guard's eigenproblem failed (dsygvd info {info})")
+        lam = float(w[-1])
+        return math.inf if lam <= 0 else 1.0 / lam
+
     def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """Y2 a0 − ρ Y2 w/(‖w‖ + δ) − χ1² ũ/(χ1 ‖ũ‖ + δ), w = Y2ᵀ ũ: one ρ, one δ (the paper)."""
-        chi1 = np.linalg.norm(Om, 2) * (self.c1 + self.c2 * (np.linalg.norm(qdot[:3])
-                                                            + np.linalg.norm(qdot[3:])))
+        chi1 = (_norm2(Om) * (self.c1 + self.c2 * (math.sqrt(qdot[:3].dot(qdot[:3]))
+                                                   + math.sqrt(qdot[3:].dot(qdot[3:]))))
+                if self.c1 or self.c2 else 0.0)
         # ERRATA: held over T, the robust terms act near ũ = 0 as the gain
         # (ρ Y2 Y2ᵀ + χ1² I)/δ on ũ through M2⁻¹, on top of Kp; the sampled loop is stable
         # only while T λmax(Kp + G/δ, M2)/2 < 1, i.e. for δ > δ_c (generalised eigenvalues;
         # ERRATA's form, ``guard="errata"``, bounds λ by λmax(G)/λmin(M2) and leaves Kp out).
         # The guard keeps T λmax(Kp + G/δ, M2)/2 at 1/sampling_margin.
-        G = self.rho * (Y2 @ Y2.T) + chi1**2 * np.eye(self.m)
-        if self.guard == "errata":
+        G = self.rho * (Y2 @ Y2.T) + chi1**2 * self._eye
+        gain_trace = float(np.trace(G))
+        held = self._held_guard(1, gain_trace, M2) if sampled else None
+        if held is not None:
+            delta_c = held[1]
+            delta = max(delta, float(held[0][0]))
+        elif self.guard == "errata":
             delta_c = self._lam(G, M2) * self.dt / 2.0
             if sampled:
                 delta = max(delta, self.sampling_margin * delta_c)
+                self._hold_guard(np.array([self.sampling_margin * delta_c]), delta_c,
+                                 gain_trace, M2)
         elif self.rho > 0 or chi1 > 0:
             x_c, x_g = self._gain_scales(G, M2, sampled)
             delta_c = _inv(x_c)
             if x_g is not None:
                 delta = max(delta, _inv(x_g))
+                self._hold_guard(np.array([_inv(x_g)]), delta_c, gain_trace, M2)
         else:
             delta_c = 0.0
-        rhs = Y2 @ self.a0
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
         if self.rho > 0:
             w = Y2.T @ ut
             rhs = rhs - self.rho * (Y2 @ w) / (np.linalg.norm(w) + delta)
@@ -441,7 +537,8 @@ class DongXuRobust:
         return rhs, delta, delta_c, float(chi1)
 
     def _split_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """The split form: one ρ-term per uncertain body k and one χ-term per axis i,
 
@@ -455,34 +552,40 @@ class DongXuRobust:
         held loop, Kp plus all terms, sits at T λmax(Kp + Σ G/δ, M2)/2 = 1/``sampling_margin``.
         A light wrist then no longer throttles the heavy base and shoulder directions.
         """
-        chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-        Gs: list[FloatArray] = []
-        vecs: list[tuple[str, Any, float]] = []
-        lams: list[float] = []
-        for cols, r in self._groups:
-            Yk = Y2[:, cols]
-            Gs.append(r * (Yk @ Yk.T))
-            vecs.append(("rho", Yk, r))
-            lams.append(self._lam(Gs[-1], M2))
-        live_axes = np.flatnonzero(chi > 0)
-        if live_axes.size:
-            # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
-            inv_diag = (np.full(self.m, 1.0 / float(np.linalg.eigvalsh(M2)[0]))
-                        if self.guard == "errata" else np.diag(np.linalg.inv(M2)))
-        for i in live_axes:
-            G = np.zeros((self.m, self.m))
-            G[i, i] = chi[i] ** 2
-            Gs.append(G)
-            vecs.append(("chi", i, float(chi[i])))
-            lams.append(float(chi[i] ** 2 * inv_diag[i]))
-        lam_k = np.array(lams)
-        deltas = np.full(len(Gs), delta)
+        m, gr = self.m, self._group_rho
+        ng = gr.size
+        if self._has_chi:
+            chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
+            axes = np.flatnonzero(chi > 0)
+        else:
+            chi, axes = self._zero_m, self._no_axes
+        # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
+        if not ng:
+            Yg = np.zeros((0, m, 10))
+        elif self._groups_are_bodies:  # every body uncertain, in order: a view
+            Yg = Y2.reshape(m, ng, 10).transpose(1, 0, 2)
+        else:
+            Yg = Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2)
+        # trace(Σ G) = Σ ρ_k ‖Y2k‖_F² + Σ χ_i²: the held guard's trigger
+        gain_trace = float(gr @ (Yg * Yg).sum(axis=(1, 2)) + chi @ chi)
+        held = self._held_guard(ng + axes.size, gain_trace, M2) if sampled else None
+        if held is not None:
+            deltas = np.maximum(delta, held[0])
+            return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
+                deltas.max()) if deltas.size else delta, held[1], float(np.linalg.norm(chi))
+        H = Yg @ Yg.transpose(0, 2, 1)
+        lam_h, inv_diag = self._term_eigs(H, M2)
+        # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
+        lam_k = np.concatenate((gr * lam_h, chi[axes] ** 2 * inv_diag[axes]))
+        deltas = np.full(lam_k.size, delta)
         delta_c = 0.0
         live = lam_k > 0
         if live.any():
-            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget
-            A = np.asarray(sum(G / lk for G, lk, ok in zip(Gs, lam_k, live, strict=True)
-                               if ok))
+            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget;
+            # G_k/λ_k = H_k/λmax(H_k, M2), and χ_i² e_i e_iᵀ/λ_i = e_i e_iᵀ/(M2⁻¹)_ii
+            wh = np.divide(1.0, lam_h, out=np.zeros(ng), where=live[:ng])
+            A = (wh @ H.reshape(ng, m * m)).reshape(m, m) if ng else np.zeros((m, m))
+            A[axes, axes] += 1.0 / inv_diag[axes]
             if self.guard == "errata":
                 scale_c = self._lam(A, M2) * self.dt / 2.0
                 scale = self.sampling_margin * scale_c
@@ -493,16 +596,44 @@ class DongXuRobust:
             delta_c = float(scale_c * lam_k.max())
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)
-        rhs = Y2 @ self.a0
-        for (kind, what, r), d in zip(vecs, deltas, strict=True):
-            if kind == "rho":
-                w = what.T @ ut
-                rhs = rhs - r * (what @ w) / (np.linalg.norm(w) + d)
-            else:
-                rhs[what] -= r * r * ut[what] / (r * abs(ut[what]) + d)
+                self._hold_guard(scale * lam_k, delta_c, gain_trace, M2)
+        return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
+            deltas.max()) if deltas.size else delta, delta_c, float(np.linalg.norm(chi))
+
+    def _split_rhs(self, Y2: FloatArray, ut: FloatArray, Yg: FloatArray, chi: FloatArray,
+                   axes: NDArray[np.intp], deltas: FloatArray, nominal: FloatArray | None
+                   ) -> FloatArray:
+        """Y2 a0 minus the split form's robust terms for the δ per term ``deltas``."""
+        gr = self._group_rho
+        ng = gr.size
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
+        if ng:
+            W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
+            coef = gr / (np.sqrt((W * W).sum(axis=1)) + deltas[:ng])
+            rhs -= coef @ (Yg @ W[:, :, None])[:, :, 0]
+        if axes.size:
+            c, ua = chi[axes], ut[axes]
+            rhs[axes] -= c * c * ua / (c * np.abs(ua) + deltas[ng:])
         self._deltas = deltas
-        return rhs, float(deltas.max()) if deltas.size else delta, delta_c, float(
-            np.linalg.norm(chi))
+        return rhs
+
+    def _term_eigs(self, H: FloatArray, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(λmax(H_k, M2) for each H_k of the stack H (ng, m, m), diag(M2⁻¹) (m,)) from one
+        Cholesky factor M2 = L Lᵀ: λ(H, M2) = λ(L⁻¹ H L⁻ᵀ) and M2⁻¹ = L⁻ᵀ L⁻¹. ERRATA's guard:
+        λmax(H_k)/λmin(M2) and 1/λmin(M2)."""
+        if self.guard == "errata":
+            lmin = float(np.linalg.eigvalsh(M2)[0])
+            top = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
+            return np.asarray(top, dtype=float), np.full(self.m, 1.0 / lmin)
+        L, info = _dpotrf(M2, lower=1, clean=1)
+        if info == 0:
+            Li, info = _dtrtri(L, lower=1)
+        if info != 0:
+            raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
+        # one LAPACK dsyevd per term: a batched np.linalg.eigvalsh costs more on a few 5 × 5
+        lam = np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T],
+                       dtype=float)
+        return lam, np.asarray((Li * Li).sum(axis=0), dtype=float)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ."""

@@ -260,11 +260,16 @@ class SinusoidJoints:
     frequency: Sequence[float]
     phase: Sequence[float] | None = None
 
-    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def __post_init__(self) -> None:  # the arrays once, not per call (a controller's hot path)
         o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
+        object.__setattr__(self, "_arrays", (o, a, w, ph, a * w, -a * w * w))
+
+    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        o, a, w, ph, aw, aww = self._arrays  # type: ignore[attr-defined]
         arg = w * t + ph
-        return o + a * np.sin(arg), a * w * np.cos(arg), -a * w * w * np.sin(arg)
+        s = np.sin(arg)
+        return o + a * s, aw * np.cos(arg), aww * s
 
 
 @dataclass
@@ -275,10 +280,26 @@ class UnicycleReference:
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
     _last_heading: float | None = field(default=None, init=False, repr=False)
+    #: the last (t, sample): a controller and the scenario's outputs ask for the same t
+    _memo: tuple[float, RefSample] | None = field(default=None, init=False, repr=False)
 
     def __call__(self, t: float) -> RefSample:
+        """The sample at t. Its arrays are read-only: the last sample is shared with the next
+        caller at the same t."""
+        memo = self._memo
+        if memo is not None and memo[0] == t:
+            return memo[1]
+        sample = self._sample(t)
+        for a in sample:
+            a.flags.writeable = False
+        self._memo = (t, sample)
+        return sample
+
+    def _sample(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)
-        v = math.hypot(pd[0], pd[1])
+        # Python floats: this runs every control step, and numpy scalars cost more per operation
+        x1, y1, x2, y2 = float(pd[0]), float(pd[1]), float(pdd[0]), float(pdd[1])
+        v = math.hypot(x1, y1)
         if v < self.min_speed:
             raise ControllerError(
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
@@ -288,22 +309,22 @@ class UnicycleReference:
         if callable(heading):
             th = float(heading(t))
         else:
-            th = math.atan2(pd[1], pd[0])
+            th = math.atan2(y1, x1)
             if self._last_heading is not None:
                 th += 2 * math.pi * round((self._last_heading - th) / (2 * math.pi))
             self._last_heading = th
-        cross = pd[0] * pdd[1] - pd[1] * pdd[0]
-        dot = pd[0] * pdd[0] + pd[1] * pdd[1]
+        cross = x1 * y2 - y1 * x2
+        dot = x1 * x2 + y1 * y2
         w = cross / v**2
         vd = dot / v
         # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
-        crossd = pd[0] * pddd[1] - pd[1] * pddd[0]
+        crossd = x1 * float(pddd[1]) - y1 * float(pddd[0])
         wd = crossd / v**2 - 2.0 * cross * dot / v**4
         qa, qad, qadd = self.arm(t)
         return RefSample(
-            q=np.concatenate(([p[0], p[1], th], qa)),
-            nu=np.concatenate(([v, w], qad)),
-            nudot=np.concatenate(([vd, wd], qadd)),
+            q=np.concatenate(((float(p[0]), float(p[1]), th), qa)),
+            nu=np.concatenate(((v, w), qad)),
+            nudot=np.concatenate(((vd, wd), qadd)),
         )
 
 
