@@ -12,6 +12,7 @@ import argparse
 import contextlib
 import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -167,26 +168,56 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
+def _demo_one(name: str, out: Path, progress: bool, plots: bool, html: bool,
+              duration: float | None = None) -> tuple[str, str, bool | None, float, float]:
+    """Run one demo scenario and write its outputs: (summary, headline, verdict, max ‖q − q*‖
+    over the last 2 s, real-time factor). Module level, so a worker process can run it."""
     from .scenarios import build_setup, run_scenario
 
-    rows = []
-    tail: dict[str, float] = {}
+    setup = build_setup(name, **({} if duration is None else {"duration": duration}))
+    res = run_scenario(setup, progress=progress)
+    m = _write_outputs(name, res, setup.robot, out, plots=plots, html=html)
+    with warnings.catch_warnings():  # a shortened run may leave a headline's window empty
+        warnings.simplefilter("ignore", RuntimeWarning)
+        text, ok = DEMO[name][1](res)
+    return _summary(m), text, ok, float(_tail_max(res, 2.0)[1]), float(m["real_time_factor"])
+
+
+#: the demo's longest runs first, so that parallel workers finish together
+_DEMO_ORDER = ("dongxu-panda", "dongxu-friction", "dongxu", "gpi", "gpi-mass-error")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    import os
+
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    if jobs < 1:
+        raise ConfigurationError(f"--jobs must be ≥ 1, got {jobs}")
     outs = {name: prepare_out(Path(args.out) / name) for name in DEMO}
-    for name, (claim, headline) in DEMO.items():
-        setup = build_setup(name)
-        res = run_scenario(setup, progress=not args.no_progress)
-        m = _write_outputs(name, res, setup.robot, outs[name], plots=not args.no_plots,
-                           html=not args.no_html)
-        print(_summary(m), flush=True)
-        text, ok = headline(res)
-        tail[name] = float(_tail_max(res, 2.0)[1])
-        rows.append((name, text, ok, claim, f"   [RTF {m['real_time_factor']:.1f}]"))
+    names = sorted(DEMO, key=lambda n: (_DEMO_ORDER.index(n) if n in _DEMO_ORDER
+                                        else len(_DEMO_ORDER)))
+    flags = (not args.no_plots, not args.no_html, args.duration)
+    done: dict[str, tuple[str, str, bool | None, float, float]] = {}
+    if jobs == 1:
+        for name in names:
+            done[name] = _demo_one(name, outs[name], not args.no_progress, *flags)
+            print(done[name][0], flush=True)
+    else:
+        # one process per scenario at a time; progress bars would interleave, summaries do not
+        with cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
+            futs = {pool.submit(_demo_one, n, outs[n], False, *flags): n for n in names}
+            for fut in cf.as_completed(futs):
+                done[futs[fut]] = fut.result()
+                print(done[futs[fut]][0], flush=True)
+    rows = [(name, text, ok, DEMO[name][0], f"   [RTF {rtf:.1f}]")
+            for name, (_, text, ok, _, rtf) in ((n, done[n]) for n in DEMO)]
+    tail = {name: done[name][3] for name in DEMO}
     for robust, base, factor in DEMO_RATIOS:
-        if robust in tail and base in tail:
-            ratio = tail[base] / tail[robust] if tail[robust] > 0 else float("inf")
-            rows.append((f"{robust} / {base}", f"error ratio {ratio:.2f}", ratio >= factor,
-                         f"robust at most 1/{factor:g} of the baseline's max ‖q − q*‖", ""))
+        ratio = tail[base] / tail[robust] if tail[robust] > 0 else float("inf")
+        rows.append((f"{robust} / {base}", f"error ratio {ratio:.2f}", ratio >= factor,
+                     f"robust at most 1/{factor:g} of the baseline's max ‖q − q*‖", ""))
     print("\nheadline numbers (outputs in " + str(Path(args.out)) + "/<scenario>/)")
     for name, text, ok, claim, extra in rows:
         status = "  -   " if ok is None else "meets " if ok else "MISSES"
@@ -348,6 +379,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=_cmd_run)
     sp = sub.add_parser("demo", help="run the demo scenarios and print their headline numbers")
     sp.add_argument("--out", default="out", help="output folder (default out/)")
+    sp.add_argument("--jobs", type=int, default=None,
+                    help="scenarios run at once, one process each (default: the cores; 1 runs "
+                         "them here, with progress bars)")
+    sp.add_argument("--duration", type=float, default=None,
+                    help="shorten every run to this many seconds (a smoke test: the claims "
+                         "are for the full runs)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     sp.add_argument("--no-html", action="store_true", help="do not write the animations")

@@ -277,3 +277,20 @@ def test_tutorial_file_runs_with_dongxu(tmp_path, capsys):
     # gives the 30 s numbers); the arm already tracks to a few mrad after 1 s
     assert np.max(np.abs(res.error[-1][3:])) < 5e-3
     assert np.max(np.abs(res.error[:, 3:])) < 2e-2
+
+
+def test_demo_runs_every_scenario_in_parallel_and_prints_the_table(tmp_path, capsys):
+    """`mmrbd demo` (shortened): every scenario's folder written by the worker processes, one
+    headline row per scenario and per ratio, in the table's order."""
+    from mmrbd.cli import DEMO, DEMO_RATIOS
+
+    rc = main(["demo", "--duration", "0.05", "--jobs", "2", "--no-plots", "--no-html",
+               "--out", str(tmp_path)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    table = out[out.index("headline numbers"):]
+    rows = [line.split()[1] for line in table.splitlines()[1:] if "claim:" not in line]
+    assert rows == [*DEMO, *(f"{a}" for a, _, _ in DEMO_RATIOS)]
+    for name in DEMO:
+        res = mmrbd.SimulationResult.load(tmp_path / name / "result.npz")
+        assert res.t[-1] == pytest.approx(0.05) and res.meta["scenario"] == name
