@@ -106,8 +106,9 @@ class ComputedTorque:
             pdds = Ts @ ref.nudot[:2] + Tds @ ref.nu[:2]
             acc = pdds + kd[:2] * (pds - pd) + kp[:2] * (ps - p)
             a[:2] = np.linalg.solve(T, acc - Td @ nu[:2])
-            # arm joints: ν[2:] = q̇[3:]
-            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[3:] - q[3:])
+            # arm joints: ν[2:] = q̇[n_base:]
+            nb = self.model.n_base  # arm coordinates after the base block (wheels included)
+            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[nb:] - q[nb:])
         else:  # holonomic: ν = q̇
             a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
         w = reduced_inverse_dynamics(self.model, q, nu, a, self._ws)

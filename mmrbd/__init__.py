@@ -3,7 +3,7 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from .angles import wrap_angle
-from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
+from .bases import BaseModel, CarLike, DifferentialDrive, DifferentialDriveWheels, Holonomic
 from .check import CheckReport, CheckResult, check_robot
 from .errors import (
     ConfigurationError,
@@ -47,6 +47,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "DifferentialDrive",
+    "DifferentialDriveWheels",
     "Holonomic",
     "MmrbdError",
     "ModelError",

@@ -14,6 +14,7 @@ so that J S = 0 and q̇ = S(q) ν satisfies the constraint J(q) q̇ = 0 for ever
 base               q_b                    nu_b                inputs                constraints
 =================  =====================  ==================  ====================  ============
 DifferentialDrive  [x, y, θ]  (axle mid)  [v, ω]              [τ_right, τ_left]     1 (no slip)
+DD…Wheels          [x, y, θ, φ_r, φ_l]    [v, ω]              [τ_right, τ_left]     3 (+rolling)
 CarLike            [x, y, θ, φ] (rear)    [v, φ̇]              [τ_drive, τ_steer]    2
 Holonomic          [x, y, θ]              [ẋ, ẏ, θ̇]           [F_X, F_Y, T_Z]       0
 =================  =====================  ==================  ====================  ============
@@ -28,11 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import FloatArray, as_positive
+from .errors import ModelError
 
 __all__ = [
     "BaseModel",
     "CarLike",
     "DifferentialDrive",
+    "DifferentialDriveWheels",
     "Holonomic",
     "fill_unicycle",
     "unicycle_null_space",
@@ -208,6 +211,60 @@ class DifferentialDrive(BaseModel):
         """Wheel angular rates [φ̇_right, φ̇_left] (rad/s) for ν_b = [v, ω]: (v ± b ω)/R."""
         v, w = float(nub[0]), float(nub[1])
         return np.array([v + self.half_track * w, v - self.half_track * w]) / self.wheel_radius
+
+
+@dataclass(frozen=True)
+class DifferentialDriveWheels(DifferentialDrive):
+    """A :class:`DifferentialDrive` whose two wheel angles are coordinates (``wheels="coordinates"``).
+
+    q_b = [x, y, θ, φ_r, φ_l]  (φ: the URDF wheel joints' angles [rad]),  ν_b = [v, ω] as for the
+    locked drive. Constraints (Yamamoto–Yun form, k = 3; s_i = ±1 the sign of wheel i's joint axis
+    along the base's +y, so s_i φ̇_i is the wheel's forward rolling rate):
+
+        ẋ sin θ − ẏ cos θ = 0                            (no lateral slip at O)
+        ẋ cos θ + ẏ sin θ + b θ̇ − R s_r φ̇_r = 0          (right wheel rolls, at y = −b)
+        ẋ cos θ + ẏ sin θ − b θ̇ − R s_l φ̇_l = 0          (left wheel rolls, at y = +b)
+
+    S_b = [[cθ, 0], [sθ, 0], [0, 1], [s_r/R, s_r b/R], [s_l/R, −s_l b/R]]  (the unicycle's rows
+    plus φ̇ = s (v ± b ω)/R), so J_b S_b = 0; Ṡ_b's wheel rows are zero.
+    Inputs [τ_right, τ_left] [N m] (positive driving forward) act on the wheel coordinates:
+    B_b[3, 0] = s_r, B_b[4, 1] = s_l, zero elsewhere; S_bᵀ B_b is the locked drive's S_bᵀ B_b
+    = [[1/R, 1/R], [b/R, −b/R]]. The wheels' spin inertia (and any ``model.armature`` on their
+    coordinates) enters M through the Pinocchio model.
+
+    Args (besides :class:`DifferentialDrive`'s):
+        wheel_signs: (s_r, s_l), each +1 or −1 (recognised from the URDF wheel axes).
+    """
+
+    wheel_signs: tuple[float, float] = (1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        signs = tuple(float(s) for s in self.wheel_signs)
+        if len(signs) != 2 or any(s not in (1.0, -1.0) for s in signs):
+            raise ModelError(f"wheel_signs must be two of +1.0 / -1.0, got {self.wheel_signs}")
+        object.__setattr__(self, "wheel_signs", signs)
+        # instance attribute: the wheel coordinates are named by their URDF joints
+        object.__setattr__(self, "coordinate_names", ("x", "y", "theta", *self.wheel_names))
+
+    def constraint_jacobian(self, qb: FloatArray) -> FloatArray:
+        c, s = math.cos(qb[2]), math.sin(qb[2])
+        r, b = self.wheel_radius, self.half_track
+        sr, sl = self.wheel_signs
+        return np.array([[s, -c, 0.0, 0.0, 0.0],
+                         [c, s, b, -r * sr, 0.0],
+                         [c, s, -b, 0.0, -r * sl]])
+
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
+        fill_unicycle(qb, nub, S, Sd)
+        r, b = self.wheel_radius, self.half_track
+        sr, sl = self.wheel_signs
+        S[3, 0], S[3, 1] = sr / r, sr * b / r
+        S[4, 0], S[4, 1] = sl / r, -sl * b / r
+
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
+        B[3, 0], B[4, 1] = self.wheel_signs
 
 
 @dataclass(frozen=True)

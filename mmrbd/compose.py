@@ -8,9 +8,15 @@ Composition (all at the URDF level, then one Pinocchio build)::
                                  └─ mount link ─ fixed (mount_pose) ─ arm root ─ … arm …
 
 * q = [x, y, θ, (φ,) other joints in Pinocchio's depth-first order]; nq == nv always.
-* Wheels are **locked**: every ``continuous`` joint on the base URDF's root body (the root link
-  and links fixed to it) is made fixed, its link's mass merging into the base; the wheels' spin
-  inertia is not modelled and the rolling constraint is imposed on (x, y, θ) instead.
+* Wheels are **locked** by default (``wheels="locked"``): every ``continuous`` joint on the base
+  URDF's root body (the root link and links fixed to it) is made fixed, its link's mass merging
+  into the base; the wheels' spin inertia is not modelled and the rolling constraint is imposed
+  on (x, y, θ) instead.
+* With ``wheels="coordinates"`` (differential drive only) the two drive wheels stay joints:
+  q = [x, y, θ, φ_right, φ_left, arm…]. Each wheel joint is re-attached (same world pose) to a
+  massless carrier link fixed to the θ link, so Pinocchio puts the wheels right after θ; the
+  base model becomes a :class:`~mmrbd.bases.DifferentialDriveWheels` (rolling constraints of
+  both wheels). Other continuous joints on the root body (casters) stay locked.
 * Other ``continuous`` joints become unbounded revolute joints (one angle coordinate, not
   Pinocchio's (cos, sin) pair), so q and ν index the same joints. URDF ``mimic`` tags are not
   enforced: a mimic joint is an independent coordinate (Pinocchio's default).
@@ -29,21 +35,26 @@ import numpy as np
 import pinocchio as pin
 import yourdfpy
 
-from .bases import BaseModel, CarLike, DifferentialDrive
+from .bases import BaseModel, CarLike, DifferentialDrive, DifferentialDriveWheels
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["BASE_JOINTS", "ComposedUrdf", "compose", "recognise_base"]
+__all__ = ["BASE_JOINTS", "WHEEL_MODES", "ComposedUrdf", "compose", "recognise_base"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
 STEERING_JOINT = "mmrbd_base_phi"
 _WORLD = "mmrbd_world"
+#: valid values of ``wheels=``
+WHEEL_MODES = ("locked", "coordinates")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
 
 
 class ComposedUrdf:
-    """The composed URDF (yourdfpy model), the base model and bookkeeping for the Robot."""
+    """The composed URDF (yourdfpy model), the base model and bookkeeping for the Robot.
+
+    ``base_joints``: the joints of q's base block in q order (mmrbd's x, y, θ (, φ) joints,
+    then the wheel joints with ``wheels="coordinates"``)."""
 
     def __init__(
         self,
@@ -53,6 +64,7 @@ class ComposedUrdf:
         locked_wheels: tuple[str, ...],
         renamed: dict[str, str],
         sources: tuple[str, ...],
+        base_joints: tuple[str, ...] = BASE_JOINTS,
     ) -> None:
         self.robot = robot
         self.base_model = base_model
@@ -60,6 +72,8 @@ class ComposedUrdf:
         self.locked_wheels = locked_wheels
         self.renamed = renamed
         self.sources = sources
+        #: the Pinocchio joints of the base block of q, in q order
+        self.base_joints = base_joints
 
     def xml(self) -> str:
         urdf = yourdfpy.URDF(robot=self.robot, build_scene_graph=False, load_meshes=False,
@@ -345,8 +359,11 @@ def compose(
     package_dirs: Sequence[Path] = (),
     geometry: bool = True,
     lock: Sequence[str] = (),
+    wheels: str = "locked",
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
+    if wheels not in WHEEL_MODES:
+        raise ModelError(f"wheels must be one of {list(WHEEL_MODES)}, got {wheels!r}")
     if (urdf is None) == (base is None):
         raise ModelError("give either urdf= (one combined URDF) or base= (plus optionally arm=)")
     if urdf is not None and arm is not None:
@@ -368,6 +385,14 @@ def compose(
     root_group = _rigid_group(base_robot, root_link(base_robot))
     locked = tuple(j.name for j in base_robot.joints
                    if j.type == "continuous" and j.parent in root_group)
+    carriers: tuple[list[yourdfpy.Link], list[yourdfpy.Joint]] = ([], [])
+    base_joints = BASE_JOINTS
+    if wheels == "coordinates":
+        base_model = _wheel_coordinates(base_robot, base_model, locked, main.label)
+        assert isinstance(base_model, DifferentialDriveWheels)
+        locked = tuple(n for n in locked if n not in base_model.wheel_names)
+        carriers = _attach_wheels_to_carriers(base_robot, base_model)
+        base_joints = (*BASE_JOINTS, *base_model.wheel_names)
 
     root = root_link(base_robot)
     links = list(base_robot.links)
@@ -404,6 +429,9 @@ def compose(
         for name in lock:
             if name not in movable:
                 raise UnknownNameError("joint to lock", name, movable)
+            if name in base_joints:
+                raise ModelError(f"cannot lock {name!r}: it is a wheel coordinate "
+                                 "(wheels='coordinates'); use wheels='locked'")
         locked = (*locked, *(n for n in lock if n not in locked))
     unbounded: list[str] = []
     for j in joints:
@@ -437,8 +465,11 @@ def compose(
         yourdfpy.Joint(name="mmrbd_base_root", type="fixed", parent="mmrbd_theta_link",
                        child=root, origin=_tf((-ox, -oy, 0.0))),
     ]
+    new_links += carriers[0]
+    new_joints += carriers[1]
     unbounded += list(BASE_JOINTS)
     if isinstance(base_model, CarLike):
+        base_joints = (*BASE_JOINTS, STEERING_JOINT)
         inertia = base_model.steering_inertia
         new_links.append(
             yourdfpy.Link(
@@ -473,7 +504,58 @@ def compose(
     )
     _check_moving_links(robot, sources[0], exclude=BASE_JOINTS)
     return ComposedUrdf(robot, base_model, tuple(unbounded), tuple(locked), renamed,
-                        tuple(sources))
+                        tuple(sources), base_joints)
+
+
+def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,
+                       candidates: tuple[str, ...], label: str) -> DifferentialDriveWheels:
+    """The :class:`DifferentialDriveWheels` for ``wheels="coordinates"``: the (recognised or
+    given) differential drive, whose wheel names must be continuous joints on the root body;
+    each wheel's sign is that of its joint axis along the base's y (forward rolling > 0)."""
+    if not isinstance(base_model, DifferentialDrive):
+        raise ModelError(f"{label}: wheels='coordinates' needs a differential drive base, "
+                         f"got {type(base_model).__name__}; use wheels='locked'")
+    group = _rigid_group(robot, root_link(robot))
+    by_name = {j.name: j for j in robot.joints}
+    signs = []
+    for name in base_model.wheel_names:
+        if name not in candidates:
+            raise UnknownNameError("wheel joint (continuous, on the base's root body)", name,
+                                   candidates)
+        j = by_name[name]
+        a = (group[j.parent] @ _origin(j))[:3, :3] @ _axis(j)
+        if abs(a[1]) < 0.99:
+            raise ModelError(f"{label}: wheel joint {name!r} has axle direction {a.round(3)} "
+                             "in the base frame; wheels='coordinates' needs it along ±y")
+        signs.append(1.0 if a[1] > 0 else -1.0)
+    return DifferentialDriveWheels(
+        wheel_radius=base_model.wheel_radius, half_track=base_model.half_track,
+        axle_midpoint=base_model.axle_midpoint, wheel_names=base_model.wheel_names,
+        wheel_signs=(signs[0], signs[1]),
+    )
+
+
+def _attach_wheels_to_carriers(
+    robot: yourdfpy.Robot, dd: DifferentialDriveWheels
+) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
+    """Re-attach each wheel joint (same pose) to a massless carrier link fixed to the θ link.
+
+    Pinocchio visits a link's children in joint-name order: the carriers' fixed joints
+    (``mmrbd_base_0…``, ``mmrbd_base_1…``) sort before ``mmrbd_base_phi``/``mmrbd_base_root``,
+    so q = [x, y, θ, φ_right, φ_left, …]. Returns the carrier links and fixed joints to add."""
+    group = _rigid_group(robot, root_link(robot))
+    ox, oy = dd.axle_midpoint
+    by_name = {j.name: j for j in robot.joints}
+    links, joints = [], []
+    for k, name in enumerate(dd.wheel_names):
+        carrier = f"mmrbd_wheel_carrier_{k}"
+        links.append(yourdfpy.Link(name=carrier))
+        joints.append(yourdfpy.Joint(name=f"mmrbd_base_{k}wheel_carrier", type="fixed",
+                                     parent="mmrbd_theta_link", child=carrier))
+        j = by_name[name]
+        j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
+        j.parent = carrier
+    return links, joints
 
 
 def _check_moving_links(robot: yourdfpy.Robot, label: str, exclude: Iterable[str]) -> None:

@@ -33,6 +33,7 @@ def load_robot(
     name: str | None = None,
     params: Mapping[str, Any] | None = None,
     xacro_args: Mapping[str, Any] | None = None,
+    wheels: str = "locked",
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
@@ -61,6 +62,12 @@ def load_robot(
             e.g. a gripper's fingers.
         name: a name for the robot (default: the URDF's robot name).
         params: physical parameters to keep with the robot (``robot.params``).
+        wheels: ``"locked"`` (default: the wheel joints are fixed, q = [x, y, θ, arm…]) or
+            ``"coordinates"`` (differential drive: the two wheel angles stay coordinates,
+            q = [x, y, θ, φ_right, φ_left, arm…] named by their URDF joints, ν = [v, ω, arm…]
+            unchanged, the rolling constraints added and the wheel torques acting on the wheel
+            coordinates, so their spin inertia enters M; see
+            :class:`mmrbd.DifferentialDriveWheels`).
         xacro_args: ``<xacro:arg>`` values for the xacro files, ``{name: value}`` (the same for
             each file; a file that is not xacro is expanded as xacro when this is given).
 
@@ -75,6 +82,7 @@ def load_robot(
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),
+        wheels=wheels,
     )
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(

@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from ._checks import FloatArray, as_array
 from .bases import BaseModel
-from .compose import BASE_JOINTS, STEERING_JOINT, ComposedUrdf, build_pinocchio
+from .compose import ComposedUrdf, build_pinocchio
 from .errors import ConfigurationError, ModelError, UnknownNameError
 from .reduced import ProjectedDynamics, ReducedDynamics
 
@@ -129,7 +129,7 @@ class Robot:
         if model.nq != model.nv:
             raise ModelError(f"internal: nq ({model.nq}) != nv ({model.nv}) after composition")
         nb = base.nq
-        expected = [*BASE_JOINTS, STEERING_JOINT][:nb]
+        expected = list(self.composed.base_joints)
         names = [""] * model.nv
         for jid in range(1, model.njoints):
             names[model.joints[jid].idx_v] = model.names[jid]
