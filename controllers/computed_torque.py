@@ -106,9 +106,11 @@ class ComputedTorque:
             pdds = Ts @ ref.nudot[:2] + Tds @ ref.nu[:2]
             acc = pdds + kd[:2] * (pds - pd) + kp[:2] * (ps - p)
             a[:2] = np.linalg.solve(T, acc - Td @ nu[:2])
-            # arm joints: ν[2:] = q̇[n_base:]
-            nb = self.model.n_base  # arm coordinates after the base block (wheels included)
-            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[nb:] - q[nb:])
+            # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
+            # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
+            n_arm = a.size - 2
+            e_arm = ref.q[ref.q.size - n_arm:] - q[q.size - n_arm:]
+            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * e_arm
         else:  # holonomic: ν = q̇
             a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
         w = reduced_inverse_dynamics(self.model, q, nu, a, self._ws)
