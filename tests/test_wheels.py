@@ -27,9 +27,24 @@ MY_BASE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "my_base
 DONGXU_BASE = urdf_path("dongxu_base.urdf")
 
 
+def _flipped_base() -> str:
+    """The Dong–Xu base with the left wheel's axle pointing −y (forward rolling is negative
+    joint rotation) and the axle 0.1 m ahead of base_link's origin (O ≠ the root origin)."""
+    xml = DONGXU_BASE.read_text()
+    for y in ("-0.25", "0.25"):
+        old = f'<origin xyz="0 {y} 0" rpy="0 0 0"/>'
+        assert xml.count(old) == 1
+        xml = xml.replace(old, f'<origin xyz="0.1 {y} 0" rpy="0 0 0"/>')
+    left = '<child link="wheel_left_link"/>\n    <origin xyz="0.1 0.25 0" rpy="0 0 0"/>\n' \
+           '    <axis xyz="0 1 0"/>'
+    assert xml.count(left) == 1
+    return xml.replace(left, left.replace('"0 1 0"', '"0 -1 0"'))
+
+
 def _sources(erd: Path) -> dict[str, dict]:
     return {
         "dongxu_base": dict(base=DONGXU_BASE),
+        "flipped_base": dict(base=_flipped_base()),
         "dongxu_panda": dict(base=DONGXU_BASE, arm=erd / "panda_description/urdf/panda.urdf",
                              mount="arm_mount",
                              lock=("panda_finger_joint1", "panda_finger_joint2")),
@@ -38,7 +53,7 @@ def _sources(erd: Path) -> dict[str, dict]:
     }
 
 
-ROBOTS = ["dongxu_base", "dongxu_panda", "my_base_ur5", "tiago"]
+ROBOTS = ["dongxu_base", "flipped_base", "dongxu_panda", "my_base_ur5", "tiago"]
 _cache: dict[tuple[str, str], mmrbd.Robot] = {}
 
 
@@ -70,11 +85,11 @@ def _floats(el, attr: str, default: str = "0 0 0") -> np.ndarray:
     return np.array([float(x) for x in (el.get(attr) if el is not None else default).split()])
 
 
-def urdf_wheels(path: Path, names: tuple[str, str]) -> dict:
+def urdf_wheels(xml: str, names: tuple[str, str]) -> dict:
     """R, b, and per wheel (right, left): I_spin = aᵀ I a, c = ẑᵀ I a (ẑ the base's vertical in
     the wheel frame at φ = 0), the sign of the axle along the base's y; all from the URDF text
     (wheel joints' parent assumed to be the base link, as in the robots tested)."""
-    root = ET.parse(path).getroot()
+    root = ET.fromstring(xml)
     joints = {j.get("name"): j for j in root.findall("joint")}  # not transmissions
     links = {link.get("name"): link for link in root.findall("link")}
     out: dict = {"I": [], "c": [], "s": [], "y": []}
@@ -106,9 +121,10 @@ def urdf_wheels(path: Path, names: tuple[str, str]) -> dict:
     return out
 
 
-def _urdf_file(name: str, erd: Path) -> Path:
+def _urdf_text(name: str, erd: Path) -> str:
     src = _sources(erd)[name]
-    return src.get("urdf", src.get("base"))
+    s = src.get("urdf", src.get("base"))
+    return s.read_text() if isinstance(s, Path) else s
 
 
 def _states(W: mmrbd.Robot, L: mmrbd.Robot, rng: np.random.Generator, wheel_angles: bool):
@@ -143,7 +159,7 @@ def test_reduced_mass_matrix_grows_by_the_wheels_spin_inertia(pair, erd):
     +2 I/R² in v–v and +2 I b²/R² in ω–ω. Wheel angles 0 (TIAGo's wheels are not exactly
     symmetric about their axles), and random for the symmetric ones."""
     name, W, L = pair
-    w = urdf_wheels(_urdf_file(name, erd), W.base_model.wheel_names)
+    w = urdf_wheels(_urdf_text(name, erd), W.base_model.wheel_names)
     R, b = w["R"], w["b"]
     assert (W.base_model.wheel_radius, W.base_model.half_track) == pytest.approx((R, b))
     dM = np.zeros((W.n_reduced, W.n_reduced))
@@ -157,6 +173,9 @@ def test_reduced_mass_matrix_grows_by_the_wheels_spin_inertia(pair, erd):
         np.testing.assert_allclose(dM[:2, :2], np.diag([2 * I / R**2, 2 * I * b**2 / R**2]),
                                    rtol=1e-14)
     symmetric = name != "tiago"
+    if name == "flipped_base":
+        assert W.base_model.wheel_signs == (1.0, -1.0)
+        assert W.base_model.axle_midpoint == (0.1, 0.0)
     rng = np.random.default_rng(1)
     for k in range(4):
         qW, qL, nu = _states(W, L, rng, wheel_angles=symmetric and k % 2 == 1)
@@ -188,7 +207,7 @@ def test_rolling_constraint_closed_form_and_contact_points_at_rest(pair, erd):
     name, W, L = pair
     dd = W.base_model
     R, b = dd.wheel_radius, dd.half_track
-    sr, sl = urdf_wheels(_urdf_file(name, erd), dd.wheel_names)["s"]
+    sr, sl = urdf_wheels(_urdf_text(name, erd), dd.wheel_names)["s"]
     model, data = W.model, W.model.createData()
     child = {j.name: j.child for j in W.composed.robot.joints}
     rng = np.random.default_rng(3)
