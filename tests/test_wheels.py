@@ -183,15 +183,17 @@ def test_reduced_mass_matrix_grows_by_the_wheels_spin_inertia(pair, erd):
         np.testing.assert_allclose(MW - ML, dM, rtol=0, atol=1e-12)
 
 
-def test_input_map_unit_on_wheels_and_same_reduced_b(pair):
-    """B's wheel columns are ±1 on the wheel coordinates only; SᵀB = the locked model's B̄."""
-    _, W, L = pair
+def test_input_map_unit_on_wheels_and_same_reduced_b(pair, erd):
+    """B's wheel columns are ±1 (the URDF axle's sign along y) on the wheel coordinates only;
+    SᵀB = the locked model's B̄."""
+    name, W, L = pair
+    signs = urdf_wheels(_urdf_text(name, erd), W.base_model.wheel_names)["s"]
     rng = np.random.default_rng(2)
     for _ in range(3):
         qW, qL, nu = _states(W, L, rng, wheel_angles=True)
         B = W.input_matrix(qW)
         expect = np.zeros((W.nv, 2))
-        expect[3, 0], expect[4, 1] = W.base_model.wheel_signs
+        expect[3, 0], expect[4, 1] = signs
         np.testing.assert_array_equal(B[:, :2], expect)
         R, b = W.base_model.wheel_radius, W.base_model.half_track
         closed = np.array([[1 / R, 1 / R], [b / R, -b / R]])  # Dong–Xu B11's reduction
