@@ -215,7 +215,7 @@ class DifferentialDrive(BaseModel):
 
 @dataclass(frozen=True)
 class DifferentialDriveWheels(DifferentialDrive):
-    """A :class:`DifferentialDrive` whose two wheel angles are coordinates (``wheels="coordinates"``).
+    """A :class:`DifferentialDrive` whose wheel angles are coordinates (``wheels="coordinates"``).
 
     q_b = [x, y, θ, φ_r, φ_l]  (φ: the URDF wheel joints' angles [rad]),  ν_b = [v, ω] as for the
     locked drive. Constraints (Yamamoto–Yun form, k = 3; s_i = ±1 the sign of wheel i's joint axis

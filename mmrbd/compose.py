@@ -386,7 +386,7 @@ def compose(
     locked = tuple(j.name for j in base_robot.joints
                    if j.type == "continuous" and j.parent in root_group)
     carriers: tuple[list[yourdfpy.Link], list[yourdfpy.Joint]] = ([], [])
-    base_joints = BASE_JOINTS
+    base_joints: tuple[str, ...] = BASE_JOINTS
     if wheels == "coordinates":
         base_model = _wheel_coordinates(base_robot, base_model, locked, main.label)
         assert isinstance(base_model, DifferentialDriveWheels)

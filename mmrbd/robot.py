@@ -6,6 +6,9 @@ Conventions (SI units, angles in rad, world frame z up, gravity (0, 0, −9.81) 
 * ``q  = [x, y, θ, (φ,) q_arm…]``  (nq,)  base pose of the reference point (differential drive:
   the axle midpoint O) in the world frame, heading θ from the world x axis (counter-clockwise),
   then the remaining joints in Pinocchio's depth-first order (``velocity_names``). nq == nv.
+  With ``load_robot(..., wheels="coordinates")`` the base block is ``[x, y, θ, φ_right, φ_left]``
+  (the wheel angles, named by their URDF joints; ``n_base`` = 5; see
+  :class:`mmrbd.DifferentialDriveWheels`), then the arm.
 * ``v = q̇``                        (nv,)  generalized velocity, same layout.
 * ``ν (nu)``                       (m,)   reduced velocity, ``q̇ = S(q) ν``; for a differential
   drive ``ν = [v, ω, q̇_arm…]`` (``reduced_names``).
