@@ -19,7 +19,9 @@ Composition (all at the URDF level, then one Pinocchio build)::
   both wheels). Other continuous joints on the root body (casters) stay locked.
 * Other ``continuous`` joints become unbounded revolute joints (one angle coordinate, not
   Pinocchio's (cos, sin) pair), so q and ν index the same joints. URDF ``mimic`` tags are not
-  enforced: a mimic joint is an independent coordinate (Pinocchio's default).
+  enforced by default: a mimic joint is an independent coordinate (Pinocchio's default). With
+  ``mimic=True`` they are (``ComposedUrdf.mimic``): the follower stays a coordinate of q, but the
+  Robot's S ties its rate to its leader's (see :class:`mmrbd.Robot`).
 * Arm link/joint names that clash with the base's are prefixed with ``arm_``.
 """
 
@@ -65,6 +67,7 @@ class ComposedUrdf:
         renamed: dict[str, str],
         sources: tuple[str, ...],
         base_joints: tuple[str, ...] = BASE_JOINTS,
+        mimic: tuple[tuple[str, str, float, float], ...] = (),
     ) -> None:
         self.robot = robot
         self.base_model = base_model
@@ -74,6 +77,8 @@ class ComposedUrdf:
         self.sources = sources
         #: the Pinocchio joints of the base block of q, in q order
         self.base_joints = base_joints
+        #: enforced mimic joints: (follower, leader, multiplier, offset), q_f = m q_l + offset
+        self.mimic = mimic
 
     def xml(self) -> str:
         urdf = yourdfpy.URDF(robot=self.robot, build_scene_graph=False, load_meshes=False,
@@ -360,6 +365,7 @@ def compose(
     geometry: bool = True,
     lock: Sequence[str] = (),
     wheels: str = "locked",
+    mimic: bool = False,
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
     if wheels not in WHEEL_MODES:
@@ -503,8 +509,31 @@ def compose(
         materials=list(materials.values()),
     )
     _check_moving_links(robot, sources[0], exclude=BASE_JOINTS)
+    enforced = _mimic_joints(joints, locked, sources[0]) if mimic else ()
     return ComposedUrdf(robot, base_model, tuple(unbounded), tuple(locked), renamed,
-                        tuple(sources), base_joints)
+                        tuple(sources), base_joints, enforced)
+
+
+def _mimic_joints(joints: list[yourdfpy.Joint], locked: Sequence[str],
+                  label: str) -> tuple[tuple[str, str, float, float], ...]:
+    """(follower, leader, multiplier, offset) of each moving joint with a ``<mimic>`` tag
+    (a locked follower is skipped). Raises ModelError for a leader that is locked, missing, or
+    itself a follower."""
+    moving = {j.name: j for j in joints if j.type != "fixed" and j.name not in locked}
+    out = []
+    for j in moving.values():
+        m = j.mimic
+        if m is None:
+            continue
+        if m.joint not in moving:
+            raise ModelError(f"{label}: mimic joint {j.name!r} follows {m.joint!r}, which is "
+                             "locked or not a moving joint; lock both or neither")
+        if moving[m.joint].mimic is not None:
+            raise ModelError(f"{label}: mimic joint {j.name!r} follows {m.joint!r}, itself a "
+                             "mimic joint (chains are not supported)")
+        out.append((j.name, m.joint, 1.0 if m.multiplier is None else float(m.multiplier),
+                    0.0 if m.offset is None else float(m.offset)))
+    return tuple(out)
 
 
 def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,

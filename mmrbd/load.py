@@ -34,6 +34,7 @@ def load_robot(
     params: Mapping[str, Any] | None = None,
     xacro_args: Mapping[str, Any] | None = None,
     wheels: str = "locked",
+    mimic: bool = False,
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
@@ -68,6 +69,10 @@ def load_robot(
             unchanged, the rolling constraints added and the wheel torques acting on the wheel
             coordinates, so their spin inertia enters M; see
             :class:`mmrbd.DifferentialDriveWheels`).
+        mimic: enforce URDF ``<mimic>`` tags: each follower stays a coordinate of q but leaves ν
+            and the inputs (q̇_f = multiplier × q̇_leader through S; q_f = multiplier × q_leader
+            + offset holds when the initial q satisfies it: :meth:`mmrbd.Robot.with_mimic`).
+            Default False: followers are independent coordinates.
         xacro_args: ``<xacro:arg>`` values for the xacro files, ``{name: value}`` (the same for
             each file; a file that is not xacro is expanded as xacro when this is given).
 
@@ -82,7 +87,7 @@ def load_robot(
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),
-        wheels=wheels,
+        wheels=wheels, mimic=mimic,
     )
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(

@@ -11,7 +11,10 @@ Conventions (SI units, angles in rad, world frame z up, gravity (0, 0, −9.81) 
   :class:`mmrbd.DifferentialDriveWheels`), then the arm.
 * ``v = q̇``                        (nv,)  generalized velocity, same layout.
 * ``ν (nu)``                       (m,)   reduced velocity, ``q̇ = S(q) ν``; for a differential
-  drive ``ν = [v, ω, q̇_arm…]`` (``reduced_names``).
+  drive ``ν = [v, ω, q̇_arm…]`` (``reduced_names``). With ``load_robot(..., mimic=True)`` a mimic
+  follower is not in ν (nor in τ): its row of S is multiplier × its leader's row, so
+  q̇_f = m q̇_l, and J gets the row q̇_f − m q̇_l = 0; q_f = m q_l + offset holds along a motion
+  that starts on it (:meth:`Robot.apply_mimic`).
 * ``τ (tau)``                      (n_inputs,)  inputs in ``input_names`` order: the base's inputs
   (wheel torques [N m] or F_X, F_Y, T_Z), then the actuated (non-passive) arm joints.
 
@@ -123,6 +126,8 @@ class Robot:
     _rest: FloatArray = field(init=False, repr=False)
     _D: FloatArray = field(init=False, repr=False)
     _B_arm: FloatArray = field(init=False, repr=False)
+    _E: FloatArray = field(init=False, repr=False)
+    _mimic: tuple[tuple[int, int, float, float], ...] = field(init=False, repr=False)
     _passive_items: tuple[tuple[int, float, float, float], ...] = field(init=False, repr=False)
     _shapes: tuple[tuple[int], ...] = field(init=False, repr=False)
     _local: threading.local = field(init=False, repr=False)
@@ -141,9 +146,17 @@ class Robot:
         joint_names = tuple(names)
         vel_names = (*base.coordinate_names, *joint_names[nb:])
         arm = joint_names[nb:]
-        unknown = [n for n in self.passive if n not in arm]
+        followers = {f: (lead, m, o) for f, lead, m, o in self.composed.mimic}
+        free = [n for n in arm if n not in followers]  # the arm's entries of ν
+        unknown = [n for n in self.passive if n not in free]
         if unknown:
-            raise UnknownNameError("passive joint", unknown[0], arm)
+            raise UnknownNameError("passive joint (not a mimic follower)", unknown[0], free)
+        # S's arm block E (n_arm, n_free): identity on the free joints, m at (follower, leader)
+        E = np.zeros((len(arm), len(free)))
+        for col, n in enumerate(free):
+            E[arm.index(n), col] = 1.0
+        for f, (lead, m, _) in followers.items():
+            E[arm.index(f), free.index(lead)] = m
         passive = {n: (p if isinstance(p, PassiveJoint) else PassiveJoint(**p))
                    for n, p in self.passive.items()}
         K = np.zeros(model.nv)
@@ -152,7 +165,7 @@ class Robot:
         for n, p in passive.items():
             i = joint_names.index(n)
             K[i], rest[i], D[i] = p.stiffness, p.rest, p.damping
-        actuated = [n for n in arm if n not in passive]
+        actuated = [n for n in free if n not in passive]
         B_arm = np.zeros((len(arm), len(actuated)))
         for col, n in enumerate(actuated):
             B_arm[arm.index(n), col] = 1.0
@@ -165,7 +178,7 @@ class Robot:
         s(self, "params", dict(self.params))
         s(self, "joint_names", joint_names)
         s(self, "velocity_names", vel_names)
-        s(self, "reduced_names", (*base.reduced_names, *arm))
+        s(self, "reduced_names", (*base.reduced_names, *free))
         s(self, "input_names", (*base.input_names, *actuated))
         s(self, "input_limits", np.array(limits, dtype=float))
         s(self, "_nb", nb)
@@ -173,9 +186,13 @@ class Robot:
         s(self, "_rest", rest)
         s(self, "_D", D)
         s(self, "_B_arm", B_arm)
+        s(self, "_E", E)
+        s(self, "_mimic", tuple((joint_names.index(f), joint_names.index(lead), m, o)
+                                for f, (lead, m, o) in followers.items()))
         s(self, "_passive_items", tuple((i, float(K[i]), float(rest[i]), float(D[i]))
                                          for i in np.flatnonzero((K != 0) | (D != 0))))
-        s(self, "_shapes", ((model.nq,), (model.nv,), (model.nv - base.n_constraints,),
+        s(self, "_shapes", ((model.nq,), (model.nv,),
+                            (model.nv - base.n_constraints - len(followers),),
                             (len(self.input_names),)))
         s(self, "_local", threading.local())
 
@@ -229,8 +246,8 @@ class Robot:
 
     @property
     def n_reduced(self) -> int:
-        """m, the size of ν (nv minus the number of constraints)."""
-        return self.nv - self.base_model.n_constraints
+        """m, the size of ν (nv minus the number of constraints, mimic ones included)."""
+        return self._shapes[2][0]
 
     @property
     def n_inputs(self) -> int:
@@ -379,17 +396,28 @@ class Robot:
 
     # ---------------------------------------------------------------- constraint and projection
     def constraint_jacobian(self, q: Any) -> FloatArray:
-        """J(q), (k, nv): the nonholonomic constraint J(q) q̇ = 0."""
+        """J(q), (k, nv): the constraints J(q) q̇ = 0: the base's (nonholonomic) rows, then one
+        row q̇_f − m q̇_l = 0 per enforced mimic joint."""
         q = self.check_q(q)
-        J = np.zeros((self.base_model.n_constraints, self.nv))
-        J[:, : self._nb] = self.base_model.constraint_jacobian(q[: self._nb])
+        kb = self.base_model.n_constraints
+        J = np.zeros((kb + len(self._mimic), self.nv))
+        J[:kb, : self._nb] = self.base_model.constraint_jacobian(q[: self._nb])
+        for r, (f, lead, m, _) in enumerate(self._mimic):
+            J[kb + r, f], J[kb + r, lead] = 1.0, -m
         return J
+
+    def apply_mimic(self, q: Any) -> FloatArray:
+        """A copy of q with each enforced mimic follower set to m q_leader + offset (nq,)."""
+        q = self.check_q(q).copy()
+        for f, lead, m, off in self._mimic:
+            q[f] = m * q[lead] + off
+        return q
 
     def _basis(self, q: FloatArray, nu: FloatArray | None) -> tuple[FloatArray, FloatArray]:
         nb, mb = self._nb, self.base_model.nu
         S = np.zeros((self.nv, self.n_reduced))
         Sd = np.zeros_like(S)
-        S[nb:, mb:] = np.eye(self.nv - nb)
+        S[nb:, mb:] = self._E
         self.base_model.fill_null_space(q[:nb], np.zeros(mb) if nu is None else nu[:mb], S, Sd)
         return S, Sd
 
@@ -532,6 +560,9 @@ class Robot:
         ]
         if self.composed.locked_wheels:
             lines.append(f"locked wheel joints: {list(self.composed.locked_wheels)}")
+        if self.composed.mimic:
+            lines.append("enforced mimic joints: " + ", ".join(
+                f"{f} = {m:g} × {lead} + {o:g}" for f, lead, m, o in self.composed.mimic))
         return "\n".join(lines)
 
     # ---------------------------------------------------------------- ROS joint names
