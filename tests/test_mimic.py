@@ -170,3 +170,17 @@ def test_default_and_locked_fingers_unchanged(erd):
     robot = mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False, mimic=True)
     with pytest.raises(mmrbd.UnknownNameError, match="not a mimic follower"):
         robot.with_passive({FINGERS[1]: {"damping": 1.0}})
+
+
+def test_joint_states_round_trip(case):
+    """ROS joint names both ways with the follower out of ν: its rate is m × the leader's."""
+    robot, xml = case
+    (f, (lead, m, _)), = _urdf_mimic(xml).items()
+    rng = np.random.default_rng(3)
+    q, nu = _state(robot, rng)
+    np.testing.assert_array_equal(
+        robot.q_from_joint_positions(robot.joint_positions(q), base_pose=q[:3]), q)
+    vel = robot.joint_velocities(q, nu)
+    assert vel[f] == pytest.approx(m * vel[lead], rel=1e-15)
+    np.testing.assert_allclose(robot.nu_from_joint_velocities(q, vel, base_twist=nu[:2]), nu,
+                               rtol=0, atol=1e-15)
