@@ -287,4 +287,6 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
             raise ConfigurationError(
                 f"the wheel rates imply (v, omega) = {from_wheels.tolist()}, the base_twist "
                 f"gives {nu_b.tolist()}: they disagree")
+    in_nu = set(robot.reduced_names)  # enforced mimic followers (mimic=True) are not in ν
+    rates = rates[[i for i, n in enumerate(names.coordinates) if n in in_nu]]
     return robot.check_nu(np.concatenate((nu_b, rates)))
