@@ -119,8 +119,11 @@ class ComputedTorque:
             r0 = pddx + kdx * (pdsx - pdx) + kpx * (psx - px) - tnx
             r1 = pddy + kdy * (pdsy - pdy) + kpy * (psy - py) - tny
             a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
-            # arm joints: ν[2:] = q̇[3:]
-            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * (ref.q[3:] - q[3:])
+            # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
+            # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
+            n_arm = a.size - 2
+            e_arm = ref.q[ref.q.size - n_arm:] - q[q.size - n_arm:]
+            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * e_arm
         else:  # holonomic: ν = q̇
             a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
         w = self._ev.inverse(q, nu, a)
