@@ -51,16 +51,20 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh
+from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dsygvd as _dsygvd
+from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from mmrbd._checks import FloatArray
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
+from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
+    SlotineLiRegressor,
     inertial_bodies,
     link_bodies,
     parameter_vector,
-    slotine_li_regressor,
 )
 from mmrbd.robot import Robot
 
@@ -113,6 +117,25 @@ def _inv(x: float) -> float:
     return math.inf if x == 0 else 1.0 / x
 
 
+def _generalized_eig(G: FloatArray, M2: FloatArray, vectors: bool = False
+                     ) -> tuple[FloatArray, FloatArray]:
+    """Eigenvalues (ascending) and, with ``vectors``, M2-orthonormal eigenvectors of
+    G v = λ M2 v: LAPACK dsygvd exactly as ``scipy.linalg.eigh(G, M2)`` calls it (same numbers),
+    without its per-call validation (the controller's arrays are finite by construction)."""
+    w, V, info = _dsygvd(G, M2, jobz="V" if vectors else "N")
+    if info != 0:
+        raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK dsygvd info {info})")
+    return w, V
+
+
+def _norm2(Om: FloatArray) -> float:
+    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (3, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
+    eigenvalue in closed form)."""
+    OmI = Om[:3, :2]
+    (a, b), (_, d) = (OmI.T @ OmI).tolist()
+    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
+
+
 def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
                  ) -> tuple[FloatArray, FloatArray]:
     m = 2 + n2
@@ -124,16 +147,29 @@ def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
     return Om, Omd
 
 
+class ChainedBasis:
+    """Ω(q) = blkdiag(Ω_I(q_I), I) of a chained form as a :class:`mmrbd.reduced.Basis`
+    (q̇ = Ω u, u = [φ2⁻¹ ν_I, q̇_arm]), for :class:`mmrbd.reduced.ProjectedDynamics`."""
+
+    def __init__(self, chain: ChainedForm, nv: int) -> None:
+        self.chain, self.columns = chain, nv - 1
+
+    def fill(self, q: FloatArray, nu: FloatArray, T: FloatArray, Td: FloatArray) -> None:
+        T[:3, :2] = self.chain.omega(q[:3])
+        Td[:3, :2] = self.chain.omega_dot(q[:3], nu[:2])
+        np.fill_diagonal(T[3:, 2:], 1.0)
+
+    def coordinates(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        return np.concatenate((self.chain.u(q[:3], nu[:2]), nu[2:]))
+
+
 def chained_dynamics(model: Robot, chain: ChainedForm, q: FloatArray, nu: FloatArray
                      ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """M2, C2, G2, B2 of (12) at (q, ν): Ωᵀ M Ω, Ωᵀ (M Ω̇ + C Ω) (Christoffel C), Ωᵀ G, Ωᵀ B."""
-    n2 = model.nv - 3
-    Om, Omd = _block_omega(chain, q, nu, n2)
-    v = model.velocity(q, nu)
-    M = model.mass_matrix(q)
-    C = model.coriolis_matrix(q, v)
-    return (Om.T @ M @ Om, Om.T @ (M @ Omd + C @ Om), Om.T @ model.potential_forces(q),
-            Om.T @ model.input_matrix(q))
+    """M2, C2, G2, B2 of (12) at (q, ν): Ωᵀ M Ω, Ωᵀ (M Ω̇ + C Ω) (Christoffel C), Ωᵀ G, Ωᵀ B,
+    from the one evaluator of the projected dynamics with T = Ω."""
+    q, nu = model.check_q(q), model.check_nu(nu)
+    red = ProjectedDynamics(model, ChainedBasis(chain, model.nv)).terms(q, nu)
+    return red.M, red.C, red.G, red.B
 
 
 class DongXuRobust:
@@ -230,6 +266,16 @@ class DongXuRobust:
         if self.rho < 0 or np.any(np.asarray(self.c1) < 0) or np.any(np.asarray(self.c2) < 0):
             raise ModelError(f"need ρ, c1, c2 ≥ 0; got rho={rho}, c1={c1}, c2={c2}")
         self._ws = model.workspace()
+        self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
+        self._Kp_matrix = np.diag(self.Kp)
+        self._eye = np.eye(self.m)
+        self._B = model.input_matrix(model.neutral())
+        self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
+        self._no_columns = np.zeros((self.m, 0))
+        self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
+        # the split form's groups as arrays: body position (among self.bodies) and ρ_k
+        self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
+        self._group_rho = np.array([r for _, r in self._groups], dtype=float)
         self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
         self.reset()
 
@@ -290,64 +336,73 @@ class DongXuRobust:
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         """
         g, chain, model = self.g, self.chain, self.model
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
+        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
+                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
             raise ControllerError("non-finite state given to the controller (the integration "
                                   "diverged: step too large for the gains?)")
         p = float(xc[0])
         qI, nuI = q[:3], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
-        chain.check(ref.q[:3])
-        z = chain.z(qI)
-        uI = chain.u(qI, nuI)
-        zs, us, uds = chain.reference(ref.q[:3], ref.nu[:2], ref.nudot[:2])
-        min_rate = getattr(chain, "min_rate", 0.0)
-        if abs(us[0]) < min_rate:
+        rq, rnu, rnud = ref.q, ref.nu, ref.nudot
+        chain.check(rq[:3])
+        z, uI, OmI, OmdI = chain.maps(qI, nuI)
+        zs, us, uds = chain.reference(rq[:3], rnu[:2], rnud[:2])
+        # the chain's scalars as Python floats (numpy scalars cost more per operation)
+        z3, (u1, u2), (us1, us2), (uds1, uds2) = float(z[2]), uI.tolist(), us.tolist(), \
+            uds.tolist()
+        if abs(us1) < self._min_rate:
             raise ControllerError(
-                f"reference u1* = {us[0]:.3g} is too small (|u1*| < {min_rate}): the z1 = "
+                f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
                 f"{chain.name} chain needs u1* bounded away from zero (e.g. ω* ≠ 0)"
             )
         e = z - zs
-        eII = q[3:] - ref.q[3:]
-        eII_dot = nu[2:] - ref.nu[2:]
-        eta = np.empty(self.m)
-        eta[0] = us[0] + p
-        eta[1] = us[1] - g.mu3 * e[2] - g.k1 * us[0] * e[1]
-        eta[2:] = ref.nu[2:] - self.K_II * eII
-        pdot = -g.mu2 * p - g.mu1 * e[0] - e[1] * z[2]
-        e2d = z[2] * uI[0] - zs[2] * us[0]
-        e3d = uI[1] - us[1]
-        eta_dot = np.empty(self.m)
-        eta_dot[0] = uds[0] + pdot
-        eta_dot[1] = uds[1] - g.mu3 * e3d - g.k1 * (uds[0] * e[1] + us[0] * e2d)
-        eta_dot[2:] = ref.nudot[2:] - self.K_II * eII_dot
-        Lam = np.concatenate(([g.mu1 * e[0] + e[1] * z[2], e[2] / g.k1], eII))
-        u = np.concatenate((uI, nu[2:]))
-        Om, Omd = _block_omega(chain, q, nu, self.n2)
+        e1, e2, e3 = e.tolist()
+        eII = q[3:] - rq[3:]
+        m = self.m
+        eta, eta_dot, Lam, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        eta[0] = us1 + p
+        eta[1] = us2 - g.mu3 * e3 - g.k1 * us1 * e2
+        np.subtract(rnu[2:], self.K_II * eII, out=eta[2:])
+        pdot = -g.mu2 * p - g.mu1 * e1 - e2 * z3
+        e2d = z3 * u1 - float(zs[2]) * us1
+        e3d = u2 - us2
+        eta_dot[0] = uds1 + pdot
+        eta_dot[1] = uds2 - g.mu3 * e3d - g.k1 * (uds1 * e2 + us1 * e2d)
+        np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
+        Lam[0], Lam[1], Lam[2:] = g.mu1 * e1 + e2 * z3, e3 / g.k1, eII
+        u[0], u[1], u[2:] = u1, u2, nu[2:]
+        Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
+        Om[:3, :2] = OmI
+        Omd[:3, :2] = OmdI
         qdot = Om @ u
-        Y = slotine_li_regressor(model, q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot, self._ws,
-                                 self.bodies)
-        Y2 = Om.T @ Y
-        B2 = Om.T @ model.input_matrix(q)
+        xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
+        if self.rho > 0:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+            Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
+            nominal = Y2 @ self.a0
+        else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
+            Y2 = self._no_columns
+            nominal = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
+        model.base_model.fill_input_matrix(qI, self._B)  # arm block constant
+        B2 = Om.T @ self._B
         ut = u - eta
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
         guarded = sampled or self.step_guard
-        if self.form == "paper":
-            rhs, delta, delta_c, chi1 = self._paper_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        else:
-            rhs, delta, delta_c, chi1 = self._split_terms(Y2, ut, Om, qdot, M2, delta, guarded)
-        rhs = rhs - self.Kp * ut - Lam
-        try:
-            tau = np.linalg.solve(B2, rhs)
-        except np.linalg.LinAlgError:
-            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})") from None
-        V = 0.5 * (p * p + g.mu1 * e[0] ** 2 + e[1] ** 2 + e[2] ** 2 / g.k1 + eII @ eII
+        terms = self._paper_terms if self.form == "paper" else self._split_terms
+        rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
+        rhs -= self.Kp * ut
+        rhs -= Lam
+        _, _, tau, info = _dgesv(B2, rhs)
+        if info != 0:
+            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
+        V = 0.5 * (p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
                    + ut @ M2 @ ut)
-        self._log = {"V": V, "p": p, "e_chain": e.copy(), "u_tilde": ut.copy(), "eta": eta.copy(),
-                     "eta_dot": eta_dot.copy(),
+        # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
+        self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
+                     "eta_dot": eta_dot,
                      "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
-                     "qdot": qdot.copy(),
+                     "qdot": qdot,
                      "qdot_ref": np.concatenate((chain.f(ref.q[:3]) @ ref.nu[:2], ref.nu[2:]))}
         return np.asarray(tau), np.array([pdot])
 
@@ -355,39 +410,25 @@ class DongXuRobust:
         """λ of the held loop: λmax(G, M2) (generalised) or λmax(G)/λmin(M2) (ERRATA)."""
         if self.guard == "errata":
             return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
-        return float(eigh(G, M2, eigvals_only=True)[-1])
+        return float(_generalized_eig(G, M2)[0][-1])
 
     def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                      ) -> tuple[float, float | None]:
         """(x_c, x_g), x ≥ 0 with λmax(Kp + x A, M2) = 2/T (x_c: the held loop's stability
         limit) and = 2/(T·margin) (x_g: the guard; None unless ``guarded`` and margin > 0).
-        A ⪰ 0 is the robust terms' held gain per unit 1/δ. λmax is convex and increasing in x,
-        so Newton's method started right of the root (x0 = limit/λmax(A, M2)) decreases
-        monotonically onto it. x = 0 when Kp alone reaches the limit; for the guard that is a
-        ``ControllerError``."""
-        Kp = np.diag(self.Kp)
-        lam_kp = float(eigh(Kp, M2, eigvals_only=True)[-1])
-        lam_a = float(eigh(A, M2, eigvals_only=True)[-1])
+        A ⪰ 0 is the robust terms' held gain per unit 1/δ.
 
-        def solve(limit: float) -> float:
-            if lam_kp >= limit:
-                return 0.0
-            if lam_a <= 0:
-                return math.inf
-            x = limit / lam_a
-            for _ in range(30):
-                w, V = eigh(Kp + x * A, M2)
-                f, v = float(w[-1]), V[:, -1]
-                if f - limit <= 1e-6 * limit:
-                    break
-                x -= (f - limit) / float(v @ A @ v)
-            return x
-
-        x_c = solve(2.0 / self.dt)
+        In closed form, one generalised eigenproblem per limit L: λmax(Kp + x A, M2) ≤ L ⟺
+        Kp + x A ⪯ L M2 ⟺ x A ⪯ N = L M2 − Kp, and for N ≻ 0 that holds iff
+        x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, M2) at L exactly (∞ when
+        A = 0). N not positive definite means λmax(Kp, M2) ≥ L: Kp alone reaches the limit,
+        x = 0; for the guard that is a ``ControllerError``."""
+        x_c = self._gain_scale(A, M2, 2.0 / self.dt)
         if not (guarded and self.sampling_margin > 0):
             return x_c, None
-        x_g = solve(2.0 / (self.dt * self.sampling_margin))
+        x_g = self._gain_scale(A, M2, 2.0 / (self.dt * self.sampling_margin))
         if x_g == 0.0:
+            lam_kp = float(_generalized_eig(self._Kp_matrix, M2)[0][-1])
             raise ControllerError(
                 f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
                 f"{self.dt * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
@@ -395,18 +436,30 @@ class DongXuRobust:
                 f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
         return x_c, x_g
 
+    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
+        """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
+        w, _, info = _dsygvd(A, limit * M2 - self._Kp_matrix, jobz="N")
+        if info > self.m:  # dsygvd: the metric's Cholesky factorisation failed
+            return 0.0
+        if info != 0:
+            raise ControllerError(f"the sampling guard's eigenproblem failed (dsygvd info {info})")
+        lam = float(w[-1])
+        return math.inf if lam <= 0 else 1.0 / lam
+
     def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """Y2 a0 − ρ Y2 w/(‖w‖ + δ) − χ1² ũ/(χ1 ‖ũ‖ + δ), w = Y2ᵀ ũ: one ρ, one δ (the paper)."""
-        chi1 = np.linalg.norm(Om, 2) * (self.c1 + self.c2 * (np.linalg.norm(qdot[:3])
-                                                            + np.linalg.norm(qdot[3:])))
+        chi1 = (_norm2(Om) * (self.c1 + self.c2 * (math.sqrt(qdot[:3].dot(qdot[:3]))
+                                                   + math.sqrt(qdot[3:].dot(qdot[3:]))))
+                if self.c1 or self.c2 else 0.0)
         # ERRATA: held over T, the robust terms act near ũ = 0 as the gain
         # (ρ Y2 Y2ᵀ + χ1² I)/δ on ũ through M2⁻¹, on top of Kp; the sampled loop is stable
         # only while T λmax(Kp + G/δ, M2)/2 < 1, i.e. for δ > δ_c (generalised eigenvalues;
         # ERRATA's form, ``guard="errata"``, bounds λ by λmax(G)/λmin(M2) and leaves Kp out).
         # The guard keeps T λmax(Kp + G/δ, M2)/2 at 1/sampling_margin.
-        G = self.rho * (Y2 @ Y2.T) + chi1**2 * np.eye(self.m)
+        G = self.rho * (Y2 @ Y2.T) + chi1**2 * self._eye
         if self.guard == "errata":
             delta_c = self._lam(G, M2) * self.dt / 2.0
             if sampled:
@@ -418,7 +471,7 @@ class DongXuRobust:
                 delta = max(delta, _inv(x_g))
         else:
             delta_c = 0.0
-        rhs = Y2 @ self.a0
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
         if self.rho > 0:
             w = Y2.T @ ut
             rhs = rhs - self.rho * (Y2 @ w) / (np.linalg.norm(w) + delta)
@@ -427,7 +480,8 @@ class DongXuRobust:
         return rhs, delta, delta_c, float(chi1)
 
     def _split_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool
+                     M2: FloatArray, delta: float, sampled: bool,
+                     nominal: FloatArray | None = None
                      ) -> tuple[FloatArray, float, float, float]:
         """The split form: one ρ-term per uncertain body k and one χ-term per axis i,
 
@@ -441,34 +495,26 @@ class DongXuRobust:
         held loop, Kp plus all terms, sits at T λmax(Kp + Σ G/δ, M2)/2 = 1/``sampling_margin``.
         A light wrist then no longer throttles the heavy base and shoulder directions.
         """
+        m, gr = self.m, self._group_rho
+        ng = gr.size
         chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-        Gs: list[FloatArray] = []
-        vecs: list[tuple[str, Any, float]] = []
-        lams: list[float] = []
-        for cols, r in self._groups:
-            Yk = Y2[:, cols]
-            Gs.append(r * (Yk @ Yk.T))
-            vecs.append(("rho", Yk, r))
-            lams.append(self._lam(Gs[-1], M2))
-        live_axes = np.flatnonzero(chi > 0)
-        if live_axes.size:
-            # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
-            inv_diag = (np.full(self.m, 1.0 / float(np.linalg.eigvalsh(M2)[0]))
-                        if self.guard == "errata" else np.diag(np.linalg.inv(M2)))
-        for i in live_axes:
-            G = np.zeros((self.m, self.m))
-            G[i, i] = chi[i] ** 2
-            Gs.append(G)
-            vecs.append(("chi", i, float(chi[i])))
-            lams.append(float(chi[i] ** 2 * inv_diag[i]))
-        lam_k = np.array(lams)
-        deltas = np.full(len(Gs), delta)
+        axes = np.flatnonzero(chi > 0)
+        # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
+        Yg = (Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2) if ng
+              else np.zeros((0, m, 10)))
+        H = Yg @ Yg.transpose(0, 2, 1)
+        lam_h, inv_diag = self._term_eigs(H, M2)
+        # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
+        lam_k = np.concatenate((gr * lam_h, chi[axes] ** 2 * inv_diag[axes]))
+        deltas = np.full(lam_k.size, delta)
         delta_c = 0.0
         live = lam_k > 0
         if live.any():
-            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget
-            A = np.asarray(sum(G / lk for G, lk, ok in zip(Gs, lam_k, live, strict=True)
-                               if ok))
+            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget;
+            # G_k/λ_k = H_k/λmax(H_k, M2), and χ_i² e_i e_iᵀ/λ_i = e_i e_iᵀ/(M2⁻¹)_ii
+            wh = np.divide(1.0, lam_h, out=np.zeros(ng), where=live[:ng])
+            A = np.tensordot(wh, H, 1) if ng else np.zeros((m, m))
+            A[axes, axes] += 1.0 / inv_diag[axes]
             if self.guard == "errata":
                 scale_c = self._lam(A, M2) * self.dt / 2.0
                 scale = self.sampling_margin * scale_c
@@ -479,16 +525,33 @@ class DongXuRobust:
             delta_c = float(scale_c * lam_k.max())
             if sampled:
                 deltas = np.maximum(delta, scale * lam_k)
-        rhs = Y2 @ self.a0
-        for (kind, what, r), d in zip(vecs, deltas, strict=True):
-            if kind == "rho":
-                w = what.T @ ut
-                rhs = rhs - r * (what @ w) / (np.linalg.norm(w) + d)
-            else:
-                rhs[what] -= r * r * ut[what] / (r * abs(ut[what]) + d)
+        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
+        if ng:
+            W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
+            coef = gr / (np.sqrt((W * W).sum(axis=1)) + deltas[:ng])
+            rhs -= coef @ (Yg @ W[:, :, None])[:, :, 0]
+        if axes.size:
+            c, ua = chi[axes], ut[axes]
+            rhs[axes] -= c * c * ua / (c * np.abs(ua) + deltas[ng:])
         self._deltas = deltas
         return rhs, float(deltas.max()) if deltas.size else delta, delta_c, float(
             np.linalg.norm(chi))
+
+    def _term_eigs(self, H: FloatArray, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(λmax(H_k, M2) for each H_k of the stack H (ng, m, m), diag(M2⁻¹) (m,)) from one
+        Cholesky factor M2 = L Lᵀ: λ(H, M2) = λ(L⁻¹ H L⁻ᵀ) and M2⁻¹ = L⁻ᵀ L⁻¹. ERRATA's guard:
+        λmax(H_k)/λmin(M2) and 1/λmin(M2)."""
+        if self.guard == "errata":
+            lmin = float(np.linalg.eigvalsh(M2)[0])
+            lam = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
+            return lam, np.full(self.m, 1.0 / lmin)
+        L, info = _dpotrf(M2, lower=1, clean=1)
+        if info == 0:
+            Li, info = _dtrtri(L, lower=1)
+        if info != 0:
+            raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
+        lam = (np.linalg.eigvalsh(Li @ H @ Li.T)[:, -1] if H.shape[0] else np.zeros(0))
+        return lam, (Li * Li).sum(axis=0)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ."""
