@@ -16,6 +16,15 @@ Controller (option ``form``):
 * "split" (default): one ρ-term per body, ρ_k = 1.1 ‖a_k − a0_k‖, and one χ-term per axis with
   c1_j = 0.3 + 0.5 (Coulomb + disturbance), c2_j = 0.5 (viscous).
 * "paper": the printed law, ρ = 1.1 ‖a − a0‖, c1 = √nv (0.3 + 0.5) ≥ ‖F_c + D‖, c2 = 0.5.
+Comparison options (issue #15, :mod:`mmrbd.compare`): ``saturate=True`` clips the applied
+torques at the URDF effort limits (:class:`~mmrbd.controllers.saturation.Saturated`;
+``result.meta["saturation"]`` gives the time each input spent clipped); ``kp_scale`` multiplies
+Kp (the cascade's inner gain: its poles −K_II and ≈ −Kp_i/M2_ii stay real, no Kd to re-match);
+``bounds="a-priori"`` sets ρ_k = ``rho_fraction`` × ‖a0_k‖ of each link's NOMINAL parameters
+(:func:`~mmrbd.controllers.gains.rho_bodies`) and c1, c2 from the STATED nominal friction
+(``FRICTION_NOMINAL``) enlarged by the same fraction, instead of the default ``"truth"``
+(1.1 × the plant's true error); ``plant_masses`` (a factor for every body or {link: factor})
+replaces the plant's mass errors, e.g. 1.4 to put the truth outside a 20 % ball.
 The z1 = θ chain is taken about the world origin, the circle's start point (option
 ``chain_origin``: "start", "centre" = the circle's centre (0, 1.5) m, or (x0, y0) [m]).
 
@@ -35,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from ..paper_robots import load_paper_robot, urdf_path
 from ..regressor import inertial_bodies, link_bodies, parameter_vector
 from ..robot import Robot
@@ -43,6 +53,9 @@ from .registry import ScenarioSetup, register
 PAPER = "Dong and Xu: robust control of mobile manipulators"
 MASSES = {"base_link": 1.2, "link1": 0.85, "link2": 1.15, "link3": 1.2}
 C_VISCOUS, C_COULOMB, D_AMP = 0.5, 0.3, 0.5
+#: the friction a designer states a priori (viscous, Coulomb, disturbance amplitude), bounds
+#: of ``bounds="a-priori"`` (here equal to the plant's; the mass bounds are the a-priori test)
+FRICTION_NOMINAL = (0.5, 0.3, 0.5)
 
 
 RADIUS, RATE = 1.5, 0.3
@@ -59,8 +72,6 @@ def _chain(chain_origin: str | tuple[float, float]) -> Any:
     """The z1 = θ chain about the world origin, the circle's start point ("start"), the
     circle's centre (0, R) ("centre"), or any (x0, y0) [m]."""
     from mmrbd.controllers.chained import ThetaChain
-
-    from ..errors import ConfigurationError
 
     if chain_origin == "centre":
         return ThetaChain(origin=(0.0, RADIUS))
@@ -85,10 +96,12 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
            dq0: np.ndarray, ref: Any, extra: dict[str, Any],
            kp: float | np.ndarray | None = None,
            k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
-           form: str = "split", chain_origin: str | tuple[float, float] = "start"
-           ) -> ScenarioSetup:
+           form: str = "split", chain_origin: str | tuple[float, float] = "start",
+           cmp: dict[str, Any] | None = None) -> ScenarioSetup:
     from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust, RobustnessBound
     from mmrbd.controllers.gains import bandwidth_kp
+
+    cmp = _comparison_options(**(cmp or {}))
 
     bodies = inertial_bodies(nominal)
     da = parameter_vector(plant, bodies) - parameter_vector(nominal, bodies)
@@ -99,6 +112,7 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
     chain = _chain(chain_origin)
     if kp is None:
         kp = bandwidth_kp(nominal, chain, ref(0.0).q + dq0)
+    kp = np.asarray(kp, dtype=float) * cmp["kp_scale"]
     common: dict[str, Any] = dict(
         delta=RobustnessBound(delta0=1.0, alpha=0.5, kind="exp", floor=delta_floor),
         gains=DongXuGains(mu1=mu[0], mu2=mu[1], mu3=mu[2], k1=mu[3], K_II=k_ii, Kp=kp),
@@ -107,20 +121,23 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
         rho, c1, c2 = 0.0, 0.0, 0.0
         ctrl = DongXuRobust(nominal, ref, T, **common)
     elif form not in ("paper", "split"):
-        from ..errors import ConfigurationError
-
         raise ConfigurationError(f"form must be 'paper' or 'split', got {form!r}")
     elif form == "paper":
+        if cmp["bounds"] == "a-priori":
+            raise ConfigurationError("bounds='a-priori' is per body: use form='split'")
         rho = 1.1 * a_err
         c1 = math.sqrt(nv) * (C_COULOMB + D_AMP) if friction else 0.0
         c2 = C_VISCOUS if friction else 0.0
         ctrl = DongXuRobust(nominal, ref, T, rho=rho, c1=c1, c2=c2, **common)
     else:
-        names = _body_link_names(nominal, bodies)
-        rho_bodies = {n: 1.1 * float(np.linalg.norm(da[10 * k:10 * k + 10]))
-                      for k, n in enumerate(names)}
-        c1 = (C_COULOMB + D_AMP) if friction else 0.0
-        c2 = C_VISCOUS if friction else 0.0
+        if cmp["bounds"] == "a-priori":
+            rho_bodies, c1, c2 = _a_priori_bounds(nominal, cmp["rho_fraction"], friction)
+        else:
+            names = _body_link_names(nominal, bodies)
+            rho_bodies = {n: 1.1 * float(np.linalg.norm(da[10 * k:10 * k + 10]))
+                          for k, n in enumerate(names)}
+            c1 = (C_COULOMB + D_AMP) if friction else 0.0
+            c2 = C_VISCOUS if friction else 0.0
         ctrl = DongXuRobust(nominal, ref, T, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
                             **common)
         rho = ctrl.rho
@@ -141,28 +158,87 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
         def dist(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
             return D_AMP * np.sin(t + phase)
 
-    meta = {"rho": rho, "param_error_norm": a_err, "c1": c1, "c2": c2,
+    meta = {"rho": rho, "param_error_norm": a_err, "bounds": cmp["bounds"] if robust else None,
+            "rho_fraction": cmp["rho_fraction"] if cmp["bounds"] == "a-priori" else None,
+            "parameter_bound_ratio": ctrl.parameter_bound_ratio(
+                parameter_vector(plant, bodies)) if robust and form == "split" else None,
+            "kp": np.asarray(ctrl.Kp).tolist(), "kp_scale": cmp["kp_scale"],
+            "saturate": cmp["saturate"], "c1": c1, "c2": c2,
             "control_rate_hz": None if continuous else control_rate,
             "mode": "continuous" if continuous else "digital", "delta_floor": delta_floor,
             "plant_mass_factors": extra.get("masses", MASSES), "robust": robust,
             "form": form if robust else None, "chain_origin": list(ctrl.chain.origin)}
-    return ScenarioSetup(plant, ctrl, q0, nu0, duration, dt, outputs, nominal.velocity_names,
+    law, post = _saturated(ctrl, plant) if cmp["saturate"] else (ctrl, None)
+    return ScenarioSetup(plant, law, q0, nu0, duration, dt, outputs, nominal.velocity_names,
                          control_period=None if continuous else T, friction=fric,
                          disturbance=dist, meta=meta, continuous=continuous, record_every=1,
-                         robot=nominal)
+                         robot=nominal, post=post)
+
+
+def _comparison_options(saturate: bool = False, kp_scale: float = 1.0, bounds: str = "truth",
+                        rho_fraction: float = 0.2) -> dict[str, Any]:
+    """The checked comparison options of the module docstring."""
+    if bounds not in ("truth", "a-priori"):
+        raise ConfigurationError(f"bounds must be 'truth' or 'a-priori', got {bounds!r}")
+    for key, v in (("kp_scale", kp_scale), ("rho_fraction", rho_fraction)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ConfigurationError(f"{key} must be a finite number > 0, got {v!r}")
+    return {"saturate": bool(saturate), "kp_scale": float(kp_scale), "bounds": bounds,
+            "rho_fraction": float(rho_fraction)}
+
+
+def _a_priori_bounds(nominal: Robot, fraction: float, friction: bool
+                     ) -> tuple[dict[str, float], float, float]:
+    """ρ_l = f ‖a0_l‖ per link (nominal parameters only) and c1, c2 from FRICTION_NOMINAL × (1 + f)."""
+    from mmrbd.controllers.gains import rho_bodies
+
+    visc, coul, dist = FRICTION_NOMINAL
+    if not friction:
+        return rho_bodies(nominal, fraction), 0.0, 0.0
+    return rho_bodies(nominal, fraction), (1 + fraction) * (coul + dist), (1 + fraction) * visc
+
+
+def _saturated(ctrl: Any, plant: Robot) -> tuple[Any, Any]:
+    """``ctrl`` clipped at the plant's effort limits, and the post hook that puts the time
+    each input spent clipped into ``result.meta["saturation"]``."""
+    from mmrbd.controllers.saturation import Saturated
+
+    law = Saturated(ctrl, plant.input_limits, plant.input_names)
+
+    def post(result: Any) -> None:
+        result.meta["saturation"] = law.saturation_summary(float(result.t[-1]))
+
+    return law, post
 
 
 def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
             continuous: bool, delta_floor: float, kp: float | np.ndarray | None, k_ii: float,
             mu: tuple[float, float, float, float], form: str,
-            chain_origin: str | tuple[float, float]) -> ScenarioSetup:
+            chain_origin: str | tuple[float, float], cmp: dict[str, Any],
+            plant_masses: float | dict[str, float] | None) -> ScenarioSetup:
     nominal = load_paper_robot("dongxu")
-    plant = nominal.with_parameters(masses=MASSES)
+    masses = _plant_masses(plant_masses)
+    plant = nominal.with_parameters(masses=masses)
     ref = _reference(3, np.array([0.0, -0.5, 0.8]), np.array([0.4, 0.3, 0.3]),
                      np.array([0.5, 0.4, 0.6]))
     dq0 = np.array([-0.2, 0.2, 0.15, 0.2, 0.1, -0.1])
     return _setup(nominal, plant, robust, friction, duration, dt, control_rate, continuous,
-                  delta_floor, dq0, ref, {}, kp, k_ii, mu, form, chain_origin)
+                  delta_floor, dq0, ref, {"masses": masses}, kp, k_ii, mu, form, chain_origin,
+                  cmp)
+
+
+def _plant_masses(plant_masses: float | dict[str, float] | None) -> dict[str, float]:
+    """{link: mass factor} of the plant: MASSES, one factor for all of MASSES' links, or a map."""
+    if plant_masses is None:
+        return dict(MASSES)
+    if isinstance(plant_masses, dict):
+        return {str(k): float(v) for k, v in plant_masses.items()}
+    try:
+        f = float(plant_masses)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"plant_masses must be a factor or {{link: factor}}, got "
+                                 f"{plant_masses!r}") from None
+    return dict.fromkeys(MASSES, f)
 
 
 def _register(name: str, robust: bool, friction: bool, what: str) -> None:
@@ -170,10 +246,14 @@ def _register(name: str, robust: bool, friction: bool, what: str) -> None:
               continuous: bool = False, delta_floor: float = 5e-4,
               kp: float | np.ndarray | None = None,
               k_ii: float = 5.0, mu: tuple[float, float, float, float] = (4.0, 4.0, 2.0, 10.0),
-              form: str = "split", chain_origin: str | tuple[float, float] = "start"
+              form: str = "split", chain_origin: str | tuple[float, float] = "start",
+              saturate: bool = False, kp_scale: float = 1.0, bounds: str = "truth",
+              rho_fraction: float = 0.2, plant_masses: float | dict[str, float] | None = None
               ) -> ScenarioSetup:
+        cmp = {"saturate": saturate, "kp_scale": kp_scale, "bounds": bounds,
+               "rho_fraction": rho_fraction}
         return _dongxu(robust, friction, duration, dt, control_rate, continuous, delta_floor,
-                       kp, k_ii, mu, form, chain_origin)
+                       kp, k_ii, mu, form, chain_origin, cmp, plant_masses)
 
     register(name, what, PAPER)(build)
 

@@ -1,0 +1,121 @@
+"""The Dong–Xu comparison of issue #15 under the protocol of :mod:`mmrbd.compare` (long runs;
+not part of the tests).
+
+For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``):
+
+* ``ct``: computed torque (the same law with ρ = χ = 0) over kp_scale ∈ {0.5, 1, 2, 4, 8};
+* ``robust``: the robust law (split form) with the old bounds from the plant's truth
+  (``bounds="truth"``, for reference) and with a-priori bounds (20 % of each link's nominal
+  parameters, stated friction × 1.2), at kp_scale 1;
+* ``outside``: the plant's masses all +40 % (outside the 20 % ball): the a-priori robust law
+  and CT at every kp_scale of the sweep;
+* ``adaptive``: Slotine–Li adaptive (:mod:`mmrbd.controllers.adaptive`) over γ, at kp_scale 1,
+  with and without the +40 % plant.
+
+Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
+so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
+JSONL file (the best CT of each sweep marked). Usage::
+
+    .venv/bin/python bench/compare_dongxu.py --duration 60 --families ct robust
+    .venv/bin/python bench/compare_dongxu.py --table bench/out/compare_dongxu.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from mmrbd.compare import DURATION, WINDOW, best, markdown_table, run_case
+
+KP_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
+GAMMAS = (0.3, 3.0, 30.0)
+SCENARIOS = ("dongxu", "dongxu-friction")
+INPUTS = ("wheel_right", "wheel_left", "joint1", "joint2", "joint3")
+OUTSIDE = 1.4  # plant masses × 1.4: outside the 20 % ball
+
+
+def _adaptive(scenario: str) -> Any:
+    from mmrbd.controllers.adaptive import adaptive_scenario
+
+    def run(**kw: Any) -> Any:
+        return adaptive_scenario(f"{scenario}-ct", **kw)
+
+    run.__name__ = f"{scenario}-adaptive"
+    return run
+
+
+def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[str, Any]]]:
+    """(label, source, options) of every case of ``families`` for ``scenario``."""
+    ct = f"{scenario}-ct"
+    if "ct" in families:
+        for s in KP_SCALES:
+            yield f"{scenario} · CT kp×{s:g}", ct, {"kp_scale": s}
+    if "robust" in families:
+        yield f"{scenario} · robust, bounds from truth", scenario, {"bounds": "truth"}
+        yield f"{scenario} · robust, a-priori 20 %", scenario, {"bounds": "a-priori"}
+    if "outside" in families:
+        yield (f"{scenario} +40 % · robust, a-priori 20 %", scenario,
+               {"bounds": "a-priori", "plant_masses": OUTSIDE})
+        for s in KP_SCALES:
+            yield (f"{scenario} +40 % · CT kp×{s:g}", ct,
+                   {"kp_scale": s, "plant_masses": OUTSIDE})
+    if "adaptive" in families:
+        for g in GAMMAS:
+            yield f"{scenario} · adaptive γ={g:g}", _adaptive(scenario), {"gamma": g}
+        for g in GAMMAS:
+            yield (f"{scenario} +40 % · adaptive γ={g:g}", _adaptive(scenario),
+                   {"gamma": g, "plant_masses": OUTSIDE})
+
+
+def table(path: Path) -> str:
+    """Markdown of a JSONL file: per scenario group, the rows, the best CT marked."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(r["case"].split(" · ")[0], []).append(r)
+    out = []
+    for g, rs in groups.items():
+        cts = [r for r in rs if "· CT" in r["case"]]
+        if cts:
+            try:
+                b = best(cts)
+                b["case"] += " **(best CT)**"
+            except Exception:  # no successful CT run: nothing to mark
+                pass
+        w = rs[0].get("window_s", WINDOW)
+        out.append(f"**{g}** (scored on the last {w:g} s of "
+                   f"{rs[0].get('duration_s', float('nan')):g} s runs)\n")
+        out.append(markdown_table(rs, INPUTS, w) + "\n")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=DURATION)
+    ap.add_argument("--window", type=float, default=WINDOW)
+    ap.add_argument("--families", nargs="+", default=["ct", "robust", "outside", "adaptive"])
+    ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    ap.add_argument("--out", type=Path, default=Path("bench/out/compare_dongxu.jsonl"))
+    ap.add_argument("--table", type=Path, help="print the markdown table of a JSONL file")
+    a = ap.parse_args(argv)
+    if a.table is not None:
+        print(table(a.table))
+        return 0
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    common = {"saturate": True, "duration": a.duration}
+    for sc in a.scenarios:
+        for label, source, opts in cases(sc, set(a.families)):
+            row = run_case(label, source, common, window=a.window, **opts)
+            with a.out.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+            print(f"{label}: {row.get('tail_max', '-')} {row['status']} "
+                  f"({row.get('wall_time_s', 0):.0f} s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
