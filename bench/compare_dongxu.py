@@ -32,7 +32,7 @@ from typing import Any
 from mmrbd.compare import DURATION, WINDOW, best, markdown_table, run_case
 
 KP_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
-GAMMAS = (0.3, 3.0, 30.0)
+GAMMAS = (0.01, 0.1, 1.0)
 SCENARIOS = ("dongxu", "dongxu-friction")
 INPUTS = ("wheel_right", "wheel_left", "joint1", "joint2", "joint3")
 OUTSIDE = 1.4  # plant masses × 1.4: outside the 20 % ball
@@ -99,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window", type=float, default=WINDOW)
     ap.add_argument("--families", nargs="+", default=["ct", "robust", "outside", "adaptive"])
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    ap.add_argument("--only", nargs="+", default=None,
+                    help="run only the cases whose label ends with ' · ' + one of these")
     ap.add_argument("--out", type=Path, default=Path("bench/out/compare_dongxu.jsonl"))
     ap.add_argument("--table", type=Path, help="print the markdown table of a JSONL file")
     a = ap.parse_args(argv)
@@ -109,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     common = {"saturate": True, "duration": a.duration}
     for sc in a.scenarios:
         for label, source, opts in cases(sc, set(a.families)):
+            if a.only and not any(label.endswith(" · " + o) for o in a.only):
+                continue
             row = run_case(label, source, common, window=a.window, **opts)
             with a.out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
