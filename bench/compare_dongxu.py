@@ -10,7 +10,7 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
 * ``outside``: the plant's masses all +40 % (outside the 20 % ball): the a-priori robust law
   and CT at every kp_scale of the sweep;
 * ``adaptive``: Slotine–Li adaptive (:mod:`mmrbd.controllers.adaptive`) over γ, at kp_scale 1,
-  with and without the +40 % plant.
+  with and without the +40 % plant; ``adaptive-kp``: the same at kp_scale 4.
 
 Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
 so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
@@ -69,6 +69,10 @@ def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[st
         for g in GAMMAS:
             yield (f"{scenario} +40 % · adaptive γ={g:g}", _adaptive(scenario),
                    {"gamma": g, "plant_masses": OUTSIDE})
+    if "adaptive-kp" in families:  # adaptive on top of the CT gain the sweep found best
+        for g in GAMMAS:
+            yield (f"{scenario} · adaptive γ={g:g} kp×4", _adaptive(scenario),
+                   {"gamma": g, "kp_scale": 4.0})
 
 
 def table(path: Path) -> str:

@@ -39,7 +39,7 @@ from mmrbd.regressor import SlotineLiRegressor, link_bodies
 
 from .dongxu import ChainedBasis, DongXuRobust
 
-__all__ = ["SlotineLiAdaptive", "adaptive_scenario", "adaptation_gain"]
+__all__ = ["SlotineLiAdaptive", "adaptation_gain", "adaptive_scenario"]
 
 
 def adaptation_gain(a0: FloatArray, gamma: float) -> FloatArray:

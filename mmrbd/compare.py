@@ -103,7 +103,8 @@ def run_case(label: str, source: Any, common: Mapping[str, Any], *, window: floa
             result = source(**kwargs)
         else:
             if run is None:
-                from .scenarios.runner import run_scenario as run
+                from .scenarios.runner import run_scenario
+                run = run_scenario
             result = run(source, progress=False, **kwargs)
     except MmrbdError as exc:
         row["status"] = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0][:160]}"

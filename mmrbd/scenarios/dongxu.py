@@ -189,7 +189,7 @@ def _comparison_options(saturate: bool = False, kp_scale: float = 1.0, bounds: s
 
 def _a_priori_bounds(nominal: Robot, fraction: float, friction: bool
                      ) -> tuple[dict[str, float], float, float]:
-    """ρ_l = f ‖a0_l‖ per link (nominal parameters only) and c1, c2 from FRICTION_NOMINAL × (1 + f)."""
+    """ρ_l = f ‖a0_l‖ per link (nominal parameters only); c1, c2 = (1 + f) × FRICTION_NOMINAL."""
     from mmrbd.controllers.gains import rho_bodies
 
     visc, coul, dist = FRICTION_NOMINAL
