@@ -14,7 +14,7 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
 
 Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
 so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
-JSONL file (the best CT of each sweep marked). Usage::
+JSONL file (the best CT of each sweep marked), ``--summary`` the headline table. Usage::
 
     .venv/bin/python bench/compare_dongxu.py --duration 60 --families ct robust
     .venv/bin/python bench/compare_dongxu.py --table bench/out/compare_dongxu.jsonl
@@ -97,6 +97,45 @@ def table(path: Path) -> str:
     return "\n".join(out)
 
 
+def _pick(rows: list[dict[str, Any]], kind: str) -> dict[str, Any] | None:
+    """The best row of a kind ("CT", "robust, a-priori", "adaptive") by tail max, or None."""
+    of = [r for r in rows if r["case"].split(" · ")[1].startswith(kind)]
+    try:
+        return dict(best(of))
+    except Exception:  # none of that kind ran or succeeded
+        return None
+
+
+def summary(path: Path) -> str:
+    """Headline markdown: per group the best CT, the a-priori robust law and the best adaptive
+    law: tail max / RMS, the peak commanded |τ| over the inputs as a share of each limit,
+    the total time clipped, and CT's tail max over the robust law's."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(r["case"].split(" · ")[0], []).append(r)
+    from mmrbd.paper_robots import load_paper_robot
+
+    lim = dict(zip(INPUTS, load_paper_robot("dongxu").input_limits, strict=True))
+    head = ("| plant | law (best of its sweep) | max ‖e‖ last 10 s | RMS ‖e‖ last 10 s | "
+            "peak commanded τ / limit (input) | time clipped, all inputs [s] | "
+            "best CT / this |\n|---|---|---|---|---|---|---|")
+    out = [head]
+    for g, rs in groups.items():
+        ct = _pick(rs, "CT")
+        for kind in ("CT", "robust, a-priori", "adaptive"):
+            r = _pick(rs, kind)
+            if r is None:
+                continue
+            share = {n: r["peak_tau_cmd"][n] / lim[n] for n in INPUTS}
+            worst = max(share, key=lambda n: share[n])
+            ratio = f"{ct['tail_max'] / r['tail_max']:.2f}" if ct else "—"
+            out.append(f"| {g} | {r['case'].split(' · ')[1]} | {r['tail_max']:.3g} | "
+                       f"{r['tail_rms']:.3g} | {share[worst]:.2f} ({worst}) | "
+                       f"{sum(r['saturated_s'].values()):.3g} | {ratio} |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=DURATION)
@@ -107,9 +146,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only the cases whose label ends with ' · ' + one of these")
     ap.add_argument("--out", type=Path, default=Path("bench/out/compare_dongxu.jsonl"))
     ap.add_argument("--table", type=Path, help="print the markdown table of a JSONL file")
+    ap.add_argument("--summary", type=Path, help="print the headline table of a JSONL file")
     a = ap.parse_args(argv)
     if a.table is not None:
         print(table(a.table))
+        return 0
+    if a.summary is not None:
+        print(summary(a.summary))
         return 0
     a.out.parent.mkdir(parents=True, exist_ok=True)
     common = {"saturate": True, "duration": a.duration}
