@@ -3,7 +3,7 @@ not part of the tests).
 
 For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``):
 
-* ``ct``: computed torque (the same law with ρ = χ = 0) over kp_scale ∈ {0.5, 1, 2, 4, 8};
+* ``ct``: computed torque (the same law with ρ = χ = 0) over kp_scale ∈ {0.5, 1, 2, 4, 8, 16};
 * ``robust``: the robust law (split form) with the old bounds from the plant's truth
   (``bounds="truth"``, for reference) and with a-priori bounds (20 % of each link's nominal
   parameters, stated friction × 1.2), at kp_scale 1;
@@ -31,7 +31,7 @@ from typing import Any
 
 from mmrbd.compare import DURATION, WINDOW, best, markdown_table, run_case
 
-KP_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
+KP_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
 GAMMAS = (0.01, 0.1, 1.0)
 SCENARIOS = ("dongxu", "dongxu-friction")
 INPUTS = ("wheel_right", "wheel_left", "joint1", "joint2", "joint3")
