@@ -3,7 +3,7 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from .angles import wrap_angle
-from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
+from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic, Mecanum, OmniWheel
 from .check import CheckReport, CheckResult, check_robot
 from .errors import (
     ConfigurationError,
@@ -48,8 +48,10 @@ __all__ = [
     "ControllerError",
     "DifferentialDrive",
     "Holonomic",
+    "Mecanum",
     "MmrbdError",
     "ModelError",
+    "OmniWheel",
     "PassiveJoint",
     "Perturbation",
     "ReducedDynamics",

@@ -16,6 +16,7 @@ base               q_b                    nu_b                inputs            
 DifferentialDrive  [x, y, θ]  (axle mid)  [v, ω]              [τ_right, τ_left]     1 (no slip)
 CarLike            [x, y, θ, φ] (rear)    [v, φ̇]              [τ_drive, τ_steer]    2
 Holonomic          [x, y, θ]              [ẋ, ẏ, θ̇]           [F_X, F_Y, T_Z]       0
+Mecanum            [x, y, θ]              [ẋ, ẏ, θ̇]           wheel torques τ_i     0
 =================  =====================  ==================  ====================  ============
 """
 
@@ -28,12 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import FloatArray, as_positive
+from .errors import ConfigurationError
 
 __all__ = [
     "BaseModel",
     "CarLike",
     "DifferentialDrive",
     "Holonomic",
+    "Mecanum",
+    "OmniWheel",
     "fill_unicycle",
     "unicycle_null_space",
     "unicycle_null_space_dot",
@@ -294,3 +298,142 @@ class Holonomic(BaseModel):
 
     def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
         B[0, 0] = B[1, 1] = B[2, 2] = 1.0
+
+
+@dataclass(frozen=True)
+class OmniWheel:
+    """One mecanum or omni wheel of a :class:`Mecanum` base, in the base's root-link frame.
+
+    Args:
+        position: (x_i, y_i) of the wheel centre [m], body frame (x forward, y left).
+        roller_angle: γ_i [rad], Modern Robotics' sliding angle, |γ_i| < π/2: the rollers let the
+            contact slide freely along (−sin γ_i, cos γ_i) in the wheel frame; γ = 0 an omni
+            wheel, γ = ±π/4 a mecanum wheel.
+        heading: β_i [rad], the wheel's driving direction from the body x axis (0 for
+            mecanum wheels; e.g. the three wheels of a kiwi drive differ).
+        name: the input's name (the URDF joint's name, which gives its effort limit).
+    """
+
+    position: tuple[float, float]
+    roller_angle: float
+    heading: float = 0.0
+    name: str = "wheel"
+
+
+#: limit on |γ| [rad]: the wheel rate 1/cos γ grows without bound at γ = ±π/2
+_MAX_ROLLER_ANGLE = math.radians(85.0)
+
+
+@dataclass(frozen=True)
+class Mecanum(Holonomic):
+    """Mecanum (or omni) wheeled base, driven through its wheel torques.
+
+    Kinematically a :class:`Holonomic` base (the rollers leave the chassis free in the plane):
+    q_b = [x, y, θ] (the root-link origin, world frame; m, m, rad), ν_b = q̇_b = [ẋ, ẏ, θ̇]
+    [m/s, m/s, rad/s], no constraint (k = 0, S_b = I). The wheels are locked into the chassis
+    (their mass merged, their spin inertia not modelled); the inputs are the wheel torques
+    τ = [τ_1 … τ_n] [N m] (n ≥ 3 wheels, positive driving the wheel forward along its heading).
+
+    Wheel rates (Lynch & Park, Modern Robotics §13.2.1, (13.5)), for wheel i of radius R at
+    (x_i, y_i) with heading β_i and roller angle γ_i, body twist (ω, v_x, v_y):
+
+        a_i = (cos β_i − tan γ_i sin β_i,  sin β_i + tan γ_i cos β_i) / R      [1/m]
+        φ̇_i = a_i · (v_x − ω y_i,  v_y + ω x_i)                               [rad/s]
+
+    and with (v_x, v_y) = Rot(θ)ᵀ (ẋ, ẏ), in world rates φ̇ = W(θ) q̇_b, W (n, 3):
+
+        W_i = [a_ix cθ − a_iy sθ,  a_ix sθ + a_iy cθ,  x_i a_iy − y_i a_ix]
+
+    Input map by virtual work (power τ·φ̇ = (Wᵀ τ)·q̇_b):  B_b(θ) = W(θ)ᵀ, shape (3, n),
+    [N or N m per N m]. For the standard four wheels (β = 0, |γ| = γ0 = 45°) W(0) is
+    Modern Robotics (13.10) with its columns reordered to (v_x, v_y, ω).
+
+    Args:
+        wheel_radius: R [m].
+        half_length: a [m], the wheel centres at x = ±a (standard layout).
+        half_width: b [m], the wheel centres at y = ±b (standard layout).
+        roller_angle: γ0 [rad], 0 < γ0 < 85°: wheels in the order ``wheel_names`` at
+            (a, b), (a, −b), (−a, −b), (−a, b) with γ = −γ0, +γ0, −γ0, +γ0 (Modern Robotics
+            Fig. 13.5: moving sideways to the left spins the front-left and rear-right wheels
+            backwards, the other two forwards).
+        wheel_names: the four inputs' names (front-left, front-right, rear-right, rear-left).
+        wheels: any other layout (≥ 3 :class:`OmniWheel`), replacing the standard one (then
+            half_length, half_width, roller_angle and wheel_names are not used).
+
+    Raises:
+        ConfigurationError: a non-positive length, |γ| ≥ 85°, or wheels that do not span the
+            three planar motions (rank W < 3).
+    """
+
+    wheel_radius: float
+    half_length: float = 0.0
+    half_width: float = 0.0
+    roller_angle: float = math.pi / 4
+    wheel_names: tuple[str, ...] = (
+        "wheel_front_left", "wheel_front_right", "wheel_rear_right", "wheel_rear_left")
+    wheels: tuple[OmniWheel, ...] = ()
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "wheel_radius", as_positive("wheel_radius", self.wheel_radius))
+        if not self.wheels:
+            a = as_positive("half_length", self.half_length)
+            b = as_positive("half_width", self.half_width)
+            g = as_positive("roller_angle", self.roller_angle)
+            names = tuple(self.wheel_names)
+            if len(names) != 4 or len(set(names)) != 4:
+                raise ConfigurationError(f"wheel_names must be 4 distinct names, got {names!r}")
+            s(self, "half_length", a)
+            s(self, "half_width", b)
+            s(self, "roller_angle", g)
+            s(self, "wheel_names", names)
+            s(self, "wheels", tuple(OmniWheel(p, sg * g, 0.0, n) for p, sg, n in zip(
+                ((a, b), (a, -b), (-a, -b), (-a, b)), (-1.0, 1.0, -1.0, 1.0), names)))
+        else:
+            s(self, "wheels", tuple(self.wheels))
+            s(self, "wheel_names", tuple(w.name for w in self.wheels))
+        self._check_wheels()
+
+    def _check_wheels(self) -> None:
+        ws = self.wheels
+        if len(ws) < 3 or not all(isinstance(w, OmniWheel) for w in ws):
+            raise ConfigurationError(f"wheels must be ≥ 3 OmniWheel, got {ws!r}")
+        if len(set(self.wheel_names)) != len(ws):
+            raise ConfigurationError(f"wheel names must be distinct, got {self.wheel_names!r}")
+        for w in ws:
+            vals = (*w.position, w.roller_angle, w.heading)
+            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals):
+                raise ConfigurationError(f"wheel {w.name!r}: position, roller_angle and heading "
+                                         f"must be finite numbers, got {w!r}")
+            if abs(w.roller_angle) >= _MAX_ROLLER_ANGLE:
+                raise ConfigurationError(
+                    f"wheel {w.name!r}: roller_angle must lie within ±85° (±1.4835 rad), got "
+                    f"{w.roller_angle} rad")
+        rank = int(np.linalg.matrix_rank(self.wheel_rate_matrix(np.zeros(3))))
+        if rank < 3:
+            raise ConfigurationError(
+                f"the wheels span {rank} of the 3 planar motions (rank W = {rank} < 3): the base "
+                "cannot move in every direction; check positions, roller angles and headings")
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return self.wheel_names
+
+    def fill_input_matrix(self, qb: FloatArray, B: FloatArray) -> None:
+        # B_b = W(θ)ᵀ: column i is wheel i's row of W (class docstring)
+        c, s = math.cos(qb[2]), math.sin(qb[2])
+        r = self.wheel_radius
+        for i, w in enumerate(self.wheels):
+            cb, sb, tg = math.cos(w.heading), math.sin(w.heading), math.tan(w.roller_angle)
+            ax, ay = (cb - tg * sb) / r, (sb + tg * cb) / r
+            B[0, i] = ax * c - ay * s
+            B[1, i] = ax * s + ay * c
+            B[2, i] = w.position[0] * ay - w.position[1] * ax
+
+    def wheel_rate_matrix(self, qb: FloatArray) -> FloatArray:
+        """W(θ), shape (n_wheels, 3) [rad/m, rad/m, rad/rad]: φ̇ = W(θ) q̇_b (= B_bᵀ)."""
+        return self.input_matrix(qb).T
+
+    def wheel_rates(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
+        """Wheel angular rates φ̇ (n_wheels,) [rad/s] for ν_b = q̇_b = [ẋ, ẏ, θ̇]."""
+        return self.wheel_rate_matrix(qb) @ np.asarray(nub, dtype=float)[:3]
