@@ -1,0 +1,247 @@
+"""Mecanum / omni bases: wheel-rate map W against Modern Robotics' closed form and against
+Pinocchio's wheel-centre velocities, B = Wᵀ by virtual work, known motions (kinematic and
+dynamic, from the URDF's own numbers), the energy balance of a forced run, the input allocator
+with four wheels on three DoF, and a holonomic reference tracked through the wheel torques."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mmrbd
+from mmrbd.allocation import InputAllocator
+from mmrbd.controllers import build_controller
+from mmrbd.controllers.references import RefSample
+from mmrbd.joint_states import locked_axis
+
+ROOT = Path(__file__).resolve().parents[1]
+URDF = ROOT / "examples" / "robots" / "mecanum_base.urdf"
+ARM = ROOT / "urdf" / "dongxu_arm.urdf"
+R, A, B_HALF = 0.1, 0.25, 0.25  # the URDF's wheel radius, half length, half width [m]
+M_TOTAL = 30.0 + 4 * 2.0  # chassis + four wheels [kg] (URDF masses)
+# about the vertical through the centre: chassis m(L²+W²)/12 + 4 (wheel I_other + m (a²+b²))
+IZZ_TOTAL = 30.0 * (0.6**2 + 0.4**2) / 12 + 4 * (2.0 * (3 * R**2 + 0.06**2) / 12
+                                                 + 2.0 * (A**2 + B_HALF**2))
+
+
+def _base() -> mmrbd.Mecanum:
+    return mmrbd.Mecanum(wheel_radius=R, half_length=A, half_width=B_HALF)
+
+
+@pytest.fixture(scope="module")
+def mec() -> mmrbd.Robot:
+    return mmrbd.load_robot(base=URDF, base_model=_base(), geometry=False)
+
+
+@pytest.fixture(scope="module")
+def mec_arm() -> mmrbd.Robot:
+    return mmrbd.load_robot(base=URDF, arm=ARM, mount="arm_mount", base_model=_base(),
+                            geometry=False)
+
+
+def _h0_modern_robotics(r: float, ell: float, w: float) -> np.ndarray:
+    """Modern Robotics (13.10): u = H(0) [ω_bz, v_bx, v_by] for wheels 1..4 at (ℓ, w), (ℓ, −w),
+    (−ℓ, −w), (−ℓ, w) with γ = −45°, 45°, −45°, 45° (typed from the book)."""
+    s = ell + w
+    return np.array([[-s, 1, -1], [s, 1, 1], [s, 1, -1], [-s, 1, 1]], dtype=float) / r
+
+
+def test_wheel_rates_at_zero_heading_are_modern_robotics_h0():
+    W = _base().wheel_rate_matrix(np.zeros(3))  # columns (ẋ, ẏ, θ̇) = (v_x, v_y, ω) at θ = 0
+    np.testing.assert_allclose(W, _h0_modern_robotics(R, A, B_HALF)[:, [1, 2, 0]], atol=1e-14)
+
+
+def test_wheel_rates_turn_with_the_heading():
+    rng = np.random.default_rng(1)
+    base = _base()
+    H0 = _h0_modern_robotics(R, A, B_HALF)
+    for th in rng.uniform(-np.pi, np.pi, 5):
+        c, s = math.cos(th), math.sin(th)
+        rot = np.array([[1, 0, 0], [0, c, s], [0, -s, c]])  # (θ̇, ẋ, ẏ) → (ω, v_x, v_y)
+        np.testing.assert_allclose(base.wheel_rate_matrix(np.array([0.3, -1.0, th])),
+                                   (H0 @ rot)[:, [1, 2, 0]], atol=1e-13)
+
+
+def test_input_matrix_is_the_transpose_by_virtual_work():
+    rng = np.random.default_rng(2)
+    base = _base()
+    for _ in range(10):
+        qb = rng.uniform(-3, 3, 3)
+        tau, qd = rng.standard_normal(4), rng.standard_normal(3)
+        # power at the wheels τ·φ̇ = power on the chassis (B τ)·q̇
+        phid = _h0_modern_robotics(R, A, B_HALF) @ np.array([
+            qd[2], math.cos(qb[2]) * qd[0] + math.sin(qb[2]) * qd[1],
+            -math.sin(qb[2]) * qd[0] + math.cos(qb[2]) * qd[1]])
+        assert tau @ phid == pytest.approx((base.input_matrix(qb) @ tau) @ qd, rel=1e-12)
+        assert np.linalg.matrix_rank(base.input_matrix(qb)) == 3
+
+
+@pytest.mark.parametrize(("pattern", "expected"), [
+    ((1, 1, 1, 1), (R, 0.0, 0.0)),                      # all forward: pure forward, v = R φ̇
+    ((-1, 1, -1, 1), (0.0, R, 0.0)),                    # FL, RR back: pure left, v = R φ̇
+    ((-1, 1, 1, -1), (0.0, 0.0, R / (A + B_HALF))),     # left side back: spin, ω = R φ̇/(a+b)
+])
+def test_known_wheel_patterns_give_pure_motions(pattern, expected):
+    th = 0.7
+    c, s = math.cos(th), math.sin(th)
+    W = _base().wheel_rate_matrix(np.array([0.0, 0.0, th]))
+    qd = np.linalg.lstsq(W, np.array(pattern, float), rcond=None)[0]
+    vx, vy, w = expected  # body frame, per unit wheel rate
+    np.testing.assert_allclose(qd, [c * vx - s * vy, s * vx + c * vy, w], atol=1e-13)
+    np.testing.assert_allclose(W @ qd, pattern, atol=1e-13)  # consistent: no roller slip
+
+
+def _oracle_wheel_rates(robot: mmrbd.Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """φ̇_i from Pinocchio's wheel-centre velocities and the URDF wheel axes: the contact rolls
+    along d = axis × z at speed R φ̇ and slides freely along the rollers, so
+    R φ̇ = v·d + tan γ v·(z × d) (Modern Robotics (13.5) in the wheel's own frame)."""
+    import pinocchio as pin
+
+    base = robot.base_model
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, qd)
+    pin.updateFramePlacements(robot.model, data)
+    c, s = math.cos(q[2]), math.sin(q[2])
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    out = []
+    for w in base.wheels:
+        fid = robot.frame_id(w.name)
+        v = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+        d = rot @ np.cross(locked_axis(robot, w.name), [0.0, 0.0, 1.0])
+        n = np.cross([0.0, 0.0, 1.0], d)
+        out.append((v @ d + math.tan(w.roller_angle) * (v @ n)) / base.wheel_radius)
+    return np.array(out)
+
+
+def test_input_matrix_matches_the_urdf_wheels(mec):
+    """The base model's geometry against the URDF: B's columns are the wheel rates Pinocchio's
+    kinematics gives at each URDF wheel centre (checks positions, signs and axes)."""
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, qd = rng.uniform(-3, 3, 3), rng.standard_normal(3)
+        np.testing.assert_allclose(mec.input_matrix(q).T @ qd, _oracle_wheel_rates(mec, q, qd),
+                                   atol=1e-12)
+
+
+@pytest.mark.parametrize(("pattern", "axis", "gain"), [
+    ((1, 1, 1, 1), 0, 4.0 / (R * M_TOTAL)),                         # ẍ = 4τ/(R m)
+    ((-1, 1, -1, 1), 1, 4.0 / (R * M_TOTAL)),                       # ÿ = 4τ/(R m)
+    ((-1, 1, 1, -1), 2, 4.0 * (A + B_HALF) / (R * IZZ_TOTAL)),     # θ̈ = 4(a+b)τ/(R Izz)
+])
+def test_torque_patterns_accelerate_along_one_axis(mec, pattern, axis, gain):
+    """From rest at θ = 0, with the URDF's masses (the centre of mass is on the centre)."""
+    tau = 2.0 * np.array(pattern, float)
+    nud = mmrbd.reduced_acceleration(mec, np.zeros(3), np.zeros(3), tau)
+    expected = np.zeros(3)
+    expected[axis] = 2.0 * gain
+    np.testing.assert_allclose(nud, expected, atol=1e-12)
+
+
+def test_forced_run_energy_equals_wheel_work(mec_arm):
+    """ΔE = ∫ τ·φ̇ dt with φ̇ from Pinocchio's wheel-centre velocities (not the model's W)."""
+    robot = mec_arm
+    n = robot.n_inputs
+
+    def tau(t, q, nu):
+        return np.array([2 * math.sin(t), 1.5, -1 + math.cos(2 * t), 0.5 * t, 0, 0, 0])[:n]
+
+    q0 = robot.neutral()
+    q0[3:] = [0.2, -0.5, 0.8]
+    res = mmrbd.simulate(robot, tau, q0, np.zeros(robot.n_reduced), duration=1.0, dt=1e-3,
+                         progress=False)
+
+    def energy(q, nu):
+        qd = robot.velocity(q, nu)
+        return 0.5 * qd @ robot.mass_matrix(q) @ qd + robot.potential_energy(q)
+
+    rates = np.array([_oracle_wheel_rates(robot, qk, robot.velocity(qk, nuk))
+                      for qk, nuk in zip(res.q, res.nu)])
+    # τ is held over each step: the trapezoid on a step takes that step's τ at both ends
+    work = float(np.sum(0.5 * np.diff(res.t) * np.einsum(
+        "ki,ki->k", res.tau[:-1, :4], rates[:-1] + rates[1:])))
+    dE = energy(res.q[-1], res.nu[-1]) - energy(res.q[0], res.nu[0])
+    assert abs(work) > 1.0  # [J] the wheels did work
+    assert dE == pytest.approx(work, rel=1e-5)
+
+
+def test_check_robot_passes(mec, mec_arm):
+    for robot in (mec, mec_arm):
+        report = mmrbd.check_robot(robot, samples=3)
+        assert report.ok, report.format()
+
+
+def test_allocator_spreads_a_wrench_over_four_wheels(mec):
+    q = np.array([0.0, 0.0, 0.4])
+    alloc = InputAllocator(mec)
+    np.testing.assert_array_equal(alloc.limits, [20, 20, 20, 20])  # URDF effort limits
+    Bbar = mec.reduced(q, np.zeros(3)).B
+    w = np.array([300.0, -200.0, 50.0])  # [N, N, N m], inside the limits (max |τ| 15 N m)
+    a = alloc(q, w)
+    assert not a.any_saturated
+    np.testing.assert_allclose(Bbar @ a.tau, w, atol=1e-3)
+    np.testing.assert_allclose(a.tau, np.linalg.pinv(Bbar) @ w, atol=1e-4)  # least-norm
+    big = alloc(q, 3 * w)  # beyond the wheels: saturates, residual left
+    assert big.any_saturated and np.all(np.abs(big.tau) <= 20 + 1e-9)
+    assert np.linalg.norm(big.residual) > 1.0
+
+
+def _translate_and_spin(qa0: np.ndarray):
+    """x* = 0.5 sin(0.5 t), y* = 0.3 (1 − cos(0.5 t)) [m], θ* = 0.4 t [rad]: the base turns
+    while it translates (no unicycle can), the arm's first joint swings 0.2 sin t [rad]."""
+    def ref(t: float) -> RefSample:
+        w = 0.5
+        q = np.array([0.5 * math.sin(w * t), 0.3 * (1 - math.cos(w * t)), 0.4 * t,
+                      qa0[0] + 0.2 * math.sin(t), qa0[1], qa0[2]])
+        nu = np.array([0.5 * w * math.cos(w * t), 0.3 * w * math.sin(w * t), 0.4,
+                       0.2 * math.cos(t), 0, 0])
+        nud = np.array([-0.5 * w * w * math.sin(w * t), 0.3 * w * w * math.cos(w * t), 0,
+                        -0.2 * math.sin(t), 0, 0])
+        return RefSample(q, nu, nud)
+    return ref
+
+
+def test_computed_torque_tracks_a_holonomic_reference_through_the_wheels(mec_arm):
+    """Plant with link2 15 % heavier than the controller's model, start 5 cm / 0.05 rad off."""
+    ref = _translate_and_spin(np.array([0.0, -0.5, 0.8]))
+    q0 = ref(0.0).q + np.array([0.05, -0.05, 0.05, 0, 0, 0])
+    ctrl = build_controller("computed-torque", mec_arm, ref, control_period=1e-3, q0=q0)
+    plant = mec_arm.with_parameters(masses={"link2": 1.15})
+    res = mmrbd.simulate(plant, ctrl, q0, np.zeros(mec_arm.n_reduced), duration=8.0, dt=1e-3,
+                         progress=False)
+    err = res.q - np.array([ref(t).q for t in res.t])
+    last = res.t >= res.t[-1] - 3.0
+    assert np.max(np.abs(err[last, :3])) < 1e-2     # base [m, rad], a priori target
+    assert np.max(np.abs(err[last, 3:])) < 5e-2     # arm [rad]: computed torque's ΔG error
+    assert np.max(np.abs(err[0, :3])) > 4e-2        # it started off
+    peak = np.max(np.abs(res.tau), axis=0) / mec_arm.input_limits
+    assert np.all(peak < 1.0), dict(zip(mec_arm.input_names, peak))
+
+
+def test_bad_geometry_is_refused():
+    with pytest.raises(mmrbd.ConfigurationError, match="half_width"):
+        mmrbd.Mecanum(wheel_radius=0.1, half_length=0.2, half_width=0.0)
+    with pytest.raises(mmrbd.ConfigurationError, match="85"):
+        mmrbd.Mecanum(wheel_radius=0.1, half_length=0.2, half_width=0.2, roller_angle=1.5)
+    # four ordinary wheels (γ = 0, all heading forward) cannot move sideways
+    plain = tuple(mmrbd.OmniWheel((x, y), 0.0, 0.0, f"w{i}")
+                  for i, (x, y) in enumerate(((1, 1), (1, -1), (-1, -1), (-1, 1))))
+    with pytest.raises(mmrbd.ConfigurationError, match="rank W = 2"):
+        mmrbd.Mecanum(wheel_radius=0.1, wheels=plain)
+    with pytest.raises(mmrbd.ConfigurationError, match="wheel_names"):
+        mmrbd.Mecanum(wheel_radius=0.1, half_length=0.2, half_width=0.2, wheel_names=("a", "b"))
+
+
+def test_kiwi_omni_drive_against_its_closed_form():
+    """Three omni wheels (γ = 0) at radius L, headings 90° past their angle: φ̇_i =
+    (−sin α_i v_x + cos α_i v_y + L ω)/R with α_i the wheel's polar angle (the classic
+    three-wheel omni kinematics; body frame at θ = 0)."""
+    L, r = 0.2, 0.05
+    alphas = (0.0, 2 * math.pi / 3, 4 * math.pi / 3)
+    wheels = tuple(mmrbd.OmniWheel((L * math.cos(al), L * math.sin(al)), 0.0,
+                                   al + math.pi / 2, f"w{i}") for i, al in enumerate(alphas))
+    W = mmrbd.Mecanum(wheel_radius=r, wheels=wheels).wheel_rate_matrix(np.zeros(3))
+    ref = np.array([[-math.sin(al), math.cos(al), L] for al in alphas]) / r
+    np.testing.assert_allclose(W, ref, atol=1e-14)
