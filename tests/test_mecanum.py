@@ -92,6 +92,8 @@ def test_known_wheel_patterns_give_pure_motions(pattern, expected):
     vx, vy, w = expected  # body frame, per unit wheel rate
     np.testing.assert_allclose(qd, [c * vx - s * vy, s * vx + c * vy, w], atol=1e-13)
     np.testing.assert_allclose(W @ qd, pattern, atol=1e-13)  # consistent: no roller slip
+    np.testing.assert_allclose(_base().wheel_rates(np.array([0.0, 0.0, th]), qd), pattern,
+                               atol=1e-13)
 
 
 def _oracle_wheel_rates(robot: mmrbd.Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
