@@ -13,13 +13,11 @@ import pytest
 
 import mmrbd
 from mmrbd.allocation import InputAllocator
-from mmrbd.controllers import build_controller
-from mmrbd.controllers.references import RefSample
 from mmrbd.joint_states import locked_axis
+from mmrbd.scenarios.mecanum import MECANUM_URDF, mecanum_base_model
 
-ROOT = Path(__file__).resolve().parents[1]
-URDF = ROOT / "examples" / "robots" / "mecanum_base.urdf"
-ARM = ROOT / "urdf" / "dongxu_arm.urdf"
+URDF = MECANUM_URDF
+ARM = Path(__file__).resolve().parents[1] / "urdf" / "dongxu_arm.urdf"
 R, A, B_HALF = 0.1, 0.25, 0.25  # the URDF's wheel radius, half length, half width [m]
 M_TOTAL = 30.0 + 4 * 2.0  # chassis + four wheels [kg] (URDF masses)
 # about the vertical through the centre: chassis m(L²+W²)/12 + 4 (wheel I_other + m (a²+b²))
@@ -28,7 +26,9 @@ IZZ_TOTAL = 30.0 * (0.6**2 + 0.4**2) / 12 + 4 * (2.0 * (3 * R**2 + 0.06**2) / 12
 
 
 def _base() -> mmrbd.Mecanum:
-    return mmrbd.Mecanum(wheel_radius=R, half_length=A, half_width=B_HALF)
+    base = mecanum_base_model()  # the scenario's, checked here against the URDF's numbers
+    assert (base.wheel_radius, base.half_length, base.half_width) == (R, A, B_HALF)
+    return base
 
 
 @pytest.fixture(scope="module")
@@ -190,36 +190,20 @@ def test_allocator_spreads_a_wrench_over_four_wheels(mec):
     assert np.linalg.norm(big.residual) > 1.0
 
 
-def _translate_and_spin(qa0: np.ndarray):
-    """x* = 0.5 sin(0.5 t), y* = 0.3 (1 − cos(0.5 t)) [m], θ* = 0.4 t [rad]: the base turns
-    while it translates (no unicycle can), the arm's first joint swings 0.2 sin t [rad]."""
-    def ref(t: float) -> RefSample:
-        w = 0.5
-        q = np.array([0.5 * math.sin(w * t), 0.3 * (1 - math.cos(w * t)), 0.4 * t,
-                      qa0[0] + 0.2 * math.sin(t), qa0[1], qa0[2]])
-        nu = np.array([0.5 * w * math.cos(w * t), 0.3 * w * math.sin(w * t), 0.4,
-                       0.2 * math.cos(t), 0, 0])
-        nud = np.array([-0.5 * w * w * math.sin(w * t), 0.3 * w * w * math.cos(w * t), 0,
-                        -0.2 * math.sin(t), 0, 0])
-        return RefSample(q, nu, nud)
-    return ref
-
-
-def test_computed_torque_tracks_a_holonomic_reference_through_the_wheels(mec_arm):
-    """Plant with link2 15 % heavier than the controller's model, start 5 cm / 0.05 rad off."""
-    ref = _translate_and_spin(np.array([0.0, -0.5, 0.8]))
-    q0 = ref(0.0).q + np.array([0.05, -0.05, 0.05, 0, 0, 0])
-    ctrl = build_controller("computed-torque", mec_arm, ref, control_period=1e-3, q0=q0)
-    plant = mec_arm.with_parameters(masses={"link2": 1.15})
-    res = mmrbd.simulate(plant, ctrl, q0, np.zeros(mec_arm.n_reduced), duration=8.0, dt=1e-3,
-                         progress=False)
-    err = res.q - np.array([ref(t).q for t in res.t])
+def test_computed_torque_tracks_a_holonomic_reference_through_the_wheels():
+    """Scenario mecanum-ct: the base translates while it spins, plant link 2 15 % heavier than
+    the controller's model, start 5 cm / 0.05 rad off; targets fixed beforehand."""
+    res = mmrbd.run_scenario("mecanum-ct", duration=8.0)
+    assert res.input_names[:4] == _base().wheel_names   # the inputs are the wheel torques
+    err = res.y - res.y_ref
     last = res.t >= res.t[-1] - 3.0
-    assert np.max(np.abs(err[last, :3])) < 1e-2     # base [m, rad], a priori target
+    assert np.max(np.abs(err[last, :3])) < 1e-2     # base [m, rad]
     assert np.max(np.abs(err[last, 3:])) < 5e-2     # arm [rad]: computed torque's ΔG error
     assert np.max(np.abs(err[0, :3])) > 4e-2        # it started off
-    peak = np.max(np.abs(res.tau), axis=0) / mec_arm.input_limits
-    assert np.all(peak < 1.0), dict(zip(mec_arm.input_names, peak))
+    assert np.ptp(res.y_ref[:, 2]) > 3.0 and np.ptp(res.y_ref[:, 0]) > 0.9  # spun, moved
+    limits = np.array([20, 20, 20, 20, 50, 80, 40], float)  # the URDFs' effort limits
+    peak = np.max(np.abs(res.tau), axis=0) / limits
+    assert np.all(peak < 1.0), dict(zip(res.input_names, peak))
 
 
 def test_bad_geometry_is_refused():
