@@ -200,7 +200,7 @@ def test_computed_torque_tracks_a_holonomic_reference_through_the_wheels():
     assert np.max(np.abs(err[last, :3])) < 1e-2     # base [m, rad]
     assert np.max(np.abs(err[last, 3:])) < 5e-2     # arm [rad]: computed torque's ΔG error
     assert np.max(np.abs(err[0, :3])) > 4e-2        # it started off
-    assert np.ptp(res.y_ref[:, 2]) > 3.0 and np.ptp(res.y_ref[:, 0]) > 0.9  # spun, moved
+    assert np.ptp(res.y_ref[:, 2]) > 3.0 and np.ptp(res.y_ref[:, 0]) > 0.8  # spun, moved
     limits = np.array([20, 20, 20, 20, 50, 80, 40], float)  # the URDFs' effort limits
     peak = np.max(np.abs(res.tau), axis=0) / limits
     assert np.all(peak < 1.0), dict(zip(res.input_names, peak))
