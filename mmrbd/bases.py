@@ -330,9 +330,9 @@ class Mecanum(Holonomic):
 
     Kinematically a :class:`Holonomic` base (the rollers leave the chassis free in the plane):
     q_b = [x, y, θ] (the root-link origin, world frame; m, m, rad), ν_b = q̇_b = [ẋ, ẏ, θ̇]
-    [m/s, m/s, rad/s], no constraint (k = 0, S_b = I). The wheels are locked into the chassis
+    (m/s, m/s, rad/s), no constraint (k = 0, S_b = I). The wheels are locked into the chassis
     (their mass merged, their spin inertia not modelled); the inputs are the wheel torques
-    τ = [τ_1 … τ_n] [N m] (n ≥ 3 wheels, positive driving the wheel forward along its heading).
+    τ = [τ_1 … τ_n] (N m; n ≥ 3 wheels, positive driving the wheel forward along its heading).
 
     Wheel rates (Lynch & Park, Modern Robotics §13.2.1, (13.5)), for wheel i of radius R at
     (x_i, y_i) with heading β_i and roller angle γ_i, body twist (ω, v_x, v_y):
