@@ -230,7 +230,8 @@ def _robot_args(sp: argparse.ArgumentParser) -> None:
                     help="folder to resolve package:// URIs in (repeatable)")
     sp.add_argument("--base-model", help="the base's kinematics (with a URDF; default: "
                     "recognised from two coaxial wheel joints): diff-drive:R,b | car-like:L,R "
-                    "| holonomic   (R wheel radius, b half track, L wheelbase, in m)")
+                    "| holonomic | mecanum:R,a,b   (R wheel radius, b half track or width, L "
+                    "wheelbase, a half length, in m)")
 
 
 def parse_base_model(text: str) -> Any:
@@ -240,7 +241,8 @@ def parse_base_model(text: str) -> Any:
     kind, _, rest = text.partition(":")
     kind = {"diff-drive": "differential-drive"}.get(kind, kind)
     if kind not in BASE_MODELS:
-        raise UnknownNameError("base model", kind, ("diff-drive", "car-like", "holonomic"))
+        raise UnknownNameError("base model", kind,
+                               ("diff-drive", "car-like", "holonomic", "mecanum"))
     keys = BASE_MODELS[kind]
     try:
         values = [float(v) for v in rest.split(",")] if rest else []

@@ -16,8 +16,9 @@ from mmrbd.allocation import InputAllocator
 from mmrbd.joint_states import locked_axis
 from mmrbd.scenarios.mecanum import MECANUM_URDF, mecanum_base_model
 
+ROOT = Path(__file__).resolve().parents[1]
 URDF = MECANUM_URDF
-ARM = Path(__file__).resolve().parents[1] / "urdf" / "dongxu_arm.urdf"
+ARM = ROOT / "urdf" / "dongxu_arm.urdf"
 R, A, B_HALF = 0.1, 0.25, 0.25  # the URDF's wheel radius, half length, half width [m]
 M_TOTAL = 30.0 + 4 * 2.0  # chassis + four wheels [kg] (URDF masses)
 # about the vertical through the centre: chassis m(L²+W²)/12 + 4 (wheel I_other + m (a²+b²))
@@ -231,3 +232,15 @@ def test_kiwi_omni_drive_against_its_closed_form():
     W = mmrbd.Mecanum(wheel_radius=r, wheels=wheels).wheel_rate_matrix(np.zeros(3))
     ref = np.array([[-math.sin(al), math.cos(al), L] for al in alphas]) / r
     np.testing.assert_allclose(W, ref, atol=1e-14)
+
+
+def test_scenario_file_and_cli_name_the_mecanum_base(tmp_path):
+    from mmrbd.cli import parse_base_model
+
+    assert parse_base_model("mecanum:0.1,0.25,0.25") == _base()
+    setup = mmrbd.load_scenario(ROOT / "examples" / "mecanum.toml")
+    assert setup.plant.base_model == _base()
+    setup.duration = 1.0
+    res = mmrbd.run_scenario(setup)
+    assert res.input_names[:4] == _base().wheel_names
+    assert np.all(np.isfinite(res.tau)) and np.max(np.abs(res.y - res.y_ref)[-1]) < 0.1

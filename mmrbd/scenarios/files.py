@@ -25,6 +25,7 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
     name          the robot's name (default: the URDF's)
     base_model    { kind = "differential-drive", wheel_radius [m], half_track [m] }
                   | { kind = "car-like", wheelbase [m], wheel_radius [m] } | { kind = "holonomic" }
+                  | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m] }
                   (default: recognised from two coaxial continuous wheel joints)
 
 ``[plant]`` — how the simulated robot differs from the controller's model:
@@ -98,7 +99,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
-from ..bases import BaseModel, CarLike, DifferentialDrive, Holonomic
+from ..bases import BaseModel, CarLike, DifferentialDrive, Holonomic, Mecanum
 from ..errors import ConfigurationError, UnknownNameError
 from ..robot import Robot
 from .registry import ScenarioSetup
@@ -140,6 +141,7 @@ BASE_MODELS: dict[str, tuple[str, ...]] = {
     "differential-drive": ("wheel_radius", "half_track"),
     "car-like": ("wheelbase", "wheel_radius"),
     "holonomic": (),
+    "mecanum": ("wheel_radius", "half_length", "half_width"),
 }
 _ALIASES = {"diff-drive": "differential-drive", "carlike": "car-like"}
 _REQUIRED = object()
@@ -245,8 +247,12 @@ def _kind(table: Mapping[str, Any], kinds: Mapping[str, tuple[str, ...]], where:
 
 # ------------------------------------------------------------------------------ robot
 def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model") -> BaseModel:
-    """A base model from ``{kind = "differential-drive" | "car-like" | "holonomic", …}``."""
+    """A base model from ``{kind = "differential-drive" | "car-like" | "holonomic" |
+    "mecanum", …}`` (mecanum: the standard four wheels, rollers at 45°)."""
     kind = _kind(spec, BASE_MODELS, where)
+    if kind == "mecanum":
+        r, a, b = (_number(spec, k, where, positive=True, unit="m") for k in BASE_MODELS[kind])
+        return Mecanum(wheel_radius=r, half_length=a, half_width=b)
     if kind == "holonomic":
         return Holonomic()
     if kind == "car-like":
