@@ -3,7 +3,15 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from .angles import wrap_angle
-from .bases import BaseModel, CarLike, DifferentialDrive, DifferentialDriveWheels, Holonomic
+from .bases import (
+    BaseModel,
+    CarLike,
+    DifferentialDrive,
+    DifferentialDriveWheels,
+    Holonomic,
+    Mecanum,
+    OmniWheel,
+)
 from .check import CheckReport, CheckResult, check_robot
 from .errors import (
     ConfigurationError,
@@ -49,8 +57,10 @@ __all__ = [
     "DifferentialDrive",
     "DifferentialDriveWheels",
     "Holonomic",
+    "Mecanum",
     "MmrbdError",
     "ModelError",
+    "OmniWheel",
     "PassiveJoint",
     "Perturbation",
     "ReducedDynamics",
