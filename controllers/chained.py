@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_array, as_nonnegative
 from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
 from mmrbd.errors import ControllerError, ModelError
 
@@ -110,6 +110,11 @@ class ThetaChain(ChainedForm):
     min_rate: float = 1e-3
     origin: tuple[float, float] = (0.0, 0.0)
     name = "theta"
+
+    def __post_init__(self) -> None:
+        as_nonnegative("ThetaChain.min_rate", self.min_rate)
+        object.__setattr__(self, "origin", tuple(as_array("ThetaChain.origin", self.origin,
+                                                          (2,)).tolist()))
 
     def z(self, qI: FloatArray) -> FloatArray:
         x, y, th = qI[0] - self.origin[0], qI[1] - self.origin[1], qI[2]

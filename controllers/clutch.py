@@ -6,6 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mmrbd._checks import as_positive, as_positive_int
+from mmrbd.errors import ConfigurationError
+
 __all__ = ["Clutch"]
 
 
@@ -17,8 +20,10 @@ class Clutch:
     power: int = 8
 
     def __post_init__(self) -> None:
+        as_positive("Clutch.epsilon", self.epsilon)
+        as_positive_int("Clutch.power", self.power, minimum=2)
         if not self.epsilon > 0 or self.power < 2 or self.power % 2:
-            raise ValueError(f"need epsilon > 0 and an even power ≥ 2, got {self}")
+            raise ConfigurationError(f"need epsilon > 0 and an even power ≥ 2, got {self}")
 
     def __call__(self, t: float) -> float:
         if t >= self.epsilon:

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_gains, as_instance, as_positive, call_checked
 from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd.errors import ModelError
 from mmrbd.reduced import reduced_inverse_dynamics
@@ -57,6 +57,12 @@ class ComputedTorque:
         kd: float | Sequence[float] = 4.0,
         lookahead: float = 0.2,
     ) -> None:
+        as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
+        n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
+            model.arm_joint_names)
+        kp, kd = as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
+        lookahead = as_positive("lookahead", lookahead)
+        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         base = model.base_model
         if not isinstance(base, (DifferentialDrive, Holonomic)):
             raise ModelError(

@@ -53,7 +53,15 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import eigh
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import (
+    FloatArray,
+    as_choice,
+    as_gains,
+    as_instance,
+    as_nonnegative,
+    as_positive,
+    call_checked,
+)
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
 from mmrbd.regressor import (
@@ -83,6 +91,9 @@ class RobustnessBound:
     floor: float = 0.0
 
     def __post_init__(self) -> None:
+        as_choice("RobustnessBound.kind", self.kind, ("exp", "power"))
+        for name in ("delta0", "alpha", "floor"):
+            as_nonnegative(f"RobustnessBound.{name}", getattr(self, name))
         if self.kind not in ("exp", "power"):
             raise ModelError(f"RobustnessBound.kind must be 'exp' or 'power', got {self.kind!r}")
         if not self.delta0 > 0 or not self.alpha > 0 or self.floor < 0:
@@ -106,6 +117,13 @@ class DongXuGains:
     k1: float = 1.0
     K_II: float | Sequence[float] = 2.0
     Kp: float | Sequence[float] = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("mu1", "mu2", "mu3", "k1"):
+            as_positive(f"DongXuGains.{name}", getattr(self, name))
+        for name in ("K_II", "Kp"):  # shapes are checked against the robot by DongXuRobust
+            as_gains(f"DongXuGains.{name}", getattr(self, name), max(1, np.size(getattr(
+                self, name))))
 
 
 def _inv(x: float) -> float:
@@ -181,6 +199,26 @@ class DongXuRobust:
                  guard: str = "generalized", form: str = "paper",
                  rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True
                  ) -> None:
+        as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
+        dt = as_positive("dt", dt)
+        as_instance("chain", chain, (ChainedForm, type(None)),
+                    "a ChainedForm (ThetaChain(), XChain()) or None")
+        as_choice("form", form, ("paper", "split"))
+        as_choice("guard", guard, ("generalized", "errata"))
+        as_nonnegative("rho", rho)
+        as_gains("c1", c1, model.nv), as_gains("c2", c2, model.nv)
+        as_instance("delta", delta, (RobustnessBound, type(None)), "a RobustnessBound or None")
+        as_instance("gains", gains, (DongXuGains, type(None)), "a DongXuGains or None")
+        if gains is not None:
+            as_gains("gains.K_II", gains.K_II, model.nv - 3)
+            as_gains("gains.Kp", gains.Kp, model.n_reduced)
+        as_nonnegative("sampling_margin", sampling_margin)
+        as_instance("rho_bodies", rho_bodies, (Mapping, type(None)),
+                    "a dict {link name: ρ_k ≥ 0} or None")
+        for link, r in (rho_bodies or {}).items():
+            as_nonnegative(f"rho_bodies[{link!r}]", r)
+        as_instance("step_guard", step_guard, (bool, np.bool_), "True or False")
+        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         if not isinstance(model.base_model, DifferentialDrive):
             raise ModelError(f"DongXuRobust needs a differential-drive base, got "
                              f"{model.base_model!r}")

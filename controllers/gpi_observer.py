@@ -22,7 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from mmrbd._checks import FloatArray, as_array, as_positive
+from mmrbd._checks import FloatArray, as_array, as_positive, as_positive_int
+from mmrbd.errors import ConfigurationError
 
 from .polynomials import coefficients_from_roots, repeated_root
 
@@ -42,16 +43,15 @@ class GPIObserver:
 
     def __init__(self, n: int, p: int, dt: float, rate: float | None = None,
                  roots: Sequence[complex] | None = None) -> None:
-        if n < 1 or p < 0:
-            raise ValueError(f"need n ≥ 1 and p ≥ 0, got n={n}, p={p}")
+        n, p = as_positive_int("n", n), as_positive_int("p", p, minimum=0)
         self.n, self.p, self.N = int(n), int(p), int(n + p)
         self.dt = as_positive("dt", dt)
         if (rate is None) == (roots is None):
-            raise ValueError("give exactly one of rate= or roots=")
+            raise ConfigurationError("give exactly one of rate= or roots=")
         coeffs = (repeated_root(rate, self.N) if rate is not None
                   else coefficients_from_roots(list(roots or [])))
         if coeffs.shape != (self.N,):
-            raise ValueError(f"need {self.N} roots, got {coeffs.shape[0]}")
+            raise ConfigurationError(f"need {self.N} roots, got {coeffs.shape[0]}")
         self.L = coeffs.copy()  # [λ_{N−1}, …, λ_0]
         N = self.N
         self.A = np.eye(N, k=1)

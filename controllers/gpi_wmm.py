@@ -36,7 +36,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import (
+    FloatArray,
+    as_instance,
+    as_positive,
+    as_positive_int,
+    call_checked,
+)
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError
 from mmrbd.reduced import reduced_dynamics
@@ -90,6 +96,13 @@ class GPIFlatController:
                  observer_rate: float = 15.0, tracking_rate: float = 0.5,
                  clutch: Clutch | None = None, v_min: float = 0.05,
                  disturbance_order: int = 5) -> None:
+        as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
+        dt = as_positive("dt", dt)
+        as_positive("observer_rate", observer_rate), as_positive("tracking_rate", tracking_rate)
+        as_instance("clutch", clutch, (Clutch, type(None)), "a Clutch or None")
+        as_positive("v_min", v_min)
+        as_positive_int("disturbance_order", disturbance_order, minimum=0)
+        call_checked("reference", reference, (0.0,), {"x": (4,), "y": (4,), "F": (5,)})
         if not isinstance(model.base_model, DifferentialDrive) or model.nv != 5:
             raise ModelError("GPIFlatController needs a differential drive with a 2-joint arm "
                              f"(nv = 5); got {model.base_model!r}, nv = {model.nv}")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from mmrbd._checks import FloatArray, as_array
+from mmrbd._checks import FloatArray, as_array, as_matrix
 
 __all__ = ["LinearKalmanFilter", "discretize", "discretize_noise"]
 
@@ -46,10 +46,10 @@ class LinearKalmanFilter:
     def __init__(self, A: FloatArray, B: FloatArray, C: FloatArray, Q: FloatArray,
                  R: FloatArray, x0: FloatArray | None = None,
                  P0: FloatArray | None = None) -> None:
-        n = A.shape[0]
+        n = as_matrix("A", A).shape[0]
         self.A = as_array("A", A, (n, n))
-        self.B = as_array("B", B, (n, np.shape(B)[1]))
-        self.C = as_array("C", C, (np.shape(C)[0], n))
+        self.B = as_matrix("B", B, n)
+        self.C = as_matrix("C", C, None, n)
         k = self.C.shape[0]
         self.Q = as_array("Q", Q, (n, n))
         self.R = as_array("R", R, (k, k))

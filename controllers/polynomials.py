@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_positive, as_positive_int
 from mmrbd.errors import ModelError
 
 __all__ = ["coefficients_from_roots", "repeated_root"]
@@ -19,7 +19,12 @@ def coefficients_from_roots(roots: Sequence[complex]) -> FloatArray:
         ModelError: a root not in the open left half-plane, or complex roots without their
             conjugates (the coefficients must be real).
     """
-    r = np.asarray(roots, dtype=complex)
+    try:
+        r = np.asarray(roots, dtype=complex)
+    except (TypeError, ValueError):
+        raise ModelError(f"roots must be a list of numbers, got {roots!r}") from None
+    if r.ndim != 1:
+        raise ModelError(f"roots must be a flat list of numbers, got {roots!r}")
     if r.size == 0 or np.any(r.real >= 0):
         raise ModelError(f"roots must be non-empty and in the open left half-plane, got {r}")
     c = np.poly(r)
@@ -30,6 +35,7 @@ def coefficients_from_roots(roots: Sequence[complex]) -> FloatArray:
 
 def repeated_root(rate: float, order: int) -> FloatArray:
     """Coefficients of (s + rate)^order, rate > 0 [1/s]: binomial, exact."""
+    rate, order = as_positive("rate", rate), as_positive_int("order", order)
     if not rate > 0 or order < 1:
         raise ModelError(f"need rate > 0 and order ≥ 1, got rate={rate}, order={order}")
     from math import comb

@@ -16,8 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
-from mmrbd.errors import ControllerError
+from mmrbd._checks import FloatArray, as_array, as_callable, as_positive, as_scalar
+from mmrbd.errors import ConfigurationError, ControllerError
 
 __all__ = ["CirclePath", "PlanarPath", "RefSample", "SinusoidJoints", "UnicycleReference"]
 
@@ -28,6 +28,12 @@ class RefSample(NamedTuple):
     q: FloatArray
     nu: FloatArray
     nudot: FloatArray
+
+    @staticmethod
+    def shapes(nq: int, m: int) -> dict[str, tuple[int, ...]]:
+        """The field shapes for a robot with nq coordinates and m reduced velocities (for
+        :func:`mmrbd._checks.call_checked`)."""
+        return {"q": (nq,), "nu": (m,), "nudot": (m,)}
 
 
 #: p(t) -> (p, ṗ, p̈, p⃛), each (2,)
@@ -42,6 +48,12 @@ class CirclePath:
     radius: float
     rate: float
     start: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if as_scalar("CirclePath.radius", self.radius) == 0.0:
+            raise ConfigurationError("CirclePath.radius must be ≠ 0 (a point has no heading)")
+        as_scalar("CirclePath.rate", self.rate)
+        as_array("CirclePath.start", self.start, (2,))
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         r, w = self.radius, self.rate
@@ -64,6 +76,13 @@ class SinusoidJoints:
     frequency: Sequence[float]
     phase: Sequence[float] | None = None
 
+    def __post_init__(self) -> None:
+        n = np.size(self.offset)
+        for name in ("offset", "amplitude", "frequency", "phase"):
+            val = getattr(self, name)
+            if val is not None:
+                as_array(f"SinusoidJoints.{name} (one value per arm joint)", val, (n,))
+
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
@@ -79,6 +98,11 @@ class UnicycleReference:
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
     _last_heading: float | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        as_callable("UnicycleReference.path", self.path, "(t) -> (p, ṗ, p̈, p⃛)")
+        as_callable("UnicycleReference.arm", self.arm, "(t) -> (q_arm, q̇_arm, q̈_arm)")
+        as_positive("UnicycleReference.min_speed", self.min_speed)
 
     def __call__(self, t: float) -> RefSample:
         p, pd, pdd, pddd = self.path(t)

@@ -28,7 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_array, as_instance, as_positive, as_scalar, call_checked
+from mmrbd.errors import ConfigurationError
 
 from .kalman import LinearKalmanFilter, discretize, discretize_noise
 from .polynomials import coefficients_from_roots
@@ -54,7 +55,17 @@ class RigatosModel:
     """The paper's (corrected) model in Brunovsky form; ``p`` uses the paper's symbols
     (M, Iz, m1, l1, lc1, I1, m2, l2, lc2, I2, g)."""
 
+    #: the paper's symbols the model needs
+    SYMBOLS = ("M", "Iz", "m1", "l1", "lc1", "I1", "m2", "l2", "lc2", "I2", "g")
+
     def __init__(self, p: Mapping[str, float]) -> None:
+        as_instance("params", p, Mapping, f"a dict of the paper's symbols {self.SYMBOLS}")
+        missing = [k for k in self.SYMBOLS if k not in p]
+        if missing:
+            raise ConfigurationError(f"params lacks {missing}; the Rigatos model needs "
+                                     f"{list(self.SYMBOLS)}")
+        for k in self.SYMBOLS:
+            as_scalar(f"params[{k!r}]", p[k])
         self.p = dict(p)
 
     def arm_terms(self, th: FloatArray, thd: FloatArray, psid: float
@@ -172,6 +183,17 @@ class RigatosFlatController:
                  dt: float, poles: tuple[float, float] = (-3.0, -4.0), compensate: bool = True,
                  meas_std: FloatArray | None = None, dist_intensity: FloatArray | None = None,
                  accel_intensity: FloatArray | None = None) -> None:
+        dt = as_positive("dt", dt)
+        as_array("poles", poles, (2,))
+        as_instance("compensate", compensate, (bool, np.bool_), "True or False")
+        for name, val in (("meas_std", meas_std), ("dist_intensity", dist_intensity),
+                          ("accel_intensity", accel_intensity)):
+            if val is not None and np.any(as_array(name, val, (5,)) < 0):
+                raise ConfigurationError(f"{name} must be ≥ 0, got {val!r}")
+        if meas_std is not None and not np.all(np.asarray(meas_std, float) > 0):
+            raise ConfigurationError(f"meas_std must be > 0 (R must be invertible), got "
+                                     f"{meas_std!r}")
+        call_checked("reference", reference, (0.0,), {"y": (5,), "yd": (5,), "ydd": (5,)})
         self.model = RigatosModel(params)
         self.reference = reference
         self.dt = float(dt)

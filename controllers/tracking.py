@@ -13,7 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_positive_int
+from mmrbd.errors import ConfigurationError
 
 from .polynomials import coefficients_from_roots, repeated_root
 
@@ -25,12 +26,13 @@ class ChainTracker:
 
     def __init__(self, n: int, rate: float | None = None,
                  roots: Sequence[complex] | None = None) -> None:
+        n = as_positive_int("n", n)
         if (rate is None) == (roots is None):
-            raise ValueError("give exactly one of rate= or roots=")
+            raise ConfigurationError("give exactly one of rate= or roots=")
         c = (repeated_root(rate, n) if rate is not None
              else coefficients_from_roots(list(roots or [])))
         if c.shape != (n,):
-            raise ValueError(f"need {n} roots, got {c.shape[0]}")
+            raise ConfigurationError(f"need {n} roots, got {c.shape[0]}")
         self.n = n
         self.k = c[::-1].copy()  # [k_0, …, k_{n−1}]
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import FloatArray, as_array
-from .errors import ConfigurationError, MmrbdError
+from ._checks import FloatArray, as_array, as_matrix, as_nonnegative
+from .errors import ConfigurationError, MmrbdError, UnknownNameError
 from .robot import Robot
 
 __all__ = ["Allocation", "AllocationError", "InputAllocator", "allocate"]
@@ -57,32 +57,24 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
         limits: (n,) symmetric bounds τ_max > 0 (np.inf for unbounded).
         eps: regularisation ε ≥ 0 (makes the QP strictly convex).
         solver: a qpsolvers back end (``daqp`` is installed with mmrbd).
+
+    Raises:
+        ShapeError: Bbar not a matrix, or w, limits of the wrong length.
+        ConfigurationError: non-finite Bbar or w, limits ≤ 0 or NaN, eps < 0 or not a number.
+        AllocationError: the solver is not installed or finds no solution.
     """
-    B = np.asarray(Bbar, dtype=float)
-    if B.ndim != 2:
-        raise ConfigurationError(f"Bbar must be a matrix, got shape {B.shape}")
+    B = as_matrix("Bbar", Bbar)
     m, n = B.shape
     w = as_array("w", w, (m,))
-    lim = as_array("limits", limits, (n,), finite=False)
-    if np.any(np.isnan(lim)) or np.any(lim <= 0):
-        raise ConfigurationError(f"limits must be > 0 (inf for none), got {lim.tolist()}")
-    if not eps >= 0:
-        raise ConfigurationError(f"eps must be ≥ 0, got {eps}")
+    lim = _limits(as_array("limits", limits, (n,), finite=False))
+    eps = as_nonnegative("eps", eps)
+    qpsolvers = _qpsolvers(solver)
     H = B.T @ B + eps * np.eye(n)
     g = B.T @ w
     if not np.all(np.isfinite(lim)):
         tau_free = np.linalg.solve(H, g) if eps > 0 else np.linalg.lstsq(B, w, rcond=None)[0]
         if np.all(np.abs(tau_free) <= lim):
             return Allocation(tau_free, B @ tau_free - w, np.zeros(n, dtype=bool))
-    try:
-        import qpsolvers
-    except ImportError as exc:  # pragma: no cover - a declared dependency
-        raise AllocationError("qpsolvers is not installed: pip install 'qpsolvers[daqp]'") from exc
-    if solver not in qpsolvers.available_solvers:
-        raise AllocationError(
-            f"QP solver {solver!r} is not installed; available: {qpsolvers.available_solvers} "
-            f"(pip install 'qpsolvers[{solver}]')"
-        )
     big = 1e12  # daqp wants finite bounds; "unbounded" entries get a bound nothing reaches
     lb, ub = np.maximum(-lim, -big), np.minimum(lim, big)
     tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, lb=lb, ub=ub, solver=solver)
@@ -91,6 +83,31 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
     tau = np.clip(tau, lb, ub)  # remove the solver's tolerance-sized overshoot
     sat = np.isfinite(lim) & (np.abs(tau) >= lim * (1.0 - 1e-9))
     return Allocation(tau, B @ tau - w, sat)
+
+
+def _qpsolvers(solver: str) -> Any:
+    """The qpsolvers module, once ``solver`` is known to be one of its installed back ends."""
+    try:
+        import qpsolvers
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise AllocationError("qpsolvers is not installed: pip install 'qpsolvers[daqp]'") from exc
+    if not isinstance(solver, str) or solver not in qpsolvers.available_solvers:
+        raise AllocationError(
+            f"QP solver {solver!r} is not installed; available: {qpsolvers.available_solvers} "
+            f"(pip install 'qpsolvers[{solver}]')"
+        )
+    return qpsolvers
+
+
+def _solver(solver: str) -> str:
+    _qpsolvers(solver)
+    return solver
+
+
+def _limits(lim: FloatArray) -> FloatArray:
+    if np.any(np.isnan(lim)) or np.any(lim <= 0):
+        raise ConfigurationError(f"limits must be > 0 (inf for none), got {lim.tolist()}")
+    return lim
 
 
 class InputAllocator:
@@ -104,20 +121,21 @@ class InputAllocator:
 
     def __init__(self, robot: Robot, limits: Sequence[float] | dict[str, float] | None = None,
                  eps: float = 1e-6, solver: str = "daqp") -> None:
+        if not isinstance(robot, Robot):
+            raise ConfigurationError(f"robot must be an mmrbd.Robot, received {robot!r:.80}")
         self.robot = robot
         lim = robot.input_limits.copy()
         if isinstance(limits, dict):
             for name, val in limits.items():
                 if name not in robot.input_names:
-                    from .errors import UnknownNameError
-
                     raise UnknownNameError("input", name, robot.input_names)
-                lim[robot.input_names.index(name)] = float(val)
+                lim[robot.input_names.index(name)] = as_array(f"limits[{name!r}]", val, (),
+                                                              finite=False)
         elif limits is not None:
             lim = as_array("limits", limits, (robot.n_inputs,), finite=False)
-        self.limits = lim
-        self.eps = float(eps)
-        self.solver = solver
+        self.limits = _limits(lim)
+        self.eps = as_nonnegative("eps", eps)
+        self.solver = _solver(solver)
 
     def __call__(self, q: Any, w: Any) -> Allocation:
         Bbar = self.robot.null_space(q).T @ self.robot.input_matrix(q)

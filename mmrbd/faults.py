@@ -16,8 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import FloatArray
-from .errors import ConfigurationError, UnknownNameError
+from ._checks import (
+    FloatArray,
+    as_array,
+    as_callable,
+    as_nonnegative,
+    as_positive,
+    as_positive_int,
+    as_scalar,
+)
+from .errors import ConfigurationError, MmrbdError, UnknownNameError
 from .result import SimulationResult
 from .robot import Robot
 from .sensors import MeasurementNoise
@@ -29,6 +37,7 @@ __all__ = [
     "Payload",
     "Stuck",
     "Weakened",
+    "check_faults",
     "parse_fault",
     "simulate_with_faults",
 ]
@@ -41,6 +50,16 @@ class Stuck:
     input: str
     at: float
 
+    def __post_init__(self) -> None:
+        _check_input_name(type(self).__name__, self.input)
+        object.__setattr__(self, "at", as_scalar(f"{type(self).__name__}.at", self.at))
+
+
+def _check_input_name(kind: str, name: Any) -> None:
+    if not isinstance(name, str):
+        raise ConfigurationError(f"{kind}.input must be an input's name (a str, see "
+                                 f"robot.input_names), received {name!r}")
+
 
 @dataclass(frozen=True)
 class Weakened:
@@ -50,6 +69,11 @@ class Weakened:
     at: float
     factor: float = 0.5
 
+    def __post_init__(self) -> None:
+        _check_input_name("Weakened", self.input)
+        object.__setattr__(self, "at", as_scalar("Weakened.at", self.at))
+        object.__setattr__(self, "factor", as_nonnegative("Weakened.factor", self.factor))
+
 
 @dataclass(frozen=True)
 class Impulse:
@@ -58,6 +82,12 @@ class Impulse:
     at: float
     duration: float
     force: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "at", as_scalar("Impulse.at", self.at))
+        object.__setattr__(self, "duration", as_positive("Impulse.duration", self.duration))
+        f = as_array("Impulse.force", self.force, (np.size(self.force),))
+        object.__setattr__(self, "force", tuple(float(x) for x in f))
 
 
 @dataclass(frozen=True)
@@ -69,6 +99,15 @@ class Payload:
     link: str | None = None
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "at", as_scalar("Payload.at", self.at))
+        object.__setattr__(self, "mass", as_positive("Payload.mass", self.mass))
+        if self.link is not None and not isinstance(self.link, str):
+            raise ConfigurationError(f"Payload.link must be a link name or None, received "
+                                     f"{self.link!r}")
+        off = as_array("Payload.offset", self.offset, (3,))
+        object.__setattr__(self, "offset", tuple(float(x) for x in off))
+
 
 @dataclass(frozen=True)
 class Noise:
@@ -78,14 +117,22 @@ class Noise:
     nu_std: float = 0.0
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q_std", as_nonnegative("Noise.q_std", self.q_std))
+        object.__setattr__(self, "nu_std", as_nonnegative("Noise.nu_std", self.nu_std))
+        object.__setattr__(self, "seed", as_positive_int("Noise.seed", self.seed, minimum=0))
+
 
 class ActuatorFault:
     """Wrap a controller so that stuck/weakened faults alter what reaches the plant."""
 
     def __init__(self, controller: Any, robot: Robot, faults: Sequence[Stuck | Weakened]):
-        self.controller = controller
+        self.controller = as_callable("controller", controller, "(t, q, nu) -> tau")
         self.faults = []
         for f in faults:
+            if not isinstance(f, (Stuck, Weakened)):
+                raise ConfigurationError(f"ActuatorFault takes Stuck and Weakened faults, "
+                                         f"received {f!r}")
             if f.input not in robot.input_names:
                 raise UnknownNameError("input", f.input, robot.input_names)
             self.faults.append((robot.input_names.index(f.input), f))
@@ -115,12 +162,19 @@ class ActuatorFault:
 def impulse(pulses: Sequence[Impulse], nv: int,
             base: Callable[[float, FloatArray, FloatArray], FloatArray] | None = None
             ) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
-    """A disturbance function adding the pulses to ``base`` (if any)."""
+    """A disturbance function adding the pulses to ``base`` (if any).
+
+    Raises:
+        ShapeError: a pulse's force does not have ``nv`` entries (one per velocity coordinate).
+    """
+    if base is not None:
+        as_callable("disturbance", base, "(t, q, qdot) -> d")
     forces = []
     for p in pulses:
-        f = np.asarray(p.force, dtype=float)
-        if f.shape != (nv,):
-            raise ConfigurationError(f"Impulse.force must have {nv} entries, got {f.shape}")
+        if not isinstance(p, Impulse):
+            raise ConfigurationError(f"impulse() takes Impulse objects, received {p!r}")
+        f = as_array(f"Impulse.force (one entry per velocity coordinate, nv = {nv})", p.force,
+                     (nv,))
         forces.append((p.at, p.at + p.duration, f))
 
     def dist(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
@@ -181,14 +235,22 @@ def _last_link(robot: Robot) -> str:
 
 def parse_fault(text: str, robot: Robot) -> Any:
     """Parse a command-line fault: ``stuck:INPUT@T``, ``weak:INPUT@T[*FACTOR]``,
-    ``payload:MASS@T[:LINK]``, ``impulse:COORD=FORCE@T[+DURATION]``, ``noise:STD``."""
+    ``payload:MASS@T[:LINK]``, ``impulse:COORD=FORCE@T[+DURATION]``, ``noise:STD``.
+
+    Raises:
+        ConfigurationError: not one of these forms, or a value out of range (the fault's own
+            check, e.g. a negative mass). UnknownNameError: an unknown input or coordinate.
+    """
+    if not isinstance(text, str):
+        raise ConfigurationError(f"a fault to parse must be a str, received {text!r}")
     kind, _, rest = text.partition(":")
     try:
-        if kind == "stuck":
+        if kind in ("stuck", "weak"):
             name, at = rest.split("@")
-            return Stuck(name, float(at))
-        if kind == "weak":
-            name, at = rest.split("@")
+            if name not in robot.input_names:
+                raise UnknownNameError("input", name, robot.input_names)
+            if kind == "stuck":
+                return Stuck(name, float(at))
             at, _, factor = at.partition("*")
             return Weakened(name, float(at), float(factor or 0.5))
         if kind == "payload":
@@ -206,6 +268,8 @@ def parse_fault(text: str, robot: Robot) -> Any:
             return Impulse(float(at), float(dur or 0.1), tuple(f))
         if kind == "noise":
             return Noise(float(rest))
+    except MmrbdError:
+        raise
     except ValueError:
         pass
     raise ConfigurationError(
@@ -214,12 +278,34 @@ def parse_fault(text: str, robot: Robot) -> Any:
     )
 
 
+FAULT_TYPES = (Stuck, Weakened, Impulse, Payload, Noise)
+
+
+def check_faults(faults: Any) -> list[Any]:
+    """``faults`` as a list, each one of :data:`FAULT_TYPES`; else :class:`ConfigurationError`
+    (a fault of another type would otherwise be silently ignored)."""
+    if isinstance(faults, FAULT_TYPES) or isinstance(faults, (str, bytes)):
+        raise ConfigurationError(f"faults must be a list of faults, received the single "
+                                 f"{faults!r}: pass [{faults!r}]")
+    try:
+        out = list(faults)
+    except TypeError:
+        raise ConfigurationError(f"faults must be a list of faults, received {faults!r}") from None
+    valid = ", ".join(t.__name__ for t in FAULT_TYPES)
+    for f in out:
+        if not isinstance(f, FAULT_TYPES):
+            raise ConfigurationError(f"unknown fault {f!r} (type {type(f).__name__}); faults "
+                                     f"are mmrbd.faults {valid} (or parse_fault's text forms)")
+    return out
+
+
 def simulate_with_faults(setup: Any, faults: Sequence[Any] = (), progress: bool | None = None,
                          meta: dict[str, Any] | None = None) -> SimulationResult:
     """Run a :class:`~mmrbd.scenarios.ScenarioSetup`, with faults applied if any (see module
     doc). The one place that turns a setup into a :func:`mmrbd.simulate` call."""
     from .simulate import simulate
 
+    faults = check_faults(faults)
     controller = setup.controller
     act = [f for f in faults if isinstance(f, (Stuck, Weakened))]
     if act:

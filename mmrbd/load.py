@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .bases import BaseModel
-from .compose import build_pinocchio, compose, package_search_dirs
+from .bases import BaseModel, DifferentialDrive
+from .compose import build_pinocchio, compose, package_search_dirs, recognise_base
 from .robot import PassiveJoint, Robot
 
-__all__ = ["load_robot"]
+__all__ = ["load_robot", "warn_if_base_disagrees"]
 
 PathLike = str | os.PathLike[str]
 
@@ -58,11 +59,17 @@ def load_robot(
         URDFError: missing/malformed file, invalid inertia, a moving link without inertia, ...
         UnknownNameError: ``mount`` is not a link of the base (the message lists them).
         ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
+
+    Warns:
+        UserWarning: an explicit ``DifferentialDrive`` whose wheel radius, half track or axle
+            midpoint differs from the URDF's wheels (see :func:`warn_if_base_disagrees`).
     """
     composed = compose(
         urdf, base=base, arm=arm, mount=mount, mount_pose=mount_pose, base_model=base_model,
         package_dirs=package_search_dirs(package_dirs), geometry=geometry, lock=tuple(lock),
     )
+    if isinstance(base_model, DifferentialDrive):
+        warn_if_base_disagrees(base_model, urdf if urdf is not None else base)
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(
         model=model,
@@ -70,8 +77,60 @@ def load_robot(
         composed=composed,
         visual_model=visual,
         collision_model=collision,
-        passive={k: v if isinstance(v, PassiveJoint) else PassiveJoint(**v)
-                 for k, v in (passive or {}).items()},
+        passive={k: _passive_joint(k, v) for k, v in (passive or {}).items()},
         params=dict(params or {}),
         name=name or composed.robot.name,
     )
+
+
+def warn_if_base_disagrees(dd: DifferentialDrive, source: Any, tol: float = 1e-6) -> None:
+    """Warn when an explicit differential drive disagrees with the URDF's own wheels.
+
+    mmrbd uses the explicit model as given: its ``axle_midpoint`` is where the no-slip point O
+    (q's x, y) sits in the base's root-link frame, so a model built as
+    ``DifferentialDrive(R, b)`` for a base whose wheel axle is not at the root link's origin
+    puts O at that origin: the constraint acts at another point and M(q) changes. The warning
+    names both geometries and the ``axle_midpoint`` to pass for the URDF's axle. Nothing is
+    said when the URDF has no recognisable pair of wheels (nothing to compare with).
+    """
+    from .errors import MmrbdError
+    from .urdf_io import read_urdf
+
+    try:
+        urdf_dd, wheels = recognise_base(read_urdf(source, "base").robot, "base")
+    except MmrbdError:
+        return
+    mine = (dd.wheel_radius, dd.half_track, *dd.axle_midpoint)
+    theirs = (urdf_dd.wheel_radius, urdf_dd.half_track, *urdf_dd.axle_midpoint)
+    if all(abs(a - b) <= tol * max(1.0, abs(b)) for a, b in zip(mine, theirs)):
+        return
+
+    def show(g: DifferentialDrive) -> str:
+        ax, ay = g.axle_midpoint
+        return (f"wheel_radius={g.wheel_radius:.6g} m, half_track={g.half_track:.6g} m, "
+                f"axle_midpoint=({ax:.6g}, {ay:.6g}) m")
+
+    ax, ay = urdf_dd.axle_midpoint
+    warnings.warn(
+        f"explicit base_model DifferentialDrive({show(dd)}) differs from the URDF's wheels "
+        f"{wheels[0]!r}/{wheels[1]!r}: {show(urdf_dd)}. mmrbd uses the explicit model (the "
+        f"no-slip point O, q's x and y, at its axle_midpoint in the root link's frame; M(q) "
+        f"and the constraint follow from it); for the URDF's axle pass "
+        f"axle_midpoint=({ax:.6g}, {ay:.6g})",
+        UserWarning, stacklevel=3,
+    )
+
+
+def _passive_joint(name: str, spec: Any) -> PassiveJoint:
+    """``passive[name]`` as a PassiveJoint: one already, or a dict of its fields."""
+    from dataclasses import fields
+
+    from .errors import ModelError
+
+    if isinstance(spec, PassiveJoint):
+        return spec
+    valid = [f.name for f in fields(PassiveJoint)]
+    if not isinstance(spec, Mapping) or any(k not in valid for k in spec):
+        raise ModelError(f"passive[{name!r}] must be a PassiveJoint or a dict with keys "
+                         f"{valid}, received {spec!r}")
+    return PassiveJoint(**spec)

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import FloatArray
+from ._checks import FloatArray, as_callable, as_positive_int
+from .errors import ConfigurationError, ShapeError
 
 __all__ = ["MeasurementNoise"]
 
@@ -19,15 +20,20 @@ class MeasurementNoise:
         controller: the wrapped controller (its ``reset``/``log`` are passed through).
         q_std: standard deviation per entry of q [m or rad] (scalar or (nq,)).
         nu_std: standard deviation per entry of ν [m/s or rad/s] (scalar or (m,)).
-        seed: seed of the generator (reset() restarts the same sequence).
+        seed: seed of the generator (reset() restarts the same sequence), an int ≥ 0.
+
+    Raises:
+        ConfigurationError: a negative, non-finite or non-numeric std, a bad seed, or a
+            controller that is not callable. ShapeError: a std array whose length differs from
+            q's or ν's (on the first call, when those lengths are known).
     """
 
     def __init__(self, controller: Any, q_std: float | Sequence[float] | FloatArray = 0.0,
                  nu_std: float | Sequence[float] | FloatArray = 0.0, seed: int = 0) -> None:
-        self.controller = controller
-        self.q_std = np.asarray(q_std, dtype=float)
-        self.nu_std = np.asarray(nu_std, dtype=float)
-        self.seed = seed
+        self.controller = as_callable("controller", controller, "(t, q, nu) -> tau")
+        self.q_std = _std("q_std", q_std)
+        self.nu_std = _std("nu_std", nu_std)
+        self.seed = as_positive_int("seed", seed, minimum=0)
         self.rng = np.random.default_rng(seed)
 
     def reset(self) -> None:
@@ -36,6 +42,10 @@ class MeasurementNoise:
             self.controller.reset()
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> Any:
+        for name, std, x in (("q_std", self.q_std, q), ("nu_std", self.nu_std, nu)):
+            if std.ndim and std.shape != np.shape(x):
+                raise ShapeError(f"MeasurementNoise.{name} (scalar or one per entry)",
+                                 np.shape(x), std.shape)
         qm = q + self.q_std * self.rng.standard_normal(q.shape)
         num = nu + self.nu_std * self.rng.standard_normal(nu.shape)
         return self.controller(t, qm, num)
@@ -43,3 +53,16 @@ class MeasurementNoise:
     def log(self) -> dict[str, Any]:
         fn = getattr(self.controller, "log", None)
         return fn() if fn is not None else {}
+
+
+def _std(name: str, value: Any) -> FloatArray:
+    """A standard deviation: a scalar or a 1-D array, finite and ≥ 0."""
+    try:
+        std = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{name} must be a number or a list of numbers ≥ 0, "
+                                 f"received {value!r}") from None
+    if std.ndim > 1 or not np.all(np.isfinite(std)) or np.any(std < 0):
+        raise ConfigurationError(f"{name} must be finite and ≥ 0, a scalar or one value per "
+                                 f"entry, received {value!r}")
+    return std

@@ -50,7 +50,8 @@ def test_extended_model_is_observable():
 
 
 def test_kalman_steady_state_gain_equals_dare(rigatos):
-    ctrl = RigatosFlatController(rigatos.params, lambda t: None, 1e-3)
+    still = FlatSample(np.zeros(5), np.zeros(5), np.zeros(5))  # the reference is not used
+    ctrl = RigatosFlatController(rigatos.params, lambda t: still, 1e-3)
     kf = ctrl.kf
     P = solve_discrete_are(kf.A.T, kf.C.T, kf.Q, kf.R)  # prior covariance
     K_dare = P @ kf.C.T @ np.linalg.inv(kf.C @ P @ kf.C.T + kf.R)
