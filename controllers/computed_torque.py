@@ -58,16 +58,16 @@ class ComputedTorque:
         lookahead: float = 0.2,
     ) -> None:
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
-        n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
-            model.arm_joint_names)
-        kp, kd = as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
-        lookahead = as_positive("lookahead", lookahead)
-        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         base = model.base_model
         if not isinstance(base, (DifferentialDrive, Holonomic)):
             raise ModelError(
                 f"ComputedTorque supports DifferentialDrive and Holonomic bases, got {base!r}"
             )
+        n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
+            model.arm_joint_names)
+        kp, kd = as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
+        lookahead = as_positive("lookahead", lookahead)
+        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         nb_err = 2 if isinstance(base, DifferentialDrive) else 3
         n_err = nb_err + len(model.arm_joint_names)
         self.model = model

@@ -200,6 +200,12 @@ class DongXuRobust:
                  rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True
                  ) -> None:
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
+        if not isinstance(model.base_model, DifferentialDrive):
+            raise ModelError(f"DongXuRobust needs a differential-drive base, got "
+                             f"{model.base_model!r}")
+        if model.passive:
+            raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
+                             f"{list(model.passive)}")
         dt = as_positive("dt", dt)
         as_instance("chain", chain, (ChainedForm, type(None)),
                     "a ChainedForm (ThetaChain(), XChain()) or None")
@@ -219,12 +225,6 @@ class DongXuRobust:
             as_nonnegative(f"rho_bodies[{link!r}]", r)
         as_instance("step_guard", step_guard, (bool, np.bool_), "True or False")
         call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
-        if not isinstance(model.base_model, DifferentialDrive):
-            raise ModelError(f"DongXuRobust needs a differential-drive base, got "
-                             f"{model.base_model!r}")
-        if model.passive:
-            raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
-                             f"{list(model.passive)}")
         self.model = model
         self.reference = reference
         self.dt = float(dt)

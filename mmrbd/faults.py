@@ -342,15 +342,18 @@ def simulate_with_faults(setup: Any, faults: Sequence[Any] = (), progress: bool 
 
 
 def _concatenate(parts: list[SimulationResult]) -> SimulationResult:
+    """One result from consecutive runs. At each junction the row comes from the later run:
+    the same state, but the input sampled there and applied from then on (an earlier run's
+    closing row only repeats its last held input)."""
     first = parts[0]
-    cat = [first] + [p for p in parts[1:]]
+
+    def cat(arrays: list[FloatArray]) -> FloatArray:
+        return np.concatenate([a[:-1] for a in arrays[:-1]] + [arrays[-1]])
 
     def join(name: str) -> FloatArray:
-        arrays = [getattr(p, name) for p in cat]
-        return np.concatenate([arrays[0]] + [a[1:] for a in arrays[1:]])
+        return cat([getattr(p, name) for p in parts])
 
-    logs = {k: np.concatenate([first.logs[k]] + [p.logs[k][1:] for p in cat[1:]])
-            for k in first.logs}
+    logs = {k: cat([p.logs[k] for p in parts]) for k in first.logs}
     meta = dict(parts[-1].meta)
     meta["wall_time"] = sum(p.meta["wall_time"] for p in parts)
     meta["duration"] = float(parts[-1].t[-1] - first.t[0])

@@ -7,6 +7,8 @@ import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+import numpy as np
+
 from .bases import BaseModel, DifferentialDrive
 from .compose import build_pinocchio, compose, package_search_dirs, recognise_base
 from .robot import PassiveJoint, Robot
@@ -64,9 +66,10 @@ def load_robot(
         UserWarning: an explicit ``DifferentialDrive`` whose wheel radius, half track or axle
             midpoint differs from the URDF's wheels (see :func:`warn_if_base_disagrees`).
     """
+    lock = _check_arguments(lock, passive, mount, name, params, geometry)
     composed = compose(
         urdf, base=base, arm=arm, mount=mount, mount_pose=mount_pose, base_model=base_model,
-        package_dirs=package_search_dirs(package_dirs), geometry=geometry, lock=tuple(lock),
+        package_dirs=package_search_dirs(package_dirs), geometry=geometry, lock=lock,
     )
     if isinstance(base_model, DifferentialDrive):
         warn_if_base_disagrees(base_model, urdf if urdf is not None else base)
@@ -134,3 +137,24 @@ def _passive_joint(name: str, spec: Any) -> PassiveJoint:
         raise ModelError(f"passive[{name!r}] must be a PassiveJoint or a dict with keys "
                          f"{valid}, received {spec!r}")
     return PassiveJoint(**spec)
+
+
+def _check_arguments(lock: Any, passive: Any, mount: Any, name: Any, params: Any,
+                     geometry: Any) -> tuple[str, ...]:
+    """Types of :func:`load_robot`'s plain arguments (ModelError naming the argument);
+    returns ``lock`` as a tuple of names (a single name is one joint, not its letters)."""
+    from .errors import ModelError
+
+    if isinstance(lock, str):
+        lock = (lock,)
+    if not isinstance(lock, (tuple, list, set, frozenset)) or not all(
+            isinstance(j, str) for j in lock):
+        raise ModelError(f"lock must be a list of joint names, received {lock!r}")
+    for arg, val, kind in (("passive", passive, Mapping), ("params", params, Mapping),
+                           ("mount", mount, str), ("name", name, str)):
+        if val is not None and not isinstance(val, kind):
+            what = "a dict" if kind is Mapping else "a str"
+            raise ModelError(f"{arg} must be {what} or None, received {val!r}")
+    if not isinstance(geometry, (bool, np.bool_)):
+        raise ModelError(f"geometry must be True or False, received {geometry!r}")
+    return tuple(lock)
