@@ -224,7 +224,7 @@ def test_fuzz_run_scenario(data):
         for opt in data.draw(st.lists(st.sampled_from([*opts, "speed"]) if opts else
                                       st.just("speed"), max_size=2, unique=True),
                              label="options"):
-            kwargs[opt] = data.draw(st.sampled_from(BAD_SCALARS + ["paper", "split", "centre"]),
+            kwargs[opt] = data.draw(st.sampled_from([*BAD_SCALARS, "paper", "split", "centre"]),
                                     label=opt)
     outcome(mmrbd.run_scenario, name, progress=False, **kwargs)
 
