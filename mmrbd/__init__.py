@@ -2,6 +2,7 @@
 
 from .angles import wrap_angle
 from .bases import BaseModel, CarLike, DifferentialDrive, Holonomic
+from .check import CheckReport, CheckResult, check_robot
 from .errors import (
     ConfigurationError,
     ControllerError,
@@ -25,7 +26,7 @@ from .reduced import (
 from .regressor import inertial_bodies, parameter_vector, slotine_li_regressor
 from .result import SimulationResult
 from .robot import PassiveJoint, Robot, Workspace
-from .scenarios import list_scenarios, run_scenario
+from .scenarios import ScenarioSetup, list_scenarios, load_scenario, run_scenario
 from .simulate import Controller, simulate
 from .sweep import Perturbation, sweep
 
@@ -34,6 +35,8 @@ __version__ = "0.1.0"
 __all__ = [
     "BaseModel",
     "CarLike",
+    "CheckReport",
+    "CheckResult",
     "ConfigurationError",
     "Controller",
     "ControllerError",
@@ -45,6 +48,7 @@ __all__ = [
     "Perturbation",
     "ReducedDynamics",
     "Robot",
+    "ScenarioSetup",
     "ShapeError",
     "SimulationError",
     "SimulationResult",
@@ -52,12 +56,14 @@ __all__ = [
     "UnknownNameError",
     "Workspace",
     "__version__",
+    "check_robot",
     "compute_metrics",
     "constraint_force",
     "inertial_bodies",
     "list_scenarios",
     "load_paper_robot",
     "load_robot",
+    "load_scenario",
     "parameter_vector",
     "reduced_acceleration",
     "reduced_dynamics",
