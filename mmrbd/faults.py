@@ -327,12 +327,15 @@ def simulate_with_faults(setup: Any, faults: Sequence[Any] = (), progress: bool 
         return simulate(setup.plant, controller, setup.q0, setup.nu0, setup.duration, setup.dt,
                         disturbance=disturbance, meta=info, **kw)
     # piecewise: the plant changes at each payload time; the controller keeps its state
+    duration, dt = as_positive("duration", setup.duration), as_positive("dt", setup.dt)
+    if duration < dt / 2:
+        raise ConfigurationError(f"duration {duration} s is shorter than one step dt = {dt} s")
     plant, q, nu, t0 = setup.plant, setup.q0, setup.nu0, 0.0
     parts: list[SimulationResult] = []
     for k, f in enumerate([*payloads, None]):
-        t1 = setup.duration if f is None else min(f.at, setup.duration)
-        if t1 > t0 + setup.dt / 2:
-            res = simulate(plant, controller, q, nu, t1 - t0, setup.dt, t0=t0,
+        t1 = duration if f is None else min(f.at, duration)
+        if t1 > t0 + dt / 2:
+            res = simulate(plant, controller, q, nu, t1 - t0, dt, t0=t0,
                            disturbance=disturbance, meta=info, reset=(k == 0), **kw)
             parts.append(res)
             q, nu, t0 = res.q[-1], res.nu[-1], res.t[-1]

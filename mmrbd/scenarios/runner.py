@@ -32,9 +32,27 @@ def build_setup(source: str | Any, **overrides: Any) -> ScenarioSetup:
         raise ConfigurationError(
             f"scenario {source!r} has no option {bad[0]!r}; its options are {list(sc.options)}"
         )
-    setup = sc.build(**overrides)
+    setup = _build(sc, overrides)
     setup.meta = {"scenario": sc.name, "paper": sc.paper, **setup.meta}
     return setup
+
+
+def _build(sc: Any, overrides: dict[str, Any]) -> ScenarioSetup:
+    """``sc.build(**overrides)``; a builder's raw Python error on overridden options (e.g. a
+    ZeroDivisionError from ``control_rate=0``) becomes a ConfigurationError naming them."""
+    from ..errors import MmrbdError
+
+    try:
+        return sc.build(**overrides)
+    except MmrbdError:
+        raise
+    except Exception as exc:
+        if not overrides:
+            raise
+        shown = ", ".join(f"{k}={v!r:.40}" for k, v in overrides.items())
+        raise ConfigurationError(
+            f"scenario {sc.name!r} cannot be built with {shown} ({type(exc).__name__}: {exc}); "
+            f"check these options' values (its options are {list(sc.options)})") from exc
 
 
 def run_scenario(source: str | Any, *, progress: bool | None = None,
@@ -51,7 +69,9 @@ def run_scenario(source: str | Any, *, progress: bool | None = None,
         setup = source
     else:
         setup = build_setup(source, **overrides)
-    from ..faults import simulate_with_faults
+    from ..faults import check_faults, simulate_with_faults
+
+    faults = check_faults(faults)
 
     result = simulate_with_faults(setup, (*setup.faults, *faults), progress=progress,
                                   meta=dict(setup.meta))
