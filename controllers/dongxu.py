@@ -209,8 +209,6 @@ class DongXuRobust:
         dt = as_positive("dt", dt)
         as_instance("chain", chain, (ChainedForm, type(None)),
                     "a ChainedForm (ThetaChain(), XChain()) or None")
-        as_choice("form", form, ("paper", "split"))
-        as_choice("guard", guard, ("generalized", "errata"))
         as_nonnegative("rho", rho)
         as_gains("c1", c1, model.nv), as_gains("c2", c2, model.nv)
         as_instance("delta", delta, (RobustnessBound, type(None)), "a RobustnessBound or None")
