@@ -454,11 +454,27 @@ CARELESS = {
     "simulate record_every zero": (lambda d, g, r: mmrbd.simulate(
         d, lambda t, q, nu: np.zeros(5), d.neutral(), np.zeros(5), 0.01, record_every=0), E,
         "record_every"),
-    "load_robot lock a string": (lambda d, g, r: mmrbd.load_robot(urdf(arm()), lock="j1"),
-                                 None, None),
+    "load_robot lock a number": (lambda d, g, r: mmrbd.load_robot(urdf(arm()), lock=3),
+                                 mmrbd.ModelError, "lock must be a list of joint names"),
+    "load_robot lock None": (lambda d, g, r: mmrbd.load_robot(urdf(arm()), lock=None),
+                             mmrbd.ModelError, "lock must be a list of joint names"),
+    "load_robot lock unknown": (lambda d, g, r: mmrbd.load_robot(urdf(arm()), lock=["j9"]), U,
+                                "unknown joint to lock 'j9'"),
     "load_robot passive with a bad key": (
-        lambda d, g, r: mmrbd.load_robot(urdf(arm()), passive={"j1": {"spring": 1.0}}), None,
-        None),
+        lambda d, g, r: mmrbd.load_robot(urdf(arm()), passive={"j1": {"spring": 1.0}}),
+        mmrbd.ModelError, r"passive\['j1'\] must be a PassiveJoint or a dict with keys "
+        r"\['stiffness', 'rest', 'damping'\]"),
+    "load_robot passive a list": (
+        lambda d, g, r: mmrbd.load_robot(urdf(arm()), passive=["j1"]), mmrbd.ModelError,
+        "passive must be a dict or None"),
+    "load_robot mount a number": (
+        lambda d, g, r: mmrbd.load_robot(base=urdf(), arm=urdf(arm()), mount=3),
+        mmrbd.ModelError, "mount must be a str or None"),
+    "load_robot name a number": (lambda d, g, r: mmrbd.load_robot(urdf(arm()), name=3),
+                                 mmrbd.ModelError, "name must be a str or None"),
+    "load_robot geometry a string": (
+        lambda d, g, r: mmrbd.load_robot(urdf(arm()), geometry="no"), mmrbd.ModelError,
+        "geometry must be True or False"),
     "load_robot base_model a string": (
         lambda d, g, r: mmrbd.load_robot(urdf(arm()), base_model="diff"), mmrbd.ModelError,
         "base_model must be a DifferentialDrive, CarLike or Holonomic"),
@@ -516,3 +532,8 @@ def test_explicit_differential_drive_disagreeing_with_the_urdf_warns():
     with pytest.warns(UserWarning, match=r"half_track=0.25 m.* differs .*half_track=0.2 m"):
         mmrbd.load_robot(urdf(arm()), base_model=mmrbd.DifferentialDrive(0.1, 0.25),
                          geometry=False)
+
+
+def test_lock_takes_a_single_name_as_one_joint():
+    r = mmrbd.load_robot(urdf(arm()), lock="j1", geometry=False)
+    assert r.velocity_names == ("x", "y", "theta")
