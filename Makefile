@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint venv clean
+.PHONY: demo test bench lint venv clean mutation
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,9 +23,17 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_dynamics.py
 
+# mutation testing (mutmut 3; minutes on 2 cores, not part of `make test`): the modules and the
+# tests run per mutant are in pyproject.toml [tool.mutmut]; the score is printed at the end
+mutation: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[mutation]"
+	rm -rf mutants
+	$(VENV)/bin/mutmut run --max-children 2 || true
+	$(PY) bench/mutation_score.py
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mmrbd controllers tests examples bench
 	$(VENV)/bin/mypy
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache mutants

@@ -65,7 +65,7 @@ class ComputedTorque:
             )
         n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
             model.arm_joint_names)
-        kp, kd = as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
+        as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
         lookahead = as_positive("lookahead", lookahead)
         call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         nb_err = 2 if isinstance(base, DifferentialDrive) else 3

@@ -123,7 +123,7 @@ def as_positive_int(name: str, value: Any, minimum: int = 1) -> int:
     if isinstance(value, numbers.Integral):
         k = int(value)
     elif isinstance(value, numbers.Real) and math.isfinite(value) and float(value).is_integer():
-        k = int(value)
+        k = int(float(value))
     else:
         raise ConfigurationError(f"{name} must be an integer ≥ {minimum}, received {value!r}")
     if k < minimum:

@@ -264,3 +264,140 @@ def test_payload_needs_the_sampled_mode():
         pytest.skip("no continuous option on this branch's dongxu scenario")
     with pytest.raises(mmrbd.ConfigurationError, match="payload faults need the digital"):
         simulate_with_faults(setup, [Payload(0.005, 1.0)])
+
+
+@pytest.mark.parametrize("link, off", [("tool", (0.02, 0.0, -0.05)),  # no <inertial> at all
+                                       ("wheel_right_link", (0.0, 0.01, 0.0))])  # no origin
+def test_payload_on_a_link_without_inertia_or_inertial_origin(dongxu, link, off):
+    m = 0.4
+    heavy = with_payload(dongxu, Payload(0.0, m, link, off))
+    q = np.array([0.1, -0.2, 0.3, 0.2, -0.4, 0.6])
+    Jp, _ = _point_jacobian(dongxu, q, link, off)
+    np.testing.assert_allclose(heavy.mass_matrix(q) - dongxu.mass_matrix(q), m * Jp.T @ Jp,
+                               atol=1e-10)
+    assert heavy.name == dongxu.name and heavy.base_model == dongxu.base_model
+    assert heavy.visual_model is dongxu.visual_model
+    assert heavy.collision_model is dongxu.collision_model
+
+
+def test_two_payloads_join_three_runs_into_one_result(dongxu):
+    """Three parts (payloads at 0.1 s and 0.25 s): one time grid, the names and outputs of the
+    plant, and meta for the whole run."""
+    def outputs(t, q, nu):
+        return q[:2], np.array([t, -t])
+
+    setup = ScenarioSetup(dongxu, _zero_ctrl, dongxu.neutral(), np.zeros(5), 0.4, 1e-3, outputs,
+                          ("x", "y"))
+    res = simulate_with_faults(setup, [Payload(0.25, 1.0), Payload(0.1, 0.5)])
+    np.testing.assert_allclose(res.t, np.arange(401) * 1e-3, atol=1e-12)
+    assert res.velocity_names == dongxu.velocity_names
+    assert res.reduced_names == dongxu.reduced_names
+    assert res.input_names == dongxu.input_names and res.y_names == ("x", "y")
+    np.testing.assert_allclose(res.y, res.q[:, :2], atol=0)
+    np.testing.assert_allclose(res.y_ref, np.c_[res.t, -res.t], atol=1e-12)
+    assert res.meta["duration"] == pytest.approx(0.4, abs=1e-12)
+    assert res.meta["wall_time"] > 0
+    assert res.meta["real_time_factor"] == pytest.approx(0.4 / res.meta["wall_time"])
+    assert len(res.meta["faults"]) == 2 and res.logs == {}
+    # the plant really changes twice: gravity pulls the arm harder in each part
+    clean = simulate_with_faults(setup, [])
+    np.testing.assert_allclose(res.q[:101], clean.q[:101], atol=1e-14)
+    assert np.abs(res.q[-1] - clean.q[-1]).max() > 1e-6
+
+
+def _zero_ctrl(t, q, nu):
+    return np.zeros(5)
+
+
+def test_fault_fields_are_normalised():
+    """Numbers become floats, sequences tuples of floats: frozen faults compare and print
+    reliably (and a field set under a wrong name would show here)."""
+    s = Stuck("joint3", np.int64(2))
+    w = Weakened("joint1", 1, np.float32(0.25))
+    i = Impulse(np.int32(1), 1, [1, 2])
+    p = Payload(2, 3, offset=np.array([0, 1, 2]))
+    n = Noise(np.int64(1), 2, seed=np.int64(3))
+    for value in (s.at, w.at, w.factor, i.at, i.duration, p.at, p.mass, n.q_std, n.nu_std):
+        assert type(value) is float
+    assert i.force == (1.0, 2.0) and type(i.force) is tuple and type(i.force[0]) is float
+    assert p.offset == (0.0, 1.0, 2.0) and type(p.offset) is tuple
+    assert n.seed == 3 and type(n.seed) is int
+    assert (s.input, w.input) == ("joint3", "joint1")
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: Stuck(None, 1.0), r"^Stuck.input must be an input's name \(a str"),
+    (lambda: Weakened(None, 1.0), r"^Weakened.input must be an input's name"),
+    (lambda: Weakened("j", "x"), r"^Weakened.at must be a real number"),
+    (lambda: Weakened("j", 1.0, None), r"^Weakened.factor must be a real number"),
+    (lambda: Impulse("x", 1.0, (1.0,)), r"^Impulse.at must be a real number"),
+    (lambda: Impulse(1.0, -1.0, (1.0,)), r"^Impulse.duration must be finite and > 0"),
+    (lambda: Impulse(1.0, 1.0, ("a",)), r"^Impulse.force must be an array of numbers"),
+    (lambda: Payload(None, 1.0), r"^Payload.at must be a real number"),
+    (lambda: Payload(1.0, 0.0), r"^Payload.mass must be finite and > 0"),
+    (lambda: Payload(1.0, 1.0, offset=(0, 0, np.nan)), r"^Payload.offset contains non-finite"),
+    (lambda: Noise("big"), r"^Noise.q_std must be a real number"),
+    (lambda: Noise(0.1, -1.0), r"^Noise.nu_std must be finite and ≥ 0"),
+    (lambda: Noise(0.1, seed=-1), r"^Noise.seed must be an integer ≥ 0"),
+    (lambda: impulse([], 2, base=3), r"^disturbance must be a callable \(t, q, qdot\) -> d"),
+    (lambda: impulse([3], 2), r"^impulse\(\) takes Impulse objects, received 3"),
+    (lambda: MeasurementNoise(3), r"^controller must be a callable \(t, q, nu\) -> tau"),
+    (lambda: MeasurementNoise(_zero_ctrl, 0.1, -0.1), r"^nu_std must be finite and ≥ 0"),
+    (lambda: MeasurementNoise(_zero_ctrl, 0.1, "x"), r"^nu_std must be a number"),
+    (lambda: MeasurementNoise(_zero_ctrl, 0.1, seed=1.5), r"^seed must be an integer ≥ 0"),
+    (lambda: MeasurementNoise(_zero_ctrl, 0.1, [0.1, 0.2])(0.0, np.zeros(2), np.zeros(3)),
+     r"^MeasurementNoise.nu_std \(scalar or one per entry\) must have shape \(3,\)"),
+])
+def test_fault_and_noise_arguments_are_named_in_errors(build, message):
+    with pytest.raises((mmrbd.ConfigurationError, mmrbd.ShapeError), match=message):
+        build()
+
+
+def test_actuator_fault_arguments_and_pass_through(dongxu):
+    with pytest.raises(mmrbd.ConfigurationError,
+                       match=r"^controller must be a callable \(t, q, nu\) -> tau"):
+        ActuatorFault(None, dongxu, [])
+    with pytest.raises(mmrbd.ConfigurationError,
+                       match=r"^ActuatorFault takes Stuck and Weakened faults, received Noise"):
+        ActuatorFault(_zero_ctrl, dongxu, [Noise(0.1)])
+    # integer commands are weakened exactly (not truncated); two held inputs keep their values
+    ints = ActuatorFault(lambda t, q, nu: [1, 2, 3, 4, 5], dongxu,
+                         [Weakened("wheel_right", 0.0, 0.5), Stuck("joint1", 0.0),
+                          Stuck("joint3", 0.0)])
+    np.testing.assert_array_equal(ints(0.0, None, None), [0.5, 2, 3, 4, 5])
+    bare = ActuatorFault(_zero_ctrl, dongxu, [])
+    assert bare.log() == {}
+    bare.reset()  # no reset on the controller: nothing to pass on
+
+
+def test_measurement_noise_passes_reset_and_log_through_and_defaults():
+    ramp = Ramp(2)
+    noisy = MeasurementNoise(ramp, 0.01)
+    q, nu = np.zeros(3), np.ones(2)
+    seen = []
+    probe = MeasurementNoise(lambda t, q, nu: seen.append((q, nu)), 0.01)
+    probe(0.0, q, nu)
+    np.testing.assert_array_equal(seen[0][1], nu)  # default nu_std = 0: ν measured exactly
+    seen0 = []
+    MeasurementNoise(lambda t, q, nu: seen0.append(q), 0.01, seed=0)(0.0, q, nu)
+    np.testing.assert_array_equal(seen[0][0], seen0[0])  # default seed = 0
+    noisy(0.0, q, nu)
+    assert noisy.log() == {"calls": 1.0}
+    noisy.reset()
+    assert ramp.resets == 1 and ramp.n == 0
+    assert MeasurementNoise(_zero_ctrl, 0.01).log() == {}
+    MeasurementNoise(_zero_ctrl, 0.01).reset()  # nothing to pass on
+
+
+def test_impulse_base_gets_the_time_and_state():
+    base = lambda t, q, v: np.array([t, q[0], v[0]])  # noqa: E731
+    d = impulse([Impulse(0.0, 1.0, (0.0, 0.0, 1.0))], 3, base)
+    np.testing.assert_array_equal(d(0.5, np.array([2.0, 0, 0]), np.array([3.0, 0, 0])),
+                                  [0.5, 2.0, 4.0])
+
+
+def test_parse_fault_error_lists_every_form(dongxu):
+    with pytest.raises(mmrbd.ConfigurationError, match=(
+            r"cannot parse fault 'x'; forms: stuck:INPUT@T, weak:INPUT@T\*FACTOR, "
+            r"payload:MASS@T\[:LINK\], impulse:COORD=FORCE@T\+DURATION, noise:STD$")):
+        parse_fault("x", dongxu)
