@@ -189,8 +189,8 @@ OUTPUTS = st.sampled_from([None, 1, lambda t, q, nu: (q, q), lambda t, q, nu: q,
                            lambda t, q, nu: (q, None), lambda t, q, nu: (q[:2], q)])
 
 
-@pytest.mark.xfail(reason="follow-up: the simulator's own callback checks (issue #17 item 1, "
-                          "another change) turn a bad callback's return into an MmrbdError",
+@pytest.mark.xfail(reason="follow-up for simulate.py: a callback of the wrong arity (e.g. a "
+                          "controller (t, q)) raises a raw TypeError when it is first called",
                    strict=False)
 @SETTINGS
 @given(controller=CALLBACKS, friction=FRICTIONS, disturbance=DISTURBANCES, outputs=OUTPUTS)
