@@ -447,7 +447,8 @@ CARELESS = {
         "duration must be a real number"),
     # robot and simulate arguments
     "simulate controller not callable": (
-        lambda d, g, r: mmrbd.simulate(d, None, d.neutral(), np.zeros(5), 0.01), None, None),
+        lambda d, g, r: mmrbd.simulate(d, None, d.neutral(), np.zeros(5), 0.01), E,
+        "controller must be callable"),
     "simulate q0 a string": (lambda d, g, r: mmrbd.simulate(
         d, lambda t, q, nu: np.zeros(5), "zero", np.zeros(5), 0.01), E,
         "q0 must be an array of numbers"),
@@ -481,20 +482,9 @@ CARELESS = {
 }
 
 
-# the simulator's callback checks belong to another change (issue #17, item 1); until it lands
-FOLLOW_UP = {"simulate controller not callable"}
-
-
-@pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(reason="simulator callback checks: follow-up",
-                                            strict=False)) if c in FOLLOW_UP else c
-    for c in CARELESS])
+@pytest.mark.parametrize("case", list(CARELESS))
 def test_careless_input_gives_a_clear_mmrbd_error(case, dongxu, gpi, rigatos):
     fn, exc, match = CARELESS[case]
-    if exc is None:  # owned by another module's checks: only "some MmrbdError" is asserted
-        with pytest.raises(mmrbd.MmrbdError):
-            fn(dongxu, gpi, rigatos)
-        return
     with pytest.raises(exc, match=match) as info:
         fn(dongxu, gpi, rigatos)
     assert isinstance(info.value, mmrbd.MmrbdError)
