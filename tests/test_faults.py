@@ -184,6 +184,7 @@ def test_payload_run_switches_the_plant_and_keeps_the_controller_state(dongxu):
     clean = simulate_with_faults(setup, [])
     k = 200
     np.testing.assert_allclose(res.q[: k + 1], clean.q[: k + 1], atol=1e-14)
+    np.testing.assert_allclose(res.nu[: k + 1], clean.nu[: k + 1], atol=1e-14)
     assert np.abs(res.q[-1] - clean.q[-1]).max() > 1e-6  # the payload matters
     # the heavy part, recomputed from the switching state with the same controller sequence
     ramp.n, ramp.resets = k, 0
@@ -401,3 +402,36 @@ def test_parse_fault_error_lists_every_form(dongxu):
             r"cannot parse fault 'x'; forms: stuck:INPUT@T, weak:INPUT@T\*FACTOR, "
             r"payload:MASS@T\[:LINK\], impulse:COORD=FORCE@T\+DURATION, noise:STD$")):
         parse_fault("x", dongxu)
+
+
+def test_payload_run_passes_every_setup_option_to_each_part(dongxu):
+    """Sampling period, friction, disturbance, decimation and outputs reach every part: before
+    the payload the run equals one plain simulate with the same options (state, inputs, rows)."""
+    def friction(q, v):
+        return -0.3 * v
+
+    def disturbance(t, q, v):
+        return 0.2 * np.sin(5 * t) * np.ones(6)
+
+    def outputs(t, q, nu):
+        return q[:1], q[1:2]
+
+    ramp = Ramp(5)
+    small = lambda t, q, nu: 0.05 * ramp(t, q, nu)  # noqa: E731
+    small.reset = ramp.reset  # type: ignore[attr-defined]
+    kw = dict(control_period=4e-3, friction=friction, disturbance=disturbance, record_every=2)
+    setup = ScenarioSetup(dongxu, small, dongxu.neutral(), np.full(5, 0.1), 0.2, 1e-3, outputs,
+                          ("x",), **kw)
+    res = simulate_with_faults(setup, [Payload(0.1, 1.0)])
+    plain = mmrbd.simulate(dongxu, small, dongxu.neutral(), np.full(5, 0.1), 0.2, 1e-3,
+                           outputs=outputs, y_names=("x",), **kw)
+    assert len(res) == len(plain) == 101 and res.meta["control_period"] == 4e-3
+    k = 50  # t = 0.1 s: the junction
+    for name in ("t", "q", "nu", "tau", "y", "y_ref"):
+        np.testing.assert_allclose(getattr(res, name)[: k + 1], getattr(plain, name)[: k + 1],
+                                   atol=1e-14, err_msg=name)
+    assert np.abs(res.q[-1] - plain.q[-1]).max() > 1e-6
+    # with no payload, the same options give exactly the plain run
+    ramp.reset()
+    again = simulate_with_faults(setup, [Noise(0.0)])
+    np.testing.assert_allclose(again.q, plain.q, atol=1e-14)
