@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint venv clean docs package
+.PHONY: demo test bench lint venv clean docs package mutation
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,14 @@ bench: $(STAMP)
 	$(PY) bench/bench_dynamics.py
 	$(PY) bench/bench_controllers.py
 
+# mutation testing (mutmut 3; minutes on 2 cores, not part of `make test`): the modules and the
+# tests run per mutant are in pyproject.toml [tool.mutmut]; the score is printed at the end
+mutation: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[mutation]"
+	rm -rf mutants
+	$(VENV)/bin/mutmut run --max-children 2 || true
+	$(PY) bench/mutation_score.py
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mmrbd controllers tests examples bench
 	$(VENV)/bin/mypy
@@ -43,4 +51,4 @@ package: $(STAMP)
 	PY=$(PY) bash .ci/check_package
 
 clean:
-	rm -rf $(VENV) out site .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) out site dist .pytest_cache .mypy_cache .ruff_cache mutants

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_gains, as_instance, as_positive, call_checked
 from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd.errors import ModelError
 from mmrbd.reduced import ProjectedDynamics
@@ -58,11 +58,17 @@ class ComputedTorque:
         kd: float | Sequence[float] = 4.0,
         lookahead: float = 0.2,
     ) -> None:
+        as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
         base = model.base_model
         if not isinstance(base, (DifferentialDrive, Holonomic)):
             raise ModelError(
                 f"ComputedTorque supports DifferentialDrive and Holonomic bases, got {base!r}"
             )
+        n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
+            model.arm_joint_names)
+        as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
+        lookahead = as_positive("lookahead", lookahead)
+        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         nb_err = 2 if isinstance(base, DifferentialDrive) else 3
         n_err = nb_err + len(model.arm_joint_names)
         self.model = model

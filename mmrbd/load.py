@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from .bases import BaseModel
-from .compose import build_pinocchio, compose, package_search_dirs
+import numpy as np
+
+from .bases import BaseModel, DifferentialDrive
+from .compose import build_pinocchio, compose, package_search_dirs, recognise_base
 from .errors import UnknownNameError
 from .robot import PassiveJoint, Robot
 from .urdf_io import UrdfSource, read_urdf
 
-__all__ = ["load_robot"]
+__all__ = ["load_robot", "warn_if_base_disagrees"]
 
 PathLike = str | os.PathLike[str]
 
@@ -81,14 +84,21 @@ def load_robot(
         UnknownNameError: ``mount`` is not a link of the base, or a ``xacro_args`` name is
             not declared by any of the xacro files (the message lists the valid ones).
         ModelError: the base could not be recognised (pass ``base_model``), bad arguments.
+
+    Warns:
+        UserWarning: an explicit ``DifferentialDrive`` whose wheel radius, half track or axle
+            midpoint differs from the URDF's wheels (see :func:`warn_if_base_disagrees`).
     """
+    lock = _check_arguments(lock, passive, mount, name, params, geometry)
     dirs = package_search_dirs(package_dirs)
     whole, base_src, arm_src = _read_sources((urdf, base, arm), xacro_args, dirs)
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
-        base_model=base_model, package_dirs=dirs, geometry=geometry, lock=tuple(lock),
+        base_model=base_model, package_dirs=dirs, geometry=geometry, lock=lock,
         wheels=wheels, mimic=mimic,
     )
+    if isinstance(base_model, DifferentialDrive):
+        warn_if_base_disagrees(base_model, whole if whole is not None else base_src)
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     return Robot(
         model=model,
@@ -96,8 +106,7 @@ def load_robot(
         composed=composed,
         visual_model=visual,
         collision_model=collision,
-        passive={k: v if isinstance(v, PassiveJoint) else PassiveJoint(**v)
-                 for k, v in (passive or {}).items()},
+        passive={k: _passive_joint(k, v) for k, v in (passive or {}).items()},
         params=dict(params or {}),
         name=name or composed.robot.name,
     )
@@ -115,3 +124,76 @@ def _read_sources(
     if unknown:
         raise UnknownNameError("xacro arg", unknown[0], declared)
     return read
+
+
+def warn_if_base_disagrees(dd: DifferentialDrive, source: Any, tol: float = 1e-6) -> None:
+    """Warn when an explicit differential drive disagrees with the URDF's own wheels.
+
+    mmrbd uses the explicit model as given: its ``axle_midpoint`` is where the no-slip point O
+    (q's x, y) sits in the base's root-link frame, so a model built as
+    ``DifferentialDrive(R, b)`` for a base whose wheel axle is not at the root link's origin
+    puts O at that origin: the constraint acts at another point and M(q) changes. The warning
+    names both geometries and the ``axle_midpoint`` to pass for the URDF's axle. Nothing is
+    said when the URDF has no recognisable pair of wheels (nothing to compare with).
+    """
+    from .errors import MmrbdError
+
+    try:
+        urdf_dd, wheels = recognise_base(read_urdf(source, "base").robot, "base")
+    except MmrbdError:
+        return
+    mine = (dd.wheel_radius, dd.half_track, *dd.axle_midpoint)
+    theirs = (urdf_dd.wheel_radius, urdf_dd.half_track, *urdf_dd.axle_midpoint)
+    if all(abs(a - b) <= tol * max(1.0, abs(b)) for a, b in zip(mine, theirs)):
+        return
+
+    def show(g: DifferentialDrive) -> str:
+        ax, ay = g.axle_midpoint
+        return (f"wheel_radius={g.wheel_radius:.6g} m, half_track={g.half_track:.6g} m, "
+                f"axle_midpoint=({ax:.6g}, {ay:.6g}) m")
+
+    ax, ay = urdf_dd.axle_midpoint
+    warnings.warn(
+        f"explicit base_model DifferentialDrive({show(dd)}) differs from the URDF's wheels "
+        f"{wheels[0]!r}/{wheels[1]!r}: {show(urdf_dd)}. mmrbd uses the explicit model (the "
+        f"no-slip point O, q's x and y, at its axle_midpoint in the root link's frame; M(q) "
+        f"and the constraint follow from it); for the URDF's axle pass "
+        f"axle_midpoint=({ax:.6g}, {ay:.6g})",
+        UserWarning, stacklevel=3,
+    )
+
+
+def _passive_joint(name: str, spec: Any) -> PassiveJoint:
+    """``passive[name]`` as a PassiveJoint: one already, or a dict of its fields."""
+    from dataclasses import fields
+
+    from .errors import ModelError
+
+    if isinstance(spec, PassiveJoint):
+        return spec
+    valid = [f.name for f in fields(PassiveJoint)]
+    if not isinstance(spec, Mapping) or any(k not in valid for k in spec):
+        raise ModelError(f"passive[{name!r}] must be a PassiveJoint or a dict with keys "
+                         f"{valid}, received {spec!r}")
+    return PassiveJoint(**spec)
+
+
+def _check_arguments(lock: Any, passive: Any, mount: Any, name: Any, params: Any,
+                     geometry: Any) -> tuple[str, ...]:
+    """Types of :func:`load_robot`'s plain arguments (ModelError naming the argument);
+    returns ``lock`` as a tuple of names (a single name is one joint, not its letters)."""
+    from .errors import ModelError
+
+    if isinstance(lock, str):
+        lock = (lock,)
+    if not isinstance(lock, (tuple, list, set, frozenset)) or not all(
+            isinstance(j, str) for j in lock):
+        raise ModelError(f"lock must be a list of joint names, received {lock!r}")
+    for arg, val, kind in (("passive", passive, Mapping), ("params", params, Mapping),
+                           ("mount", mount, str), ("name", name, str)):
+        if val is not None and not isinstance(val, kind):
+            what = "a dict" if kind is Mapping else "a str"
+            raise ModelError(f"{arg} must be {what} or None, received {val!r}")
+    if not isinstance(geometry, (bool, np.bool_)):
+        raise ModelError(f"geometry must be True or False, received {geometry!r}")
+    return tuple(lock)
