@@ -149,8 +149,8 @@ class Robot:
         followers = {f: (lead, m, o) for f, lead, m, o in self.composed.mimic}
         free = [n for n in arm if n not in followers]  # the arm's entries of ν
         unknown = [n for n in self.passive if n not in free]
-        if unknown:
-            raise UnknownNameError("passive joint (not a mimic follower)", unknown[0], free)
+        if unknown:  # a mimic follower is no coordinate of ν: it cannot be passive
+            raise UnknownNameError("passive joint", unknown[0], free)
         # S's arm block E (n_arm, n_free): identity on the free joints, m at (follower, leader)
         E = np.zeros((len(arm), len(free)))
         for col, n in enumerate(free):

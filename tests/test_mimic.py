@@ -168,8 +168,9 @@ def test_default_and_locked_fingers_unchanged(erd):
         mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False, mimic=True,
                          lock=FINGERS[:1])
     robot = mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False, mimic=True)
-    with pytest.raises(mmrbd.UnknownNameError, match="not a mimic follower"):
-        robot.with_passive({FINGERS[1]: {"damping": 1.0}})
+    with pytest.raises(mmrbd.UnknownNameError, match=f"unknown passive joint '{FINGERS[1]}'") as e:
+        robot.with_passive({FINGERS[1]: {"damping": 1.0}})  # a follower is no coordinate of ν
+    assert FINGERS[1] not in e.value.valid and FINGERS[0] in e.value.valid
 
 
 def test_joint_states_round_trip(case):
