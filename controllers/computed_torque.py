@@ -68,7 +68,12 @@ class ComputedTorque:
             model.arm_joint_names)
         as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
         lookahead = as_positive("lookahead", lookahead)
-        call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
+        # q* in the robot's layout (nq,) or, with wheel angles in q, the pose layout
+        # [x, y, θ, arm…] without them (the law reads the arm from q*'s last entries)
+        n_pose = 3 + len(model.arm_joint_names)
+        sample = call_checked("reference", reference, (0.0,), {})
+        nq_ref = n_pose if np.size(getattr(sample, "q", ())) == n_pose else model.nq
+        call_checked("reference", reference, (0.0,), RefSample.shapes(nq_ref, model.n_reduced))
         nb_err = 2 if isinstance(base, DifferentialDrive) else 3
         n_err = nb_err + len(model.arm_joint_names)
         self.model = model
