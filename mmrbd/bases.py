@@ -230,7 +230,7 @@ class DifferentialDriveWheels(DifferentialDrive):
 
     S_b = [[cθ, 0], [sθ, 0], [0, 1], [s_r/R, s_r b/R], [s_l/R, −s_l b/R]]  (the unicycle's rows
     plus φ̇ = s (v ± b ω)/R), so J_b S_b = 0; Ṡ_b's wheel rows are zero.
-    Inputs [τ_right, τ_left] [N m] (positive driving forward) act on the wheel coordinates:
+    Inputs [τ_right, τ_left] (N m) (positive driving forward) act on the wheel coordinates:
     B_b[3, 0] = s_r, B_b[4, 1] = s_l, zero elsewhere; S_bᵀ B_b is the locked drive's S_bᵀ B_b
     = [[1/R, 1/R], [b/R, −b/R]]. The wheels' spin inertia (and any ``model.armature`` on their
     coordinates) enters M through the Pinocchio model.
