@@ -10,10 +10,12 @@ returns one row of metrics. A sample that raises (NaN, a controller singularity,
 budget) is recorded with its reason; it does not stop the sweep. ``run_sample(name, seed, …)``
 re-runs one sample exactly.
 
-Per-sample set-up: each worker process builds a scenario once (loading and parsing its robots'
-URDFs) and gives every sample a deep copy of that build — the same setup a fresh build gives
-(a scenario's builder is deterministic), with its own controller, reference and robot state;
-the plant's perturbed masses are still rebuilt per sample. ``reuse_setup=False`` builds afresh.
+Per-sample set-up: each sample builds its scenario afresh (the URDFs parsed again). With
+``reuse_setup=True`` a worker process builds a scenario once and gives every sample a deep copy
+of that build — the same setup a fresh build gives (a scenario's builder is deterministic), with
+its own controller, reference and robot state; the plant's perturbed masses are still rebuilt
+per sample. ``make bench`` measured the copy slower than a build (0.7–0.9× the samples/s), so it
+is off by default.
 
 Scheduling: with no ``client``, a ``distributed.LocalCluster`` sized to the machine (one worker
 process per core, one thread each, scheduler and workers on 127.0.0.1, no dashboard); with a
@@ -143,7 +145,7 @@ def _fresh_setup(name: str, duration: float | None, reuse: bool) -> Any:
 
 def run_sample(name: str, seed: int, perturb: Perturbation | None = None,
                duration: float | None = None, tolerance: float = 0.05,
-               budget_s: float = 600.0, index: int = 0, reuse_setup: bool = True
+               budget_s: float = 600.0, index: int = 0, reuse_setup: bool = False
                ) -> dict[str, Any]:
     """Run one perturbed sample of scenario ``name``; returns its row (never raises for a
     failing simulation: ``success`` False and ``reason`` say why). ``reuse_setup``: start
@@ -241,7 +243,7 @@ def sweep(scenario: str, samples: int = 100, perturb: Perturbation | None = None
           seed: int = 0, client: Any = None, duration: float | None = None,
           tolerance: float = 0.05, out: str | os.PathLike[str] | None = None,
           progress: bool = True, budget_s: float = 600.0, workers: int | None = None,
-          reuse_setup: bool = True) -> SweepResult:
+          reuse_setup: bool = False) -> SweepResult:
     """Run ``samples`` perturbed runs of ``scenario`` on Dask (see the module docstring).
 
     Args:
@@ -249,7 +251,7 @@ def sweep(scenario: str, samples: int = 100, perturb: Perturbation | None = None
             (no Dask: in this process, one after another), or None (a LocalCluster).
         workers: LocalCluster size (default: the machine's cores).
         reuse_setup: each worker copies its one build of the scenario for every sample
-            (False: a fresh build, URDFs parsed again, per sample).
+            (default False: a fresh build, URDFs parsed again, per sample).
     """
     from .scenarios import is_scenario_file
     from .scenarios import scenario as lookup

@@ -55,7 +55,7 @@ def test_reused_setup_gives_the_rows_of_fresh_builds():
     for name in ("dongxu", "gpi"):
         fresh = {s: run_sample(name, s, pert, duration=0.1, reuse_setup=False) for s in (1, 2)}
         for s in (1, 2, 1):
-            again = run_sample(name, s, pert, duration=0.1)
+            again = run_sample(name, s, pert, duration=0.1, reuse_setup=True)
             assert again["success"] and fresh[s]["success"]
             assert {k: v for k, v in again.items() if k not in strip} == \
                 {k: v for k, v in fresh[s].items() if k not in strip}
