@@ -368,25 +368,6 @@ def _with_effort_limits(robot: Robot, limits: Mapping[str, float]) -> Robot:
                  robot.passive, robot.params, robot.name)
 
 
-class _Saturated:
-    """Clip a controller's inputs to ±limits [N m | N] (``[actuators] saturate = true``)."""
-
-    def __init__(self, controller: Any, limits: FloatArray) -> None:
-        self.controller, self.limits = controller, limits
-
-    def reset(self) -> None:
-        if hasattr(self.controller, "reset"):
-            self.controller.reset()
-
-    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        tau = np.asarray(self.controller(t, q, nu), dtype=float)
-        return np.asarray(np.clip(tau, -self.limits, self.limits))
-
-    def log(self) -> dict[str, Any]:
-        fn = getattr(self.controller, "log", None)
-        return fn() if fn is not None else {}
-
-
 # ------------------------------------------------------------------------------ plant
 def _plant(nominal: Robot, spec: Mapping[str, Any], arm_links: Sequence[str]) -> Robot:
     factors = {n: 1.0 for n in nominal.link_masses()}
@@ -613,7 +594,9 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     q0, nu0 = _initial_state(nominal, ref, tables["initial"])
     controller = _built_controller(tables, nominal, ref, period, q0)
     if _bool(tables["actuators"], "saturate", "actuators", False):
-        controller = _Saturated(controller, plant.input_limits)
+        from mmrbd.controllers.saturation import Saturated
+
+        controller = Saturated(controller, plant.input_limits, plant.input_names)
     faults = tuple(parse_fault(f, plant) for f in _strings(tables["run"], "faults", "run"))
     idx = [0, 1, 2, *range(nominal.n_base, nominal.nq)]
     y_names = ("x", "y", "theta", *nominal.arm_joint_names)
