@@ -31,6 +31,7 @@ expected and received shapes, and the time. Later calls are trusted (except the 
 
 from __future__ import annotations
 
+import inspect
 import math
 import sys
 import time
@@ -40,7 +41,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._checks import FloatArray, as_array, as_positive
+from ._checks import FloatArray, as_array, as_callable, as_positive
 from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
 from .metrics import saturation_report
 from .reduced import ProjectedDynamics
@@ -53,6 +54,9 @@ Friction = Callable[[FloatArray, FloatArray], FloatArray]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 Outputs = Callable[[float, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 _EMPTY = np.zeros(0)
+#: the most steps one run may take: 10⁹ RK4 steps are hours of computation and, recorded,
+#: tens of GB; more is a unit slip (duration in ms, dt in s) and would fail in numpy's allocator
+MAX_STEPS = 10**9
 
 
 @runtime_checkable
@@ -91,6 +95,21 @@ def _fast(value: Any, shape: tuple[int, ...]) -> bool:
     return value.__class__ is np.ndarray and value.dtype == np.float64 and value.shape == shape
 
 
+def _check_arity(who: str, fn: Any, signature: str) -> None:
+    """A ConfigurationError naming ``who`` and its expected ``signature`` (e.g. ``"(t, q, nu)
+    -> tau"``) when ``fn`` cannot be called with that many positional arguments. A callable
+    without an introspectable signature (some builtins) is accepted as is."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return
+    n = signature.split(")")[0].count(",") + 1
+    try:
+        sig.bind(*range(n))
+    except TypeError as exc:
+        raise ConfigurationError(f"{who} must be callable as {signature}: {exc}") from None
+
+
 class ControlLaw:
     """The one controller interface :func:`simulate` drives, for both modes.
 
@@ -121,6 +140,13 @@ class ControlLaw:
         if not continuous and not callable(controller):
             raise ConfigurationError(f"controller must be callable (t, q, nu) -> tau, got "
                                      f"{type(controller).__name__}")
+        if continuous:
+            _check_arity("the controller's initial_state", controller.initial_state,
+                         "(t, q, nu) -> xc")
+            _check_arity("the controller's evaluate", controller.evaluate,
+                         "(t, q, nu, xc) -> (tau, xc_dot)")
+        else:
+            _check_arity("the controller", controller, "(t, q, nu) -> tau")
         return cls(controller, continuous, robot.input_names)
 
     def reset(self) -> None:
@@ -246,6 +272,10 @@ class _Schedule:
     @classmethod
     def make(cls, duration: Any, dt: Any, opts: SimulationOptions) -> _Schedule:
         duration, dt = as_positive("duration", duration), as_positive("dt", dt)
+        if not duration / dt <= MAX_STEPS:
+            raise ConfigurationError(
+                f"duration {duration} s with dt = {dt} s is {duration / dt:.3g} steps, more than "
+                f"the {MAX_STEPS:.0e} one run may take (check the units of duration and dt)")
         n = round(duration / dt)
         if n >= 1 and abs(n * dt - duration) <= 1e-9 * max(1, n) * dt:
             steps, h_last = n, dt  # a multiple of dt
@@ -258,8 +288,9 @@ class _Schedule:
             raise ConfigurationError(
                 f"control_period {cp} s must be a positive multiple of dt = {dt} s")
         every = opts.record_every
-        if isinstance(every, bool) or not isinstance(every, (int, float, np.number)) \
-                or every != int(every) or every < 1:
+        if isinstance(every, bool) or not isinstance(every, (int, float, np.integer,
+                                                             np.floating)) \
+                or not math.isfinite(every) or every != int(every) or every < 1:
             raise ConfigurationError(f"record_every must be an integer ≥ 1, got {every!r}")
         if opts.continuous and cp is not None:
             raise ConfigurationError("continuous=True needs a controller with initial_state() "
@@ -267,6 +298,7 @@ class _Schedule:
         t0 = opts.t0
         if not isinstance(t0, (int, float, np.number)) or not math.isfinite(t0):
             raise ConfigurationError(f"t0 must be a finite number, got {t0!r}")
+        _check_callbacks(opts)
         return cls(float(t0), dt, steps, h_last, hold, int(every))
 
     def time(self, i: int) -> float:
@@ -279,6 +311,18 @@ class _Schedule:
     def duration(self) -> float:
         return self.steps * self.dt if self.h_last == self.dt else \
             (self.steps - 1) * self.dt + self.h_last
+
+
+_CALLBACKS = (("friction", "(q, qdot) -> f"), ("disturbance", "(t, q, qdot) -> d"),
+              ("outputs", "(t, q, nu) -> (y, y_ref)"))
+
+
+def _check_callbacks(opts: SimulationOptions) -> None:
+    """Friction, disturbance and outputs: callable with their signatures, or None."""
+    for name, signature in _CALLBACKS:
+        fn = getattr(opts, name)
+        if fn is not None:
+            _check_arity(f"the {name} callback", as_callable(name, fn, signature), signature)
 
 
 class _Recorder:

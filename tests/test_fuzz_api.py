@@ -162,9 +162,6 @@ def test_fuzz_simulate_arguments(q0, nu0, duration, dt, control_period, record_e
             record_every=record_every, progress=progress, t0=t0, continuous=continuous)
 
 
-@pytest.mark.xfail(reason="follow-up for simulate.py: record_every=None/NaN/inf raise a raw "
-                          "TypeError/ValueError, duration=1e300 a numpy allocation ValueError",
-                   strict=False)
 @SETTINGS
 @given(record_every=st.sampled_from([None, math.nan, math.inf, "2", 1]),
        duration=st.sampled_from([0.003, 1e300]))
@@ -189,9 +186,6 @@ OUTPUTS = st.sampled_from([None, 1, lambda t, q, nu: (q, q), lambda t, q, nu: q,
                            lambda t, q, nu: (q, None), lambda t, q, nu: (q[:2], q)])
 
 
-@pytest.mark.xfail(reason="follow-up for simulate.py: a callback of the wrong arity (e.g. a "
-                          "controller (t, q)) raises a raw TypeError when it is first called",
-                   strict=False)
 @SETTINGS
 @given(controller=CALLBACKS, friction=FRICTIONS, disturbance=DISTURBANCES, outputs=OUTPUTS)
 def test_fuzz_simulate_callbacks(controller, friction, disturbance, outputs):
