@@ -1,0 +1,222 @@
+"""mmrbd.reduced's remaining public paths against oracles that do not share their formulas.
+
+The oracle is the KKT (Lagrange-multiplier) solution of the full constrained equations
+
+    [M  −Jᵀ] [q̈]   [B τ + f − (C q̇ + G) − K (q − q_rest) − D q̇]
+    [J   0 ] [λ] = [−J̇ q̇                                       ]
+
+(M, C q̇ + G, J, B from the robot's own full-model accessors; J̇ q̇ by central differences), the
+gradient of the potential energy (Ḡ = Tᵀ ∇V), and M̄̇ − 2 C̄ skew-symmetric. Covered here:
+:meth:`ReducedDynamics.acceleration` (the public method), the terms in a basis T ≠ S
+(:class:`ProjectedDynamics` with a :class:`Basis`), :func:`reduced_inverse_dynamics`,
+:func:`constraint_force`, and the evaluator of a robot that offers none.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import mmrbd
+from mmrbd.reduced import ProjectedDynamics
+
+K, REST, D = 3.0, 0.2, 0.7  # the passive joint's spring [N m/rad], rest [rad], damper [N m s/rad]
+H = 1e-5  # central differences: error O(H²)
+A = np.array([[2.0, 0.5], [-0.3, 1.5]])  # invertible base block of the basis T = S blkdiag(A, I)
+
+
+@pytest.fixture(scope="module")
+def robots():
+    dx = mmrbd.load_paper_robot("dongxu", geometry=False).with_passive(
+        {"joint2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
+    gpi = mmrbd.load_paper_robot("gpi", geometry=False).with_passive(
+        {"theta2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
+    return {"dongxu": (dx, "joint2"), "gpi": (gpi, "theta2")}
+
+
+def _along(fn, q, qd):
+    return (fn(q + H * qd) - fn(q - H * qd)) / (2 * H)
+
+
+def _passive(robot, joint, q, qd):
+    """K (q − rest) + D q̇ on the passive joint, zero elsewhere (nv,)."""
+    out = np.zeros(robot.nv)
+    i = robot.velocity_names.index(joint)
+    out[i] = K * (q[i] - REST) + D * qd[i]
+    return out
+
+
+def _kkt(robot, joint, q, qd, tau, f):
+    """(q̈ (nv,), λ (k,)) of the full constrained equations (module docstring)."""
+    nv = robot.nv
+    J = robot.constraint_jacobian(q)
+    k = J.shape[0]
+    M = robot.mass_matrix(q)
+    lhs = np.block([[M, -J.T], [J, np.zeros((k, k))]])
+    rhs = np.r_[robot.input_matrix(q) @ tau + f - robot.nonlinear_effects(q, qd)
+                - _passive(robot, joint, q, qd), -_along(robot.constraint_jacobian, q, qd) @ qd]
+    sol = np.linalg.solve(lhs, rhs)
+    return sol[:nv], sol[nv:]
+
+
+def _samples(robot, seed, n=3):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield (robot.neutral() + rng.uniform(-1, 1, robot.nq), rng.standard_normal(robot.n_reduced),
+               rng.standard_normal(robot.n_inputs), rng.standard_normal(robot.nv))
+
+
+def _tol(x):
+    return 1e-7 * max(1.0, float(np.abs(x).max()))
+
+
+@pytest.mark.parametrize("name", ["dongxu", "gpi"])
+def test_reduced_dynamics_acceleration_is_the_kkt_solution(robots, name):
+    """ReducedDynamics.acceleration(ν, τ, f̄) with f̄ = Sᵀ (f − D q̇): the damper is not in the
+    terms, so it goes in f̄ (the method's docstring); without f̄ the answer differs by M̄⁻¹ f̄."""
+    robot, joint = robots[name]
+    i = robot.velocity_names.index(joint)
+    for q, nu, tau, f in _samples(robot, 21):
+        rd = robot.reduced(q, nu)
+        S = robot.null_space(q)
+        qd = S @ nu
+        damper = np.zeros(robot.nv)
+        damper[i] = D * qd[i]
+        f_red = S.T @ (f - damper)
+        nud = rd.acceleration(list(nu), list(tau), list(f_red))  # array-likes are accepted
+        qdd = S @ nud + _along(robot.null_space, q, qd) @ nu
+        want, _ = _kkt(robot, joint, q, qd, tau, f)
+        np.testing.assert_allclose(qdd, want, atol=_tol(want))
+        # f_reduced=None is f̄ = 0: the KKT solution for f = D q̇ (cancelling the damper)
+        want0, _ = _kkt(robot, joint, q, qd, tau, damper)
+        qdd0 = S @ rd.acceleration(nu, tau) + _along(robot.null_space, q, qd) @ nu
+        np.testing.assert_allclose(qdd0, want0, atol=_tol(want0))
+        assert np.abs(qdd0 - qdd).max() > 1e-3
+
+
+class _Scaled:
+    """The basis T = S(q) blkdiag(A, I): w = blkdiag(A, I)⁻¹ ν, Ṫ = Ṡ blkdiag(A, I)."""
+
+    def __init__(self, robot):
+        self.robot, self.columns = robot, robot.n_reduced
+        self.P = np.eye(robot.n_reduced)
+        self.P[:2, :2] = A
+
+    def fill(self, q, nu, T, Td):
+        T[:] = self.robot.null_space(q) @ self.P
+        Td[:] = _along(self.robot.null_space, q, self.robot.null_space(q) @ nu) @ self.P
+
+    def coordinates(self, q, nu):
+        return np.linalg.solve(self.P, nu)
+
+
+@pytest.mark.parametrize("name", ["dongxu", "gpi"])
+def test_terms_in_another_basis(robots, name):
+    """T = S P: M̄ = Tᵀ M T, B̄ = Tᵀ B, Ḡ = Tᵀ ∇V (springs included), M̄ ẇ + C̄ w + Ḡ
+    + Tᵀ D q̇ = B̄ τ + Tᵀ f at the KKT q̈ (ẇ = P⁻¹ S⁺ (q̈ − Ṡ ν) = P⁻¹ ν̇), M̄̇ − 2 C̄ skew."""
+    robot, joint = robots[name]
+    basis = _Scaled(robot)
+    ev = ProjectedDynamics(robot, basis)
+    for q, nu, tau, f in _samples(robot, 22):
+        rd = ev.terms(q, nu)
+        T = robot.null_space(q) @ basis.P
+        qd = T @ basis.coordinates(q, nu)
+        np.testing.assert_allclose(qd, robot.null_space(q) @ nu, atol=1e-12)
+        np.testing.assert_allclose(rd.S, T, atol=1e-12)
+        np.testing.assert_allclose(rd.M, T.T @ robot.mass_matrix(q) @ T, atol=1e-9)
+        np.testing.assert_allclose(rd.B, T.T @ robot.input_matrix(q), atol=1e-12)
+        grad = np.array([(robot.potential_energy(q + H * e) - robot.potential_energy(q - H * e))
+                         / (2 * H) for e in np.eye(robot.nq)])
+        np.testing.assert_allclose(rd.G, T.T @ grad, atol=1e-6)
+        qdd, _ = _kkt(robot, joint, q, qd, tau, f)
+        nud = np.linalg.lstsq(robot.null_space(q),
+                              qdd - _along(robot.null_space, q, qd) @ nu, rcond=None)[0]
+        wd, w = np.linalg.solve(basis.P, nud), basis.coordinates(q, nu)
+        damper = _passive(robot, joint, q, qd) - _passive(robot, joint, q, 0 * qd)
+        lhs = rd.M @ wd + rd.C @ w + rd.G + T.T @ damper
+        np.testing.assert_allclose(lhs, rd.B @ tau + T.T @ f, atol=1e-6)
+        # the evaluator's own hot path and inverse in this basis, against the same solution
+        v, gen = ev.applied(q, nu, tau)
+        np.testing.assert_allclose(v, qd, atol=1e-12)
+        np.testing.assert_allclose(ev.acceleration(q, v, gen + f), wd, atol=1e-6)
+        np.testing.assert_allclose(ev.inverse(q, nu, wd), rd.B @ tau + T.T @ f, atol=1e-6)
+        # M̄̇ − 2 C̄ skew-symmetric (M̄̇ along q̇ = T w by central differences)
+        Mbar = lambda x: (robot.null_space(x) @ basis.P).T @ robot.mass_matrix(x) @ (  # noqa: E731
+            robot.null_space(x) @ basis.P)
+        N = _along(Mbar, q, qd) - 2 * rd.C
+        np.testing.assert_allclose(N + N.T, 0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["dongxu", "gpi"])
+def test_inverse_dynamics_and_constraint_force_are_the_kkt_solution(robots, name):
+    """reduced_inverse_dynamics(ν̇_KKT) = Sᵀ (B τ + f) (damper and spring included on the left),
+    and constraint_force = the KKT multiplier λ."""
+    robot, joint = robots[name]
+    for q, nu, tau, f in _samples(robot, 23):
+        S = robot.null_space(q)
+        qd = S @ nu
+        qdd, lam = _kkt(robot, joint, q, qd, tau, f)
+        nud = np.linalg.lstsq(S, qdd - _along(robot.null_space, q, qd) @ nu, rcond=None)[0]
+        got = mmrbd.reduced_inverse_dynamics(robot, q, nu, nud)
+        np.testing.assert_allclose(got, S.T @ (robot.input_matrix(q) @ tau + f), atol=1e-6)
+        np.testing.assert_allclose(mmrbd.constraint_force(robot, q, nu, tau, f), lam,
+                                   atol=_tol(lam))
+        _, lam0 = _kkt(robot, joint, q, qd, tau, np.zeros(robot.nv))
+        np.testing.assert_allclose(mmrbd.constraint_force(robot, q, nu, tau), lam0,
+                                   atol=_tol(lam0))
+        assert lam.size and np.abs(lam).max() > 1e-3
+
+
+def test_differential_drive_constraint_force_is_lateral(robots):
+    """λ is the ground's lateral force at the axle along (sin θ, −cos θ): a base that moves
+    straight with no turn at θ gets Jᵀ λ = λ (sin θ, −cos θ, 0) (the docstring's claim)."""
+    robot, joint = robots["dongxu"]
+    q = robot.neutral()
+    q[2] = 0.7
+    nu = np.zeros(robot.n_reduced)
+    nu[1] = 1.5  # turning in place: the centripetal force of an off-axle mass is lateral
+    tau = np.zeros(robot.n_inputs)
+    lam = mmrbd.constraint_force(robot, q, nu, tau)
+    _, want = _kkt(robot, joint, q, robot.null_space(q) @ nu, tau, np.zeros(robot.nv))
+    np.testing.assert_allclose(lam, want, atol=_tol(want))
+    J = robot.constraint_jacobian(q)
+    np.testing.assert_allclose(J[0, :3], [np.sin(0.7), -np.cos(0.7), 0.0], atol=1e-12)
+
+
+def test_holonomic_base_has_no_constraint_force():
+    robot = mmrbd.load_paper_robot("rigatos", geometry=False)
+    lam = mmrbd.constraint_force(robot, robot.neutral(), np.ones(robot.n_reduced),
+                                 np.ones(robot.n_inputs))
+    assert lam.shape == (0,)
+
+
+class _NoEvaluator:
+    """A Mechanism without ``projected_dynamics``: the public functions build their own."""
+
+    def __init__(self, robot):
+        self._robot = robot
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "projected_dynamics":
+            raise AttributeError(name)
+        return getattr(self._robot, name)
+
+
+def test_a_mechanism_without_an_evaluator(robots):
+    robot, joint = robots["dongxu"]
+    mech = _NoEvaluator(robot)
+    for q, nu, tau, f in _samples(robot, 24, n=1):
+        S = robot.null_space(q)
+        qd = S @ nu
+        qdd, lam = _kkt(robot, joint, q, qd, tau, f)
+        nud = mmrbd.reduced_acceleration(mech, q, nu, tau, f)
+        np.testing.assert_allclose(S @ nud + _along(robot.null_space, q, qd) @ nu, qdd,
+                                   atol=_tol(qdd))
+        np.testing.assert_allclose(mmrbd.reduced_inverse_dynamics(mech, q, nu, nud),
+                                   S.T @ (robot.input_matrix(q) @ tau + f), atol=1e-6)
+        np.testing.assert_allclose(mmrbd.constraint_force(mech, q, nu, tau, f), lam,
+                                   atol=_tol(lam))
+        rd = mmrbd.reduced_dynamics(mech, q, nu)
+        np.testing.assert_allclose(rd.M, S.T @ robot.mass_matrix(q) @ S, atol=1e-9)
