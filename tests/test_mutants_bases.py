@@ -96,3 +96,100 @@ def test_car_like_parameters_reach_the_formulas():
     np.testing.assert_allclose(B, [[math.cos(th) / R, 0], [math.sin(th) / R, 0], [0, 0], [0, 1]],
                                atol=1e-15)
     assert car.input_names == ("drive", "steering")
+
+
+def test_null_space_dot_is_the_time_derivative():
+    """Ṡ_b(q_b, ν_b) = d/dt S_b(q_b) along q̇_b = S_b ν_b (central differences)."""
+    h = 1e-6
+    for base, qb, nub in [
+        (mmrbd.DifferentialDrive(wheel_radius=0.1, half_track=0.2), np.array([0.1, 0.2, 0.7]),
+         np.array([1.3, -0.8])),
+        (mmrbd.CarLike(wheelbase=0.6, wheel_radius=0.1), np.array([0.1, 0.2, 0.7, 0.3]),
+         np.array([1.3, -0.8])),
+    ]:
+        qd = base.null_space(qb) @ nub
+        want = (base.null_space(qb + h * qd) - base.null_space(qb - h * qd)) / (2 * h)
+        np.testing.assert_allclose(base.null_space_dot(qb, nub), want, atol=1e-8)
+        assert np.abs(want).max() > 0.1
+
+
+def test_holonomic_blocks():
+    """k = 0 (J_b is 0 × 3), S_b = I, B_b = I (the inputs are the generalized forces)."""
+    base = mmrbd.Holonomic()
+    qb = np.array([1.0, 2.0, 0.5])
+    assert base.constraint_jacobian(qb).shape == (0, 3)
+    np.testing.assert_array_equal(base.null_space(qb), np.eye(3))
+    np.testing.assert_array_equal(base.input_matrix(qb), np.eye(3))
+
+
+def test_wheel_signs_are_two_unit_signs():
+    dd = mmrbd.DifferentialDriveWheels(wheel_radius=0.1, half_track=0.2, wheel_signs=(-1, -1),
+                                       wheel_names=("jr", "jl"))
+    assert dd.wheel_signs == (-1.0, -1.0) and all(type(s) is float for s in dd.wheel_signs)
+    assert dd.coordinate_names == ("x", "y", "theta", "jr", "jl")
+    for bad in [(1.0, 2.0), (1.0,), (1.0, -1.0, 1.0), (0.0, 1.0), (-2.0, 1.0)]:
+        with pytest.raises(mmrbd.ModelError) as info:
+            mmrbd.DifferentialDriveWheels(wheel_radius=0.1, half_track=0.2, wheel_signs=bad)
+        assert str(info.value) == f"wheel_signs must be two of +1.0 / -1.0, got {bad}"
+
+
+@pytest.mark.parametrize("name", ["wheel_radius", "half_length", "half_width", "roller_angle"])
+def test_mecanum_names_a_non_positive_parameter(name):
+    good = {"wheel_radius": 0.05, "half_length": 0.2, "half_width": 0.15, "roller_angle": 0.7}
+    assert _message(mmrbd.Mecanum, **{**good, name: -1}) == (
+        f"{name} must be finite and > 0, received -1.0")
+    assert _message(mmrbd.Mecanum, **{**good, name: "x"}) == (
+        f"{name} must be a real number, received 'x'")
+
+
+def test_mecanum_stores_floats_and_the_standard_layout():
+    """Wheels at (a, b), (a, −b), (−a, −b), (−a, b) with γ = −γ0, +γ0, −γ0, +γ0 (docstring);
+    sideways to the left spins front-left and rear-right backwards (Modern Robotics Fig. 13.5),
+    rates φ̇_i = a_i · (v_x − ω y_i, v_y + ω x_i) (13.5) at θ = 0."""
+    R, a, b, g = 0.05, 0.3, 0.2, 0.6
+    m = mmrbd.Mecanum(wheel_radius=np.int64(1), half_length=1, half_width=2, roller_angle=1,
+                      wheel_names=["a", "b", "c", "d"])
+    assert (m.wheel_radius, m.half_length, m.half_width, m.roller_angle, m.wheel_names) == (
+        1.0, 1.0, 2.0, 1.0, ("a", "b", "c", "d"))
+    assert all(type(x) is float for x in (m.wheel_radius, m.half_length, m.half_width,
+                                          m.roller_angle))
+    m = mmrbd.Mecanum(wheel_radius=R, half_length=a, half_width=b, roller_angle=g)
+    pos = [(a, b), (a, -b), (-a, -b), (-a, b)]
+    gam = [-g, g, -g, g]
+    assert [w.position for w in m.wheels] == pos and [w.roller_angle for w in m.wheels] == gam
+    assert m.input_names == m.wheel_names == tuple(w.name for w in m.wheels)
+    vx, vy, om = 0.4, -0.3, 0.7
+    want = [(vx - om * y + math.tan(gi) * (vy + om * x)) / R for (x, y), gi in zip(pos, gam)]
+    np.testing.assert_allclose(m.wheel_rates(np.zeros(3), [vx, vy, om, 5.0]), want, atol=1e-12)
+    left = m.wheel_rates(np.zeros(3), np.array([0.0, 1.0, 0.0]))
+    assert left[0] < 0 and left[2] < 0 and left[1] > 0 and left[3] > 0
+
+
+def test_mecanum_wheel_checks():
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.Mecanum(wheel_radius=0.05, half_length=0.2, half_width=0.1,
+                      wheel_names=("a", "a", "b", "c"))
+    assert str(info.value) == "wheel_names must be 4 distinct names, got ('a', 'a', 'b', 'c')"
+    w3 = [mmrbd.OmniWheel((0.2 * math.cos(k * 2.1), 0.2 * math.sin(k * 2.1)), 0.0,
+                          k * 2.1 + math.pi / 2, f"w{k}") for k in range(3)]
+    kiwi = mmrbd.Mecanum(wheel_radius=0.05, wheels=w3)
+    assert kiwi.wheels == tuple(w3) and kiwi.wheel_names == ("w0", "w1", "w2")
+    two = w3[:2]
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.Mecanum(wheel_radius=0.05, wheels=two)
+    assert str(info.value) == f"wheels must be ≥ 3 OmniWheel, got {tuple(two)!r}"
+    bad = mmrbd.OmniWheel((math.nan, 0.0), 0.0, 0.0, "bad")
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.Mecanum(wheel_radius=0.05, wheels=[*w3[:2], bad])
+    assert str(info.value) == ("wheel 'bad': position, roller_angle and heading must be finite "
+                               f"numbers, got {bad!r}")
+    edge = mmrbd.OmniWheel((0.0, -0.2), math.radians(85.0), 0.0, "edge")
+    with pytest.raises(mmrbd.ConfigurationError, match="wheel 'edge': roller_angle must lie "
+                       r"within ±85° \(±1.4835 rad\), got 1.48"):
+        mmrbd.Mecanum(wheel_radius=0.05, wheels=[*w3[:2], edge])
+    parallel = [mmrbd.OmniWheel((0.0, y), 0.0, 0.0, f"p{k}") for k, y in enumerate((-1, 0, 1))]
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.Mecanum(wheel_radius=0.05, wheels=parallel)
+    assert str(info.value) == (
+        "the wheels span 2 of the 3 planar motions (rank W = 2 < 3): the base cannot move in "
+        "every direction; check positions, roller angles and headings")

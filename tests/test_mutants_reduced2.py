@@ -220,3 +220,42 @@ def test_a_mechanism_without_an_evaluator(robots):
                                    atol=_tol(lam))
         rd = mmrbd.reduced_dynamics(mech, q, nu)
         np.testing.assert_allclose(rd.M, S.T @ robot.mass_matrix(q) @ S, atol=1e-9)
+
+
+def test_bad_arguments_are_named(robots):
+    robot, _ = robots["dongxu"]
+    q, nu, tau = robot.neutral(), np.zeros(5), np.zeros(robot.n_inputs)
+    for fn, args, name, shape in [
+        (mmrbd.reduced_acceleration, (q, nu, tau, np.zeros(2)), "f", "(6,)"),
+        (mmrbd.constraint_force, (q, nu, tau, np.zeros(2)), "f", "(6,)"),
+        (mmrbd.reduced_inverse_dynamics, (q, nu, np.zeros(2)), "nudot", "(5,)"),
+    ]:
+        with pytest.raises(mmrbd.ShapeError) as info:
+            fn(robot, *args)
+        assert str(info.value).startswith(f"{name} must have shape {shape}, received")
+
+
+class _Counting(_NoEvaluator):
+    """A Mechanism whose own evaluator is counted: the public functions must use it."""
+
+    def __init__(self, robot):
+        super().__init__(robot)
+        self.calls = 0
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "projected_dynamics":
+            def get():
+                self.calls += 1
+                return self._robot.projected_dynamics()
+            return get
+        return getattr(self._robot, name)
+
+
+def test_the_robots_own_evaluator_is_used(robots):
+    robot, _ = robots["dongxu"]
+    mech = _Counting(robot)
+    q, nu, tau = robot.neutral(), np.ones(5), np.ones(robot.n_inputs)
+    mmrbd.reduced_acceleration(mech, q, nu, tau)
+    mmrbd.reduced_inverse_dynamics(mech, q, nu, nu)
+    mmrbd.constraint_force(mech, q, nu, tau)
+    assert mech.calls == 3
