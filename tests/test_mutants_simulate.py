@@ -527,3 +527,59 @@ def test_default_progress_on_a_terminal_for_long_runs(gpi, bars, monkeypatch, st
     assert str(info.value) == "at t = 0 s: stop here" and info.value.time == 0.0
     assert len(bars) == int(shown)
     assert all(b.closed for b in bars)
+
+
+# ------------------------------------------------------------------ more of the contract
+class Counted(Integral):
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def evaluate(self, t, q, nu, xc):
+        self.calls += 1
+        return super().evaluate(t, q, nu, xc)
+
+
+@pytest.mark.parametrize("every, final", [(1, 1), (2, 1), (4, 0)])
+def test_continuous_law_evaluated_once_per_rk4_stage(gpi, every, final):
+    """4 evaluations per step (one per RK4 stage, the first reused as the step's k1), plus one
+    for the final row when it is recorded (steps a multiple of record_every)."""
+    ctrl = Counted()
+    mmrbd.simulate(gpi, ctrl, gpi.neutral(), np.zeros(4), 0.006, 1e-3, continuous=True,
+                   record_every=every)
+    assert ctrl.calls == 4 * 6 + final
+
+
+def test_a_non_finite_first_input_is_named(gpi):
+    """The first τ (a list, so the slow path) with a NaN: named by index and input, at t0."""
+    err = _raises(gpi, lambda t, q, nu: [0.0, math.nan, 0.0], gpi.neutral(), np.zeros(4),
+                  t0=0.25)
+    assert str(err) == "at t = 0.25 s: controller returned tau[1] (wheel_left) = nan"
+    assert (err.time, err.quantity) == (0.25, "tau")
+
+
+class NanTau(Integral):
+    def evaluate(self, t, q, nu, xc):
+        _, xcd = super().evaluate(t, q, nu, xc)
+        return np.array([0.0, 0.0, math.inf if t > 0.0015 else 0.0]), xcd
+
+
+def test_a_non_finite_continuous_input_is_named(gpi):
+    """In the continuous mode τ is checked at every stage: the stage at t = 2 ms (step 2's
+    last) is the first with τ = inf."""
+    err = _raises(gpi, NanTau(), gpi.neutral(), np.zeros(4), continuous=True)
+    assert str(err) == "at t = 0.002 s: controller returned tau[2] (theta1) = inf"
+    assert (err.time, err.quantity) == (0.002, "tau")
+
+
+def test_outputs_may_be_non_finite_and_are_float_arrays(gpi):
+    """y and y_ref are recorded as given (NaN included, e.g. an undefined error), as floats."""
+    res = mmrbd.simulate(gpi, law, *_start(gpi), 0.003, 1e-3,
+                         outputs=lambda t, q, nu: ([1, math.nan], [nu[0], 2]))
+    assert res.y.dtype == np.float64 and res.y_ref.dtype == np.float64
+    np.testing.assert_array_equal(res.y[:, 0], 1.0)
+    assert np.isnan(res.y[:, 1]).all()
+    np.testing.assert_array_equal(res.y_ref, np.c_[res.nu[:, 0], np.full(4, 2.0)])
+    res = mmrbd.simulate(gpi, law, *_start(gpi), 0.003, 1e-3,
+                         outputs=lambda t, q, nu: ([1, 2], [3, 4]))
+    assert res.y.dtype == np.float64 and res.y_ref.dtype == np.float64
