@@ -45,7 +45,7 @@ def law(t, q, nu):
 
 
 def friction(q, qd):
-    return -0.3 * qd
+    return -0.3 * qd - 0.2 * np.sin(q)
 
 
 def disturbance(t, q, qd):
@@ -103,8 +103,8 @@ def test_sampled_run_matches_the_reference_loop(gpi, duration, steps, h_last, ev
     ref = _reference(gpi, q0, nu0, t0, dt, steps, h_last, hold)[::every]
     assert res.t.shape == (steps // every + 1,)
     np.testing.assert_allclose(res.t, [r[0] for r in ref], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(res.q, [r[1][:gpi.nq] for r in ref], rtol=0, atol=1e-10)
-    np.testing.assert_allclose(res.nu, [r[1][gpi.nq:] for r in ref], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(res.q, [r[1][:gpi.nq] for r in ref], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(res.nu, [r[1][gpi.nq:] for r in ref], rtol=0, atol=1e-11)
     np.testing.assert_allclose(res.tau, [r[2] for r in ref], rtol=0, atol=1e-12)
     info = res.meta
     assert (info["dt"], info["steps"], info["record_every"], info["robot"], info["tag"]) == (
@@ -186,10 +186,12 @@ def test_continuous_run_matches_the_reference_loop(gpi, every):
     np.testing.assert_array_equal(ctrl.init[1], q0)
     np.testing.assert_array_equal(ctrl.init[2], nu0)
     ref = _reference_continuous(gpi, q0, nu0, 0.25, 1e-3, 6)[::every]
-    np.testing.assert_allclose(res.t, [r[0] for r in ref], atol=1e-15)
-    np.testing.assert_allclose(res.q, [r[1][:gpi.nq] for r in ref], atol=1e-10)
-    np.testing.assert_allclose(res.nu, [r[1][gpi.nq:gpi.nq + 4] for r in ref], atol=1e-10)
-    np.testing.assert_allclose(res.tau, [r[2] for r in ref], atol=1e-9)
+    np.testing.assert_allclose(res.t, [r[0] for r in ref], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.q, [r[1][:gpi.nq] for r in ref], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(res.nu, [r[1][gpi.nq:gpi.nq + 4] for r in ref], rtol=0,
+                               atol=1e-11)
+    # the final row's τ is the law at the final state (not at the last RK4 stage's)
+    np.testing.assert_allclose(res.tau, [r[2] for r in ref], rtol=0, atol=1e-11)
 
 
 def test_a_control_law_object_and_its_mode(gpi):
@@ -583,3 +585,70 @@ def test_outputs_may_be_non_finite_and_are_float_arrays(gpi):
     res = mmrbd.simulate(gpi, law, *_start(gpi), 0.003, 1e-3,
                          outputs=lambda t, q, nu: ([1, 2], [3, 4]))
     assert res.y.dtype == np.float64 and res.y_ref.dtype == np.float64
+
+
+@pytest.mark.parametrize("duration, rows, last", [
+    (1e-3, 2, 1e-3),                          # one step of dt
+    (1e-3 * (1 + 1.5e-9), 3, 1e-3 * (1 + 1.5e-9)),  # beyond 1e-9 dt: a (tiny) extra step
+    (0.003 + 1e-7, 5, 0.003 + 1e-7),          # a 0.1 µs last step
+])
+def test_durations_are_honoured_exactly(gpi, duration, rows, last):
+    res = mmrbd.simulate(gpi, zero(gpi), gpi.neutral(), np.zeros(4), duration, 1e-3)
+    assert len(res.t) == rows
+    assert res.t[-1] == pytest.approx(last, rel=1e-15)
+
+
+def test_control_period_is_named(gpi):
+    assert _config_error(gpi, control_period=-1) == (
+        "control_period must be finite and > 0, received -1.0")
+
+
+def test_logs_are_float_arrays(gpi):
+    ctrl = Logging()
+    res = mmrbd.simulate(gpi, ctrl, gpi.neutral(), np.zeros(4), 0.002, 1e-3)
+    assert res.logs["calls"].dtype == np.float64
+
+
+def test_a_continuous_law_with_a_control_period_is_refused(gpi):
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.simulate(gpi, Integral(), gpi.neutral(), np.zeros(4), 0.003, 1e-3,
+                       control_period=2e-3, continuous=True)
+    assert str(info.value) == ("continuous=True needs a controller with initial_state() and "
+                               "evaluate(), and no control_period")
+
+
+class OnlyEvaluate:
+    def evaluate(self, t, q, nu, xc):
+        return np.zeros(3), np.zeros(0)
+
+
+def test_continuous_needs_both_methods(gpi):
+    with pytest.raises(mmrbd.ConfigurationError) as info:
+        mmrbd.simulate(gpi, OnlyEvaluate(), gpi.neutral(), np.zeros(4), 0.003, 1e-3,
+                       continuous=True)
+    assert str(info.value) == ("continuous=True needs a controller with initial_state() and "
+                               "evaluate(), and no control_period")
+
+
+class WrongTau(Integral):
+    def evaluate(self, t, q, nu, xc):
+        return np.zeros(2), nu[:3] - xc
+
+
+class WrongXcDot(Integral):
+    def evaluate(self, t, q, nu, xc):
+        return np.zeros(3), np.zeros(4)
+
+
+def test_continuous_returns_are_checked_with_the_time(gpi):
+    with pytest.raises(mmrbd.SimulationError) as info:
+        mmrbd.simulate(gpi, WrongTau(), gpi.neutral(), np.zeros(4), 0.003, 1e-3,
+                       continuous=True, t0=0.5)
+    assert str(info.value).startswith("at t = 0.5 s: the controller's evaluate() returned a "
+                                      "bad tau: tau must have shape (3,)")
+    assert (info.value.time, info.value.quantity) == (0.5, "tau")
+    with pytest.raises(mmrbd.SimulationError) as info:
+        mmrbd.simulate(gpi, WrongXcDot(), gpi.neutral(), np.zeros(4), 0.003, 1e-3,
+                       continuous=True, t0=0.5)
+    assert str(info.value).startswith("at t = 0.5 s: the controller's evaluate() returned a "
+                                      "bad xc_dot: xc_dot must have shape (3, 1)")
