@@ -37,6 +37,17 @@ __all__ = [
 ]
 
 
+def _numbers(name: str, value: Any, what: str) -> FloatArray:
+    """``value`` as a float64 array, or :class:`ConfigurationError` ("{name} must be {what} of
+    numbers") for text, ragged or non-numeric input."""
+    if isinstance(value, (str, bytes)):
+        raise ConfigurationError(f"{name} must be {what} of numbers, received {value!r}")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ConfigurationError(f"{name} must be {what} of numbers: {exc}") from None
+
+
 def as_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool = True) -> FloatArray:
     """Return ``value`` as a float64 array of exactly ``shape``.
 
@@ -44,12 +55,7 @@ def as_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool = Tr
         ShapeError: the shape differs (the message gives expected and received shapes).
         ConfigurationError: not numbers, or ``finite`` and the array holds NaN or inf.
     """
-    if isinstance(value, (str, bytes)):
-        raise ConfigurationError(f"{name} must be an array of numbers, received {value!r}")
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ConfigurationError(f"{name} must be an array of numbers: {exc}") from None
+    arr = _numbers(name, value, "an array")
     if arr.shape != shape:
         raise ShapeError(name, shape, arr.shape)
     if finite and not np.all(np.isfinite(arr)):
@@ -68,12 +74,7 @@ def as_matrix(name: str, value: Any, rows: int | None = None, cols: int | None =
         ShapeError: not 2-D, or the wrong number of rows or columns (-1 marks "any").
         ConfigurationError: not numbers (or ragged), or ``finite`` and NaN/inf.
     """
-    if isinstance(value, (str, bytes)):
-        raise ConfigurationError(f"{name} must be a matrix of numbers, received {value!r}")
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ConfigurationError(f"{name} must be a matrix of numbers: {exc}") from None
+    arr = _numbers(name, value, "a matrix")
     want = (-1 if rows is None else rows, -1 if cols is None else cols)
     if arr.ndim != 2 or any(w not in (-1, a) for w, a in zip(want, arr.shape)):
         raise ShapeError(name, want, arr.shape)
