@@ -20,7 +20,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
-from mmrbd._checks import FloatArray, as_gains, as_instance, as_positive, call_checked
+from mmrbd._checks import (
+    FloatArray,
+    as_gains,
+    as_instance,
+    as_positive,
+    as_sample,
+    call_checked,
+)
 from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd.errors import ModelError
 from mmrbd.reduced import ProjectedDynamics
@@ -29,13 +36,6 @@ from mmrbd.robot import Robot
 from .references import RefSample
 
 __all__ = ["ComputedTorque"]
-
-
-def _gains(value: float | Sequence[float], n: int, name: str) -> FloatArray:
-    g = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    if g.shape != (n,) or not np.all(np.isfinite(g)) or np.any(g < 0):
-        raise ModelError(f"{name} must be ≥ 0, a scalar or {n} values; got {value!r}")
-    return g
 
 
 class ComputedTorque:
@@ -64,25 +64,19 @@ class ComputedTorque:
             raise ModelError(
                 f"ComputedTorque supports DifferentialDrive and Holonomic bases, got {base!r}"
             )
-        n_gains = (2 if isinstance(model.base_model, DifferentialDrive) else 3) + len(
-            model.arm_joint_names)
-        as_gains("kp", kp, n_gains), as_gains("kd", kd, n_gains)
-        lookahead = as_positive("lookahead", lookahead)
+        nb_err = 2 if isinstance(base, DifferentialDrive) else 3
+        n_err = nb_err + len(model.arm_joint_names)
+        self.kp = as_gains("kp", kp, n_err).copy()
+        self.kd = as_gains("kd", kd, n_err).copy()
+        self.L = as_positive("lookahead", lookahead)
         # q* in the robot's layout (nq,) or, with wheel angles in q, the pose layout
         # [x, y, θ, arm…] without them (the law reads the arm from q*'s last entries)
         n_pose = 3 + len(model.arm_joint_names)
         sample = call_checked("reference", reference, (0.0,), {})
         nq_ref = n_pose if np.size(getattr(sample, "q", ())) == n_pose else model.nq
-        call_checked("reference", reference, (0.0,), RefSample.shapes(nq_ref, model.n_reduced))
-        nb_err = 2 if isinstance(base, DifferentialDrive) else 3
-        n_err = nb_err + len(model.arm_joint_names)
+        as_sample("reference(0.0)", sample, RefSample.shapes(nq_ref, model.n_reduced))
         self.model = model
         self.reference = reference
-        self.kp = _gains(kp, n_err, "kp")
-        self.kd = _gains(kd, n_err, "kd")
-        if not (lookahead > 0 and math.isfinite(lookahead)):
-            raise ModelError(f"lookahead must be > 0 m, got {lookahead}")
-        self.L = float(lookahead)
         self._dd = isinstance(base, DifferentialDrive)
         self._nb_err = nb_err
         Bbar = model.reduced(model.neutral(), np.zeros(model.n_reduced)).B
