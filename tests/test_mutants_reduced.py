@@ -15,15 +15,19 @@ K, REST, D = 3.0, 0.2, 0.7  # the passive joint's spring [N m/rad], rest [rad], 
 H = 1e-5  # central differences along q̇: error O(H²) ≈ 1e-10
 
 
-@pytest.fixture(scope="module")
-def damped():
+def damped_robots():
     """Dong–Xu robot with joint2 passive, spring and damper of known coefficients, and the GPI
-    robot with its passive θ2 given a damper."""
+    robot with its passive θ2 given a damper: {name: (robot, passive joint)}."""
     dx = mmrbd.load_paper_robot("dongxu", geometry=False).with_passive(
         {"joint2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
     gpi = mmrbd.load_paper_robot("gpi", geometry=False).with_passive(
         {"theta2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
     return {"dongxu": (dx, "joint2"), "gpi": (gpi, "theta2")}
+
+
+@pytest.fixture(scope="module")
+def damped():
+    return damped_robots()
 
 
 def _along(fn, q, qd):

@@ -22,22 +22,14 @@ import pytest
 import mmrbd
 from mmrbd.reduced import ProjectedDynamics
 
-K, REST, D = 3.0, 0.2, 0.7  # the passive joint's spring [N m/rad], rest [rad], damper [N m s/rad]
-H = 1e-5  # central differences: error O(H²)
+from .test_mutants_reduced import REST, D, H, K, _along, damped_robots
+
 A = np.array([[2.0, 0.5], [-0.3, 1.5]])  # invertible base block of the basis T = S blkdiag(A, I)
 
 
 @pytest.fixture(scope="module")
 def robots():
-    dx = mmrbd.load_paper_robot("dongxu", geometry=False).with_passive(
-        {"joint2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
-    gpi = mmrbd.load_paper_robot("gpi", geometry=False).with_passive(
-        {"theta2": mmrbd.PassiveJoint(stiffness=K, rest=REST, damping=D)})
-    return {"dongxu": (dx, "joint2"), "gpi": (gpi, "theta2")}
-
-
-def _along(fn, q, qd):
-    return (fn(q + H * qd) - fn(q - H * qd)) / (2 * H)
+    return damped_robots()
 
 
 def _passive(robot, joint, q, qd):
