@@ -1,0 +1,202 @@
+"""Dong–Xu's kinematic error layer for one chain of any length s ≥ 3 (Dong–Xu Sec. 3, with the
+corrections of ERRATA.md "Dong and Xu": general chains).
+
+One chain, m = 2 base inputs (u1, u2), chained form (10) and its reference:
+
+    ż1 = u1,   ż_i = z_{i+1} u1  (2 ≤ i ≤ s − 1),   ż_s = u2                      (10)
+    ż1* = u1*, ż_i* = z*_{i+1} u1*,                  ż_s* = u2*
+
+z, z* (s,) [chain units], u, u* (2,) [chain units / s], u̇* (2,). The errors are
+e = Ψ (z − z*) (s,), with Ψ (s, s) unit lower triangular (Dong–Xu, Sec. 3):
+
+    ψ_ii = 1,  ψ_ij = 0 (i < j),  ψ_i1 = 0 (i ≥ 2),  ψ_ij = 0 (i − j odd),
+    ψ_ij = k_{i−3} ψ_{i−2,j} + ψ_{i−1,j−1}   (4 ≤ i ≤ s, 2 ≤ j ≤ s),   k_0 = 1,
+
+so Ψ = I for s = 3, e4 = x4 + k1 x2, e5 = x5 + (k1 + k2) x3, e6 = x6 + (k1 + k2 + k3) x4
++ k1 k3 x2 (x = z − z*). Ψ is the backstepping change of coordinates of the linear chain
+ẋ_i = u1* x_{i+1}: along u1 = u1* it gives ė_2 = u1* e_3, ė_j = u1* (e_{j+1} − k_{j−2} e_{j−1})
+(3 ≤ j ≤ s − 1). Gains k_1 … k_{s−3} shape Ψ; k_{s−2} is the last loop's (for s = 3, k1 only).
+
+With c_j = 1/(k_0 k_1 ⋯ k_{j−2}) (c_2 = 1, c_s = 1/(k_1 ⋯ k_{s−2})) and, for 2 ≤ j ≤ s,
+W_j = Σ_{i=2}^{min(j, s−1)} ψ_{j,i} z_{i+1} (actual z), T = Σ_{i=2}^{s−1} ψ_{s,i} (z_{i+1} − z*_{i+1}):
+
+    η1 = u1* + p                                                        Dong–Xu η_I, row 1
+    η2 = u2* − μ3 e_s − k_{s−2} u1* e_{s−1} − u1* T                     ERRATA's η_{l+1}
+    ṗ  = −μ2 p − μ1 e1 − S,    S = Σ_{j=2}^{s} c_j e_j W_j              ṗ with ψ_{j,i} (ERRATA)
+    Λ_I = [μ1 e1 + S,  c_s e_s]                                        Λ with the factors ψ z
+    V_I = ½ (p² + μ1 e1² + Σ_{j=2}^{s} c_j e_j²)                        V, the chain's part
+
+Departures from the print (ERRATA): in ṗ, the inner sum carries ψ_{j,i} (the print: ψ_{s_l,i});
+Λ's first row carries ψ_{j,i} z_{i+1} and ψ_{s,j} z_{j+1} (the print lost the z); η2's sum is
+u1* Σ ψ_{s,i} (z_{i+1} − z*_{i+1}) as printed. For s = 3 (Ψ = I, W_2 = z3, W_3 = 0, T = 0) these
+are the differential drive's formulas: η2 = u2* − μ3 e3 − k1 u1* e2, ṗ = −μ2 p − μ1 e1 − e2 z3,
+Λ_I = [μ1 e1 + e2 z3, e3/k1], V_I = ½ (p² + μ1 e1² + e2² + e3²/k1) — and evaluated here with the
+same floating-point operations in the same order (tests/test_chain_tracking.py checks equality).
+
+Lyapunov property (the oracle of the tests): with u = η_I + ũ_I, along (10) and ṗ,
+
+    V̇_I = −μ2 p² − μ3 c_s e_s² + Λ_Iᵀ ũ_I,
+
+since ė_1 = p + ũ1, ė_j = u1* (e_{j+1} − k_{j−2} e_{j−1}) + (p + ũ1) W_j (the k-term absent
+for j = 2), ė_s = −μ3 e_s − k_{s−2} u1* e_{s−1} + ũ2 + (p + ũ1) W_s, and c_j k_{j−2} = c_{j−1}
+telescopes the u1* cross terms. The dynamics layer adds ũᵀ M2 ũ / 2 and cancels Λ_Iᵀ ũ_I.
+
+η̇_I (for η̇ in the Slotine–Li regressor; needs u̇*, the reference C², and the measured u):
+ẋ_1 = u1 − u1*, ẋ_i = z_{i+1} u1 − z*_{i+1} u1* (2 ≤ i ≤ s − 1), ẋ_s = u2 − u2*, ė = Ψ ẋ,
+
+    η̇1 = u̇1* + ṗ,
+    η̇2 = u̇2* − μ3 ė_s − k_{s−2} (u̇1* e_{s−1} + u1* ė_{s−1}) − (u̇1* T + u1* Ṫ),
+    Ṫ = Σ_{i=2}^{s−1} ψ_{s,i} ẋ_{i+1}.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from mmrbd._checks import FloatArray, as_positive
+from mmrbd.errors import ConfigurationError, ModelError
+
+__all__ = ["ChainError", "ChainGains", "ChainTracking", "psi_matrix"]
+
+
+@dataclass(frozen=True)
+class ChainGains:
+    """Dong–Xu's chain gains: ``k`` = (k_1, …, k_{s−2}) > 0 for a chain of length
+    s = len(k) + 2 ≥ 3, and μ1, μ2, μ3 > 0 (the (e1, p) loop and the last chain error's)."""
+
+    k: tuple[float, ...]
+    mu1: float = 1.0
+    mu2: float = 2.0
+    mu3: float = 2.0
+
+    def __post_init__(self) -> None:
+        try:
+            ks = tuple(float(v) for v in self.k)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"ChainGains.k must be a sequence (k_1, …, k_{{s−2}}) of numbers "
+                             f"> 0, got {self.k!r}") from None
+        if not ks:
+            raise ConfigurationError("ChainGains.k needs at least k_1 (a chain of length s ≥ 3 has "
+                             "s − 2 gains k_1 … k_{s−2})")
+        for i, v in enumerate(ks, start=1):
+            as_positive(f"ChainGains.k[{i - 1}] (k_{i})", v)
+        object.__setattr__(self, "k", ks)
+        for name in ("mu1", "mu2", "mu3"):
+            object.__setattr__(self, name, as_positive(f"ChainGains.{name}",
+                                                       getattr(self, name)))
+
+    @property
+    def s(self) -> int:
+        """The chain length s = len(k) + 2."""
+        return len(self.k) + 2
+
+
+def psi_matrix(k: Sequence[float], s: int) -> FloatArray:
+    """Ψ (s, s) of Dong–Xu Sec. 3 from k = (k_1, …, k_{s−3}, …) (entries past k_{s−3} unused):
+    ψ_ii = 1, ψ_ij = k_{i−3} ψ_{i−2,j} + ψ_{i−1,j−1} for i ≥ 4, j ≥ 2 (k_0 = 1), zero above
+    the diagonal, in column 1 below it, and where i − j is odd."""
+    if s < 3:
+        raise ModelError(f"a chain needs length s ≥ 3, got s = {s}")
+    if len(k) < s - 3:
+        raise ModelError(f"Ψ of a chain of length s = {s} needs k_1 … k_{s - 3}, got "
+                         f"{len(k)} gains")
+    kk = (1.0, *(float(v) for v in k))  # kk[i] = k_i, k_0 = 1
+    P = np.eye(s)
+    for i in range(4, s + 1):  # 1-based indices as in the paper
+        for j in range(2, i):
+            if (i - j) % 2:
+                continue
+            P[i - 1, j - 1] = kk[i - 3] * P[i - 3, j - 1] + P[i - 2, j - 2]
+    return P
+
+
+class ChainError(NamedTuple):
+    """The chain's error layer at one instant (s the chain length).
+
+    e (s,): Ψ (z − z*);  eta, eta_dot (2,): η_I, η̇_I;  pdot: ṗ;  Lam (2,): Λ_I;
+    V: V_I = ½ (p² + μ1 e1² + Σ c_j e_j²), the chain's part of Dong–Xu's V."""
+
+    e: FloatArray
+    eta: FloatArray
+    eta_dot: FloatArray
+    pdot: float
+    Lam: FloatArray
+    V: float
+
+
+class ChainTracking:
+    """η_I, η̇_I, ṗ, Λ_I and V_I of a chain of length s = ``gains.s`` (module docstring).
+
+    Ψ is stored by its non-zero entries below the diagonal, so each step sums only those
+    (s = 3: none, and the formulas are the differential drive's, operation for operation).
+    """
+
+    def __init__(self, gains: ChainGains) -> None:
+        if not isinstance(gains, ChainGains):
+            raise ModelError(f"gains must be a ChainGains, got {type(gains).__name__}")
+        self.gains = gains
+        self.s = s = gains.s
+        self.psi = psi_matrix(gains.k, s)
+        # rows[j] = [(i, ψ_ji)] for i < j, ψ_ji ≠ 0 (0-based)
+        self._rows = [[(i, float(self.psi[j, i])) for i in range(j) if self.psi[j, i] != 0.0]
+                      for j in range(s)]
+        # W_j's terms: (i + 1, ψ_ji) for 1 ≤ i ≤ min(j, s − 2) (0-based: z index i + 1)
+        self._w = [[(i + 1, float(self.psi[j, i])) for i in range(1, min(j, s - 2) + 1)
+                    if self.psi[j, i] != 0.0] for j in range(s)]
+        # P_j = k_0 k_1 ⋯ k_{j−2} (1-based j ≥ 2), so c_j = 1/P_j
+        prods, acc = [1.0, 1.0], 1.0
+        for v in gains.k:
+            acc *= v
+            prods.append(acc)
+        self._prod = prods[:s]
+
+    def evaluate(self, z: FloatArray, u: FloatArray, zs: FloatArray, us: FloatArray,
+                 uds: FloatArray, p: float) -> ChainError:
+        """The layer at chain state z (s,), measured u (2,), reference z* (s,), u* (2,),
+        u̇* (2,) and internal state p."""
+        g, s, rows = self.gains, self.s, self._rows
+        zl, zsl = z.tolist(), zs.tolist()
+        if len(zl) != s or len(zsl) != s:
+            raise ModelError(f"z and z* must have the chain's length s = {s}, got "
+                             f"{len(zl)} and {len(zsl)}")
+        (u1, u2), (us1, us2), (uds1, uds2) = u.tolist(), us.tolist(), uds.tolist()
+        x = [a - b for a, b in zip(zl, zsl, strict=True)]
+        e = [xj + sum(c * x[i] for i, c in rows[j]) if rows[j] else xj
+             for j, xj in enumerate(x)]
+        xd = [u1 - us1, *(zl[i + 1] * u1 - zsl[i + 1] * us1 for i in range(1, s - 1)),
+              u2 - us2]
+        ed = [xj + sum(c * xd[i] for i, c in rows[j]) if rows[j] else xj
+              for j, xj in enumerate(xd)]
+        # T = Σ_{i=2}^{s−1} ψ_{s,i} x_{i+1} and Ṫ (1-based): rows[s−1] without column 1
+        tail = [(i, c) for i, c in rows[s - 1] if i >= 1]
+        k_last, mu1, mu3 = g.k[-1], g.mu1, g.mu3
+        es, es1, eds, eds1 = e[s - 1], e[s - 2], ed[s - 1], ed[s - 2]
+        eta2 = us2 - mu3 * es - k_last * us1 * es1
+        eta2d = uds2 - mu3 * eds - k_last * (uds1 * es1 + us1 * eds1)
+        if tail:
+            T = sum(c * x[i + 1] for i, c in tail)
+            Td = sum(c * xd[i + 1] for i, c in tail)
+            eta2 = eta2 - us1 * T
+            eta2d = eta2d - (uds1 * T + us1 * Td)
+        S = self._coupling(e, zl)
+        e1 = e[0]
+        pdot = -g.mu2 * p - mu1 * e1 - S
+        V = p * p + mu1 * e1 ** 2  # then + Σ c_j e_j², left to right (s = 3: as before)
+        for j in range(1, s):
+            V = V + e[j] ** 2 / self._prod[j]
+        return ChainError(np.array(e), np.array([us1 + p, eta2]),
+                          np.array([uds1 + pdot, eta2d]), pdot,
+                          np.array([mu1 * e1 + S, es / self._prod[s - 1]]), 0.5 * V)
+
+    def _coupling(self, e: list[float], zl: list[float]) -> float:
+        """S = Σ_{j=2}^{s} c_j e_j W_j, W_j = Σ_i ψ_{j,i} z_{i+1} (s = 3: e2 z3)."""
+        S = 0.0
+        for j in range(1, self.s):
+            if self._w[j]:
+                W = sum(c * zl[i] for i, c in self._w[j])
+                S = S + e[j] * W / self._prod[j]
+        return S
