@@ -233,18 +233,22 @@ class CarLikeChain(ChainedForm):
         z = [x, y, tan θ, tan φ / (L cos³θ)],  ż1 = u1, ż2 = z3 u1, ż3 = z4 u1, ż4 = u2,
         u1 = v cos θ,  u2 = φ̇ / (L cos²φ cos³θ) + 3 tan²φ sin θ v / (L² cos⁴θ).
 
-    Singular at θ = ±π/2 and φ = ±π/2 (``min_cos`` on both cosines). Kinematics only:
-    :class:`~mmrbd.controllers.DongXuRobust` takes the differential drive's s = 3 chain.
+    Singular at θ = ±π/2 and φ = ±π/2 (``min_cos`` on both cosines). ``min_rate``: |u1*| =
+    |v* cos θ*| below which :class:`~mmrbd.controllers.DongXuRobust` refuses the reference
+    (the chain needs u1* bounded away from 0). Its error layer is
+    :class:`~mmrbd.controllers.chain_tracking.ChainTracking` with s = 4 (gains k_1, k_2).
     """
 
     base: CarLike
     min_cos: float = 0.05
+    min_rate: float = 1e-3
     name = "car-x"
     n_base = 4
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, CarLike):
             raise ModelError(f"CarLikeChain needs a CarLike base, got {self.base!r}")
+        as_nonnegative("CarLikeChain.min_rate", self.min_rate)
 
     @property
     def wheelbase(self) -> float:

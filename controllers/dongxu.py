@@ -68,7 +68,7 @@ from mmrbd._checks import (
     as_positive,
     call_checked,
 )
-from mmrbd.bases import DifferentialDrive
+from mmrbd.bases import CarLike, DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError, UnknownNameError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
@@ -79,7 +79,8 @@ from mmrbd.regressor import (
 )
 from mmrbd.robot import Robot
 
-from .chained import ChainedForm, ThetaChain
+from .chain_tracking import ChainGains, ChainTracking
+from .chained import CarLikeChain, ChainedForm, ThetaChain
 from .references import RefSample
 
 __all__ = ["DongXuGains", "DongXuRobust", "RobustnessBound", "chained_dynamics"]
@@ -116,7 +117,9 @@ class RobustnessBound:
 
 @dataclass(frozen=True)
 class DongXuGains:
-    """μ1, μ2, μ3 > 0, k1 > 0 (the s = 3 chain), K_II (n2,) and Kp (m,) per axis."""
+    """μ1, μ2, μ3 > 0, k1 > 0 (the s = 3 chain), K_II (n2,) and Kp (m,) per axis; ``k``:
+    (k_1, …, k_{s−2}) > 0 for a chain of any length s (the car-like s = 4: (k_1, k_2)),
+    replacing k1 (None: (k1,))."""
 
     mu1: float = 1.0
     mu2: float = 2.0
@@ -124,10 +127,13 @@ class DongXuGains:
     k1: float = 1.0
     K_II: float | Sequence[float] = 2.0
     Kp: float | Sequence[float] = 5.0
+    k: Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("mu1", "mu2", "mu3", "k1"):
             as_positive(f"DongXuGains.{name}", getattr(self, name))
+        if self.k is not None:
+            ChainGains(tuple(self.k), self.mu1, self.mu2, self.mu3)  # checks each k_i > 0
         for name in ("K_II", "Kp"):  # shapes are checked against the robot by DongXuRobust
             as_gains(f"DongXuGains.{name}", getattr(self, name), max(1, np.size(getattr(
                 self, name))))
@@ -159,12 +165,12 @@ def _norm2(Om: FloatArray) -> float:
 
 def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
                  ) -> tuple[FloatArray, FloatArray]:
-    m = 2 + n2
-    Om = np.zeros((3 + n2, m))
-    Omd = np.zeros((3 + n2, m))
-    Om[:3, :2] = chain.omega(q[:3])
-    Omd[:3, :2] = chain.omega_dot(q[:3], nu[:2])
-    Om[3:, 2:] = np.eye(n2)
+    m, nb = 2 + n2, chain.n_base
+    Om = np.zeros((nb + n2, m))
+    Omd = np.zeros((nb + n2, m))
+    Om[:nb, :2] = chain.omega(q[:nb])
+    Omd[:nb, :2] = chain.omega_dot(q[:nb], nu[:2])
+    Om[nb:, 2:] = np.eye(n2)
     return Om, Omd
 
 
@@ -176,12 +182,14 @@ class ChainedBasis:
         self.chain, self.columns = chain, nv - 1
 
     def fill(self, q: FloatArray, nu: FloatArray, T: FloatArray, Td: FloatArray) -> None:
-        T[:3, :2] = self.chain.omega(q[:3])
-        Td[:3, :2] = self.chain.omega_dot(q[:3], nu[:2])
-        np.fill_diagonal(T[3:, 2:], 1.0)
+        nb = self.chain.n_base
+        T[:nb, :2] = self.chain.omega(q[:nb])
+        Td[:nb, :2] = self.chain.omega_dot(q[:nb], nu[:2])
+        np.fill_diagonal(T[nb:, 2:], 1.0)
 
     def coordinates(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        return np.concatenate((self.chain.u(q[:3], nu[:2]), nu[2:]))
+        nb = self.chain.n_base
+        return np.concatenate((self.chain.u(q[:nb], nu[:2]), nu[2:]))
 
 
 def chained_dynamics(model: Robot, chain: ChainedForm, q: FloatArray, nu: FloatArray
@@ -247,9 +255,10 @@ class DongXuRobust:
                  rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True,
                  guard_period: float = 0.01) -> None:
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
-        if not isinstance(model.base_model, DifferentialDrive):
-            raise ModelError(f"DongXuRobust needs a differential-drive base, got "
+        if not isinstance(model.base_model, (DifferentialDrive, CarLike)):
+            raise ModelError(f"DongXuRobust needs a differential-drive or car-like base, got "
                              f"{model.base_model!r}")
+        nb = model.base_model.nq  # base coordinates: 3, or 4 with the steering angle
         if model.passive:
             raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
                              f"{list(model.passive)}")
@@ -261,7 +270,7 @@ class DongXuRobust:
         as_instance("delta", delta, (RobustnessBound, type(None)), "a RobustnessBound or None")
         as_instance("gains", gains, (DongXuGains, type(None)), "a DongXuGains or None")
         if gains is not None:
-            as_gains("gains.K_II", gains.K_II, model.nv - 3)
+            as_gains("gains.K_II", gains.K_II, model.nv - nb)
             as_gains("gains.Kp", gains.Kp, model.n_reduced)
         as_nonnegative("sampling_margin", sampling_margin)
         as_instance("rho_bodies", rho_bodies, (Mapping, type(None)),
@@ -273,11 +282,17 @@ class DongXuRobust:
         self.model = model
         self.reference = reference
         self.dt = float(dt)
-        self.chain = chain or ThetaChain()
-        if self.chain.n_base != 3:
-            raise ModelError(f"DongXuRobust is built for the differential drive's s = 3 chain "
-                             f"(ThetaChain, XChain); got {type(self.chain).__name__} with "
-                             f"{self.chain.n_base} base coordinates")
+        car = isinstance(model.base_model, CarLike)
+        self.chain = chain or (CarLikeChain(model.base_model) if car else ThetaChain())
+        if self.chain.n_base != nb or (car and self.chain.base != model.base_model):
+            raise ModelError(f"DongXuRobust takes, on this {type(model.base_model).__name__} "
+                             f"base, " + ("CarLikeChain(robot.base_model) (s = 4)" if car else
+                                          "the differential drive's s = 3 chain (ThetaChain, "
+                                          "XChain)") + f"; got {type(self.chain).__name__} "
+                             f"with {self.chain.n_base} base coordinates")
+        if car and form == "paper" and (np.any(np.asarray(c1)) or np.any(np.asarray(c2))):
+            raise ModelError("the paper form's χ1 is written for the differential drive's "
+                             "q_I (3,); on a car-like base give c1, c2 with form='split'")
         if form not in ("paper", "split"):
             raise ModelError(f"form must be 'paper' or 'split', got {form!r}")
         self.form = form
@@ -291,7 +306,13 @@ class DongXuRobust:
         if not (guard_period >= 0 and math.isfinite(guard_period)):
             raise ModelError(f"guard_period must be ≥ 0 s, got {guard_period}")
         self.guard_period = float(guard_period)
-        self.n2 = model.nv - 3
+        self.n2 = model.nv - nb
+        g = self.g  # Dong–Xu's chain layer: η_I, η̇_I, ṗ, Λ_I, V_I (chain_tracking)
+        ks = (g.k1,) if g.k is None else tuple(g.k)
+        if len(ks) != nb - 2:
+            raise ModelError(f"the {self.chain.name} chain has length s = {nb} and needs s − 2 "
+                             f"= {nb - 2} gains k_1 … k_{nb - 2} (DongXuGains.k), got {len(ks)}")
+        self._tracking = ChainTracking(ChainGains(ks, g.mu1, g.mu2, g.mu3))
         self.m = model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
         self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
@@ -320,7 +341,7 @@ class DongXuRobust:
         self._Kp_matrix = np.diag(self.Kp)
         self._eye = np.eye(self.m)
         self._B = model.input_matrix(model.neutral())
-        self._Sb, self._Sbd = np.zeros((3, 2)), np.zeros((3, 2))
+        self._Sb, self._Sbd = np.zeros((nb, 2)), np.zeros((nb, 2))
         self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
         self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
@@ -393,46 +414,38 @@ class DongXuRobust:
         ``sampled``: the result will be held over the control period (digital mode). δ is
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         """
-        g, chain, model = self.g, self.chain, self.model
+        chain, model = self.chain, self.model
         if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
                 np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
             raise ControllerError("non-finite state given to the controller (the integration "
                                   "diverged: step too large for the gains?)")
         p = float(xc[0])
-        qI, nuI = q[:3], nu[:2]
+        nb = chain.n_base
+        qI, nuI = q[:nb], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
         rq, rnu, rnud = ref.q, ref.nu, ref.nudot
-        chain.check(rq[:3])
+        chain.check(rq[:nb])
         z, uI, OmI, OmdI = chain.maps(qI, nuI)
-        zs, us, uds = chain.reference(rq[:3], rnu[:2], rnud[:2])
-        # the chain's scalars as Python floats (numpy scalars cost more per operation)
-        z3, (u1, u2), (us1, us2), (uds1, uds2) = float(z[2]), uI.tolist(), us.tolist(), \
-            uds.tolist()
+        zs, us, uds = chain.reference(rq[:nb], rnu[:2], rnud[:2])
+        us1 = float(us[0])
         if abs(us1) < self._min_rate:
             raise ControllerError(
                 f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
                 f"{chain.name} chain needs u1* bounded away from zero (e.g. ω* ≠ 0)"
             )
-        e = z - zs
-        e1, e2, e3 = e.tolist()
-        eII = q[3:] - rq[3:]
+        ce = self._tracking.evaluate(z, uI, zs, us, uds, p)  # η_I, η̇_I, ṗ, Λ_I, V_I
+        e, pdot = ce.e, ce.pdot
+        eII = q[nb:] - rq[nb:]
         m = self.m
         eta, eta_dot, Lam, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-        eta[0] = us1 + p
-        eta[1] = us2 - g.mu3 * e3 - g.k1 * us1 * e2
+        eta[:2], eta_dot[:2], Lam[:2], u[:2] = ce.eta, ce.eta_dot, ce.Lam, uI
         np.subtract(rnu[2:], self.K_II * eII, out=eta[2:])
-        pdot = -g.mu2 * p - g.mu1 * e1 - e2 * z3
-        e2d = z3 * u1 - float(zs[2]) * us1
-        e3d = u2 - us2
-        eta_dot[0] = uds1 + pdot
-        eta_dot[1] = uds2 - g.mu3 * e3d - g.k1 * (uds1 * e2 + us1 * e2d)
         np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
-        Lam[0], Lam[1], Lam[2:] = g.mu1 * e1 + e2 * z3, e3 / g.k1, eII
-        u[0], u[1], u[2:] = u1, u2, nu[2:]
+        Lam[2:], u[2:] = eII, nu[2:]
         Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
-        Om[:3, :2] = OmI
-        Omd[:3, :2] = OmdI
+        Om[:nb, :2] = OmI
+        Omd[:nb, :2] = OmdI
         qdot = Om @ u
         xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
         if self.rho > 0:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
@@ -458,8 +471,7 @@ class DongXuRobust:
         _, _, tau, info = _dgesv(B2, rhs)
         if info != 0:
             raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
-        V = 0.5 * (p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
-                   + ut @ M2 @ ut)
+        V = ce.V + 0.5 * (eII @ eII) + 0.5 * (ut @ M2 @ ut)  # = ½ (… + e_IIᵀ e_II + ũᵀ M2 ũ)
         # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
         self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
                      "eta_dot": eta_dot,
@@ -469,8 +481,9 @@ class DongXuRobust:
         return np.asarray(tau), np.array([pdot])
 
     def _qdot_base(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """q̇_I = f(q_I) ν_I = S_b ν_I (3,), S_b filled by the base model into scratch."""
-        self.model.base_model.fill_null_space(q[:3], nu[:2], self._Sb, self._Sbd)
+        """q̇_I = f(q_I) ν_I = S_b ν_I (n_base,), S_b filled by the base model into scratch."""
+        self.model.base_model.fill_null_space(q[:self.chain.n_base], nu[:2], self._Sb,
+                                              self._Sbd)
         return np.asarray(self._Sb.dot(nu[:2]))
 
     def _lam(self, G: FloatArray, M2: FloatArray) -> float:
