@@ -179,7 +179,7 @@ class ChainedBasis:
     (q̇ = Ω u, u = [φ2⁻¹ ν_I, q̇_arm]), for :class:`mmrbd.reduced.ProjectedDynamics`."""
 
     def __init__(self, chain: ChainedForm, nv: int) -> None:
-        self.chain, self.columns = chain, nv - 1
+        self.chain, self.columns = chain, nv - chain.n_base + 2
 
     def fill(self, q: FloatArray, nu: FloatArray, T: FloatArray, Td: FloatArray) -> None:
         nb = self.chain.n_base

@@ -1,0 +1,84 @@
+"""Dong–Xu on the car-like base (chain s = 4): the scenario's reference is feasible, DongXuRobust
+accepts the car-like chain and refuses mismatches, and the ``dongxu-carlike`` scenario tracks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mmrbd
+from mmrbd.controllers.chained import CarLikeChain, ThetaChain
+from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust
+from mmrbd.controllers.references import SinusoidJoints
+from mmrbd.paper_robots import urdf_path
+from mmrbd.scenarios import run_scenario
+from mmrbd.scenarios.carlike import ChainedReference, sine_lane
+
+BASE = mmrbd.CarLike(wheelbase=0.5, wheel_radius=0.1)
+
+
+@pytest.fixture(scope="module")
+def car() -> mmrbd.Robot:
+    return mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=urdf_path("dongxu_arm.urdf"),
+                            mount="arm_mount", base_model=BASE, geometry=False)
+
+
+def _ref(speed: float = 0.4) -> ChainedReference:
+    return ChainedReference(CarLikeChain(BASE), sine_lane(0.5, 10.0, speed),
+                            SinusoidJoints([0.0, -0.5, 0.8], [0.4, 0.3, 0.3], [0.5, 0.4, 0.6]))
+
+
+def test_chained_reference_is_feasible_and_consistent(car):
+    """q̇* (central difference) = S(q*) ν*, ν̇* = dν*/dt, and the chain maps q* back to the
+    path's z*, u*, u̇*."""
+    ref, chain, path = _ref(), CarLikeChain(BASE), sine_lane(0.5, 10.0, 0.4)
+    h = 1e-5
+    for t in (0.0, 1.3, 4.7, 9.1):
+        s = ref(t)
+        qd = (ref(t + h).q - ref(t - h).q) / (2 * h)
+        np.testing.assert_allclose(qd, car.null_space(s.q) @ s.nu, atol=1e-8)
+        nud = (ref(t + h).nu - ref(t - h).nu) / (2 * h)
+        np.testing.assert_allclose(s.nudot, nud, atol=1e-7)
+        z, u, ud = chain.reference(s.q[:4], s.nu[:2], s.nudot[:2])
+        zp, up, udp = path(t)
+        np.testing.assert_allclose(z, zp, atol=1e-12)
+        np.testing.assert_allclose(u, up, atol=1e-12)
+        np.testing.assert_allclose(ud, udp, atol=1e-12)
+
+
+def test_dongxu_accepts_the_car_like_chain_and_refuses_mismatches(car):
+    ctrl = DongXuRobust(car, _ref(), 1e-3, gains=DongXuGains(k=(2.0, 16.0)))
+    assert isinstance(ctrl.chain, CarLikeChain) and ctrl.n2 == 3
+    tau = ctrl(0.0, _ref()(0.0).q + 0.01, np.zeros(car.n_reduced))
+    assert tau.shape == (5,) and np.all(np.isfinite(tau))
+    with pytest.raises(mmrbd.ModelError, match="CarLikeChain"):
+        DongXuRobust(car, _ref(), 1e-3, chain=ThetaChain(), gains=DongXuGains(k=(2.0, 16.0)))
+    other = CarLikeChain(mmrbd.CarLike(wheelbase=0.7, wheel_radius=0.1))
+    with pytest.raises(mmrbd.ModelError, match="CarLikeChain"):
+        DongXuRobust(car, _ref(), 1e-3, chain=other, gains=DongXuGains(k=(2.0, 16.0)))
+    with pytest.raises(mmrbd.ModelError, match="needs s − 2 = 2 gains"):
+        DongXuRobust(car, _ref(), 1e-3)  # DongXuGains' default is the s = 3 chain's (k1,)
+    with pytest.raises(mmrbd.ModelError, match="form='split'"):
+        DongXuRobust(car, _ref(), 1e-3, gains=DongXuGains(k=(2.0, 16.0)), c1=0.5)
+    with pytest.raises(mmrbd.ConfigurationError, match="k_2"):
+        DongXuGains(k=(2.0, 0.0))
+
+
+def test_car_like_reference_needs_u1_star(car):
+    """u1* = v* cos θ* below CarLikeChain.min_rate: the controller refuses the reference."""
+    ctrl = DongXuRobust(car, _ref(speed=1e-4), 1e-3, gains=DongXuGains(k=(2.0, 16.0)))
+    with pytest.raises(mmrbd.ControllerError, match="u1\\* bounded away from zero"):
+        ctrl(0.0, _ref(speed=1e-4)(0.0).q, np.zeros(car.n_reduced))
+
+
+@pytest.mark.slow
+def test_dongxu_carlike_tracks():
+    """The scenario, 12 s instead of 30: from ‖q0 − q*(0)‖ = 0.37 the error is below 1e-2 over
+    [10, 12] s (measured 2.2e-3; the 30 s run: 1.9e-3 over its last 5 s, the issue's target
+    2e-2), and the hypothesis of the proof holds (true parameters inside the a-priori bounds:
+    ratio 0.75)."""
+    r = run_scenario("dongxu-carlike", duration=12.0)
+    err = np.linalg.norm(r.y - r.y_ref, axis=1)
+    assert err[0] > 0.3
+    assert err[r.t >= 10.0].max() < 1e-2
+    assert r.meta["parameter_bound_ratio"] <= 1.0
