@@ -18,7 +18,8 @@ so Ψ = I for s = 3, e4 = x4 + k1 x2, e5 = x5 + (k1 + k2) x3, e6 = x6 + (k1 + k2
 (3 ≤ j ≤ s − 1). Gains k_1 … k_{s−3} shape Ψ; k_{s−2} is the last loop's (for s = 3, k1 only).
 
 With c_j = 1/(k_0 k_1 ⋯ k_{j−2}) (c_2 = 1, c_s = 1/(k_1 ⋯ k_{s−2})) and, for 2 ≤ j ≤ s,
-W_j = Σ_{i=2}^{min(j, s−1)} ψ_{j,i} z_{i+1} (actual z), T = Σ_{i=2}^{s−1} ψ_{s,i} (z_{i+1} − z*_{i+1}):
+W_j = Σ_{i=2}^{min(j, s−1)} ψ_{j,i} z_{i+1} (actual z) and
+T = Σ_{i=2}^{s−1} ψ_{s,i} (z_{i+1} − z*_{i+1}):
 
     η1 = u1* + p                                                        Dong–Xu η_I, row 1
     η2 = u2* − μ3 e_s − k_{s−2} u1* e_{s−1} − u1* T                     ERRATA's η_{l+1}
@@ -77,11 +78,11 @@ class ChainGains:
         try:
             ks = tuple(float(v) for v in self.k)
         except (TypeError, ValueError):
-            raise ConfigurationError(f"ChainGains.k must be a sequence (k_1, …, k_{{s−2}}) of numbers "
-                             f"> 0, got {self.k!r}") from None
+            raise ConfigurationError(f"ChainGains.k must be a sequence (k_1, …, k_{{s−2}}) "
+                                     f"of numbers > 0, got {self.k!r}") from None
         if not ks:
-            raise ConfigurationError("ChainGains.k needs at least k_1 (a chain of length s ≥ 3 has "
-                             "s − 2 gains k_1 … k_{s−2})")
+            raise ConfigurationError("ChainGains.k needs at least k_1 (a chain of length "
+                                     "s ≥ 3 has s − 2 gains k_1 … k_{s−2})")
         for i, v in enumerate(ks, start=1):
             as_positive(f"ChainGains.k[{i - 1}] (k_{i})", v)
         object.__setattr__(self, "k", ks)

@@ -282,9 +282,13 @@ class DongXuRobust:
         self.model = model
         self.reference = reference
         self.dt = float(dt)
-        car = isinstance(model.base_model, CarLike)
-        self.chain = chain or (CarLikeChain(model.base_model) if car else ThetaChain())
-        if self.chain.n_base != nb or (car and self.chain.base != model.base_model):
+        base = model.base_model
+        car = isinstance(base, CarLike)
+        if chain is None:
+            chain = CarLikeChain(base) if isinstance(base, CarLike) else ThetaChain()
+        self.chain = chain
+        if chain.n_base != nb or (car and not (isinstance(chain, CarLikeChain)
+                                               and chain.base == base)):
             raise ModelError(f"DongXuRobust takes, on this {type(model.base_model).__name__} "
                              f"base, " + ("CarLikeChain(robot.base_model) (s = 4)" if car else
                                           "the differential drive's s = 3 chain (ThetaChain, "

@@ -102,12 +102,9 @@ def test_eta_dot_along_the_motion(s):
         r = ct.evaluate(z, u, zs, us, uds, p)
         zd, zsd = _flow(z, u), _flow(zs, us)
         h = 1e-3
-
-        def eta(sign: float):
-            return ct.evaluate(z + sign * h * zd, u, zs + sign * h * zsd, us + sign * h * uds,
-                               uds, p + sign * h * r.pdot).eta
-
-        fd = (eta(1.0) - eta(-1.0)) / (2 * h)
+        eta = [ct.evaluate(z + d * zd, u, zs + d * zsd, us + d * uds, uds, p + d * r.pdot).eta
+               for d in (h, -h)]
+        fd = (eta[0] - eta[1]) / (2 * h)
         np.testing.assert_allclose(r.eta_dot, fd, rtol=1e-9, atol=1e-9 * np.abs(fd).max())
 
 
