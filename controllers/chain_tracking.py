@@ -142,62 +142,69 @@ class ChainTracking:
         self.gains = gains
         self.s = s = gains.s
         self.psi = psi_matrix(gains.k, s)
-        # rows[j] = [(i, ψ_ji)] for i < j, ψ_ji ≠ 0 (0-based)
-        self._rows = [[(i, float(self.psi[j, i])) for i in range(j) if self.psi[j, i] != 0.0]
-                      for j in range(s)]
-        # W_j's terms: (i + 1, ψ_ji) for 1 ≤ i ≤ min(j, s − 2) (0-based: z index i + 1)
-        self._w = [[(i + 1, float(self.psi[j, i])) for i in range(1, min(j, s - 2) + 1)
-                    if self.psi[j, i] != 0.0] for j in range(s)]
-        # P_j = k_0 k_1 ⋯ k_{j−2} (1-based j ≥ 2), so c_j = 1/P_j
+        P = self.psi
+        # rows with entries below the diagonal: (j, [(i, ψ_ji), …]), ψ_ji ≠ 0, i < j (0-based)
+        self._lower = [(j, [(i, float(P[j, i])) for i in range(j) if P[j, i] != 0.0])
+                       for j in range(s) if np.any(P[j, :j] != 0.0)]
+        # T's terms (x index i + 1, ψ_{s,i}) for 2 ≤ i ≤ s − 1 (1-based)
+        self._tail = [(i + 1, float(P[s - 1, i])) for i in range(1, s - 1) if P[s - 1, i] != 0.0]
+        # P_j = k_0 k_1 ⋯ k_{j−2} (1-based j ≥ 2), c_j = 1/P_j; and W_j's terms
+        # (z index i + 1, ψ_ji) for 2 ≤ i ≤ min(j, s − 1) (1-based), rows with W_j ≢ 0
         prods, acc = [1.0, 1.0], 1.0
         for v in gains.k:
             acc *= v
             prods.append(acc)
         self._prod = prods[:s]
+        self._w = [(j, self._prod[j], [(i + 1, float(P[j, i]))
+                                       for i in range(1, min(j, s - 2) + 1) if P[j, i] != 0.0])
+                   for j in range(1, s)]
+        self._w = [row for row in self._w if row[2]]
 
     def evaluate(self, z: FloatArray, u: FloatArray, zs: FloatArray, us: FloatArray,
                  uds: FloatArray, p: float) -> ChainError:
         """The layer at chain state z (s,), measured u (2,), reference z* (s,), u* (2,),
         u̇* (2,) and internal state p."""
-        g, s, rows = self.gains, self.s, self._rows
+        g, s = self.gains, self.s
         zl, zsl = z.tolist(), zs.tolist()
         if len(zl) != s or len(zsl) != s:
             raise ModelError(f"z and z* must have the chain's length s = {s}, got "
                              f"{len(zl)} and {len(zsl)}")
         (u1, u2), (us1, us2), (uds1, uds2) = u.tolist(), us.tolist(), uds.tolist()
-        x = [a - b for a, b in zip(zl, zsl, strict=True)]
-        e = [xj + sum(c * x[i] for i, c in rows[j]) if rows[j] else xj
-             for j, xj in enumerate(x)]
-        xd = [u1 - us1, *(zl[i + 1] * u1 - zsl[i + 1] * us1 for i in range(1, s - 1)),
-              u2 - us2]
-        ed = [xj + sum(c * xd[i] for i, c in rows[j]) if rows[j] else xj
-              for j, xj in enumerate(xd)]
-        # T = Σ_{i=2}^{s−1} ψ_{s,i} x_{i+1} and Ṫ (1-based): rows[s−1] without column 1
-        tail = [(i, c) for i, c in rows[s - 1] if i >= 1]
+        x = [a - b for a, b in zip(zl, zsl)]  # noqa: B905 (lengths checked above)
+        xd = [u1 - us1]  # ẋ
+        for i in range(2, s):
+            xd.append(zl[i] * u1 - zsl[i] * us1)
+        xd.append(u2 - us2)
+        e, ed = x[:], xd[:]  # Ψ x, Ψ ẋ: the diagonal, then the terms below it
+        for j, terms in self._lower:
+            a, b = x[j], xd[j]
+            for i, c in terms:
+                a += c * x[i]
+                b += c * xd[i]
+            e[j], ed[j] = a, b
         k_last, mu1, mu3 = g.k[-1], g.mu1, g.mu3
-        es, es1, eds, eds1 = e[s - 1], e[s - 2], ed[s - 1], ed[s - 2]
+        es, es1 = e[s - 1], e[s - 2]
         eta2 = us2 - mu3 * es - k_last * us1 * es1
-        eta2d = uds2 - mu3 * eds - k_last * (uds1 * es1 + us1 * eds1)
-        if tail:
-            T = sum(c * x[i + 1] for i, c in tail)
-            Td = sum(c * xd[i + 1] for i, c in tail)
+        eta2d = uds2 - mu3 * ed[s - 1] - k_last * (uds1 * es1 + us1 * ed[s - 2])
+        if self._tail:  # T = Σ ψ_{s,i} x_{i+1}, Ṫ (s ≥ 4)
+            T = Td = 0.0
+            for i, c in self._tail:
+                T += c * x[i]
+                Td += c * xd[i]
             eta2 = eta2 - us1 * T
             eta2d = eta2d - (uds1 * T + us1 * Td)
-        S = self._coupling(e, zl)
+        S = 0.0  # Σ c_j e_j W_j (s = 3: e2 z3)
+        for j, prod, terms in self._w:
+            W = 0.0
+            for i, c in terms:
+                W += c * zl[i]
+            S += e[j] * W / prod
         e1 = e[0]
         pdot = -g.mu2 * p - mu1 * e1 - S
         V = p * p + mu1 * e1 ** 2  # then + Σ c_j e_j², left to right (s = 3: as before)
+        prods = self._prod
         for j in range(1, s):
-            V = V + e[j] ** 2 / self._prod[j]
+            V += e[j] ** 2 / prods[j]
         return ChainError(np.array(e), np.array([us1 + p, eta2]),
                           np.array([uds1 + pdot, eta2d]), pdot,
-                          np.array([mu1 * e1 + S, es / self._prod[s - 1]]), 0.5 * V)
-
-    def _coupling(self, e: list[float], zl: list[float]) -> float:
-        """S = Σ_{j=2}^{s} c_j e_j W_j, W_j = Σ_i ψ_{j,i} z_{i+1} (s = 3: e2 z3)."""
-        S = 0.0
-        for j in range(1, self.s):
-            if self._w[j]:
-                W = sum(c * zl[i] for i, c in self._w[j])
-                S = S + e[j] * W / self._prod[j]
-        return S
+                          np.array([mu1 * e1 + S, es / prods[s - 1]]), 0.5 * V)
