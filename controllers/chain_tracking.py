@@ -170,7 +170,7 @@ class ChainTracking:
             raise ModelError(f"z and z* must have the chain's length s = {s}, got "
                              f"{len(zl)} and {len(zsl)}")
         (u1, u2), (us1, us2), (uds1, uds2) = u.tolist(), us.tolist(), uds.tolist()
-        x = [a - b for a, b in zip(zl, zsl)]  # noqa: B905 (lengths checked above)
+        x = [a - b for a, b in zip(zl, zsl)]  # lengths checked above
         xd = [u1 - us1]  # ẋ
         for i in range(2, s):
             xd.append(zl[i] * u1 - zsl[i] * us1)
