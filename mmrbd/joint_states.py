@@ -3,21 +3,32 @@
 A ROS message converts with ``dict(zip(msg.name, msg.position))`` (``msg.velocity`` likewise).
 Which names appear:
 
-* **Coordinates**: ``robot.arm_joint_names``, every moving URDF joint after the base coordinates,
-  in q order, under the composed model's names (an arm name that clashed with the base's carries
-  the ``arm_`` prefix: ``robot.composed.renamed``). A continuous joint is one unwrapped angle
-  [rad], as ROS reports it; prismatic joints in m.
-* **Mimic joints** (URDF ``<mimic>``): mmrbd does not enforce them, so a follower is an independent
-  coordinate of q and is reported from q. On input a follower may be left out: it then gets
-  ``multiplier × leader + offset`` (velocities: ``multiplier × leader rate``); a follower that is
-  given is used as given, so that q round-trips exactly even when it differs from its leader.
+* **Coordinates**: every URDF joint that is a coordinate of q, in q order, under the composed
+  model's names (an arm name that clashed with the base's carries the ``arm_`` prefix:
+  ``robot.composed.renamed``): with ``wheels="coordinates"`` the two drive wheels' joints (q's
+  entries after x, y, θ), then ``robot.arm_joint_names``. A continuous joint is one unwrapped
+  angle [rad], as ROS reports it; prismatic joints in m. Wheel-coordinate angles are required
+  on input like any coordinate; their rates are optional (see wheel rates below).
+* **Mimic joints** (URDF ``<mimic>``), follower f of leader l, q_f = multiplier × q_l + offset:
+
+  - not enforced (``mimic=False``, the default): the follower is an independent coordinate of q
+    and is reported from q. On input it may be left out: it then gets ``multiplier × leader +
+    offset`` (velocities: ``multiplier × leader rate``); a follower that is given is used as
+    given, so that q round-trips exactly even when it differs from its leader.
+  - enforced (``mimic=True``): the follower is computed from its leader, both ways: reported as
+    ``multiplier × q_l + offset`` (= q_f for a q on the constraint, :meth:`Robot.apply_mimic`)
+    and rate ``multiplier × q̇_l``; on input it may be left out, and a follower that is given
+    must agree with its leader's value (relative 1e-9) or a ConfigurationError says by how much.
+* **Wheel rates**: the drive wheels' joint rates follow from ν for a differential drive and a
+  :class:`~mmrbd.bases.Mecanum` base whose ``wheel_names`` are URDF wheel joints (locked, or
+  coordinates with ``wheels="coordinates"``) with axles across their driving direction. Rates
+  are about each joint's own axis (a wheel whose axis points along −y turns negative when driving
+  forward). ``joint_velocities`` reports them; ``nu_from_joint_velocities`` derives the base's ν
+  from them when no ``base_twist`` is given (a mecanum base's wheel rates must then be a rigid
+  motion of the chassis: 4 rates, 3 DoF), or requires them to agree with it.
 * **Locked wheels** (``robot.composed.locked_wheels``): their angles are not coordinates (the base
   pose is, and ROS keeps it in ``odom``/``tf``), so positions do not report them and accept and
-  ignore them. Their rates follow from ν for a differential drive whose wheel joints are known
-  (``base_model.wheel_names`` among the locked joints): ``joint_velocities`` reports them, about
-  each joint's own axis (so a wheel whose axis points along −y turns negative when driving forward),
-  and ``nu_from_joint_velocities`` derives (v, ω) from them when no ``base_twist`` is given, or
-  requires them to agree with it. Other locked joints' rates are accepted and ignored.
+  ignore them. Other locked joints' rates (casters, ``lock=``) are accepted and ignored.
 * The base pose ``(x, y, θ)`` (car-like: ``(x, y, θ, φ)``) and twist are separate arguments.
 
 Unknown names raise :class:`UnknownNameError` listing the valid ones; missing coordinates raise
@@ -35,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from ._checks import FloatArray, as_array
-from .bases import DifferentialDrive
+from .bases import DifferentialDrive, DifferentialDriveWheels, Mecanum
 from .errors import ConfigurationError, UnknownNameError
 from .robot import Robot
 
@@ -49,7 +60,7 @@ __all__ = [
     "q_from_joint_positions",
 ]
 
-_AGREE = 1e-9  # relative tolerance between a base twist and the wheel rates that imply it
+_AGREE = 1e-9  # relative tolerance between values that must agree (twist vs wheels, mimic)
 
 
 @dataclass(frozen=True)
@@ -57,17 +68,21 @@ class JointNames:
     """The name bookkeeping of one robot (see the module docstring).
 
     Attributes:
-        coordinates: the URDF joints that are coordinates, in q order (q[n_base:]).
+        coordinates: the URDF joints that are coordinates, in q order (q[n_pose:]).
+        n_pose: the index in q of ``coordinates[0]``: the base pose's size (3, car-like 4).
         mimic: follower → (leader, multiplier, offset), for followers that are coordinates and
             whose leader is one.
+        enforced: the followers of ``mimic`` that ``mimic=True`` enforces.
         locked: URDF joints that are not coordinates (locked wheels, ``lock=``): accepted, ignored.
-        wheels: (right, left) wheel joint names of a differential drive, or () if not known.
-        wheel_signs: +1 where the wheel joint's axis is the base's +y (a positive rate drives
-            forward), −1 where it is −y.
+        wheels: drive wheel joints whose rates follow from ν (module docstring), or ().
+        wheel_signs: +1 where the wheel joint's axis points left of its driving direction (a
+            positive rate drives forward: the base's +y for heading 0), −1 where it points right.
     """
 
     coordinates: tuple[str, ...]
+    n_pose: int
     mimic: Mapping[str, tuple[str, float, float]]
+    enforced: frozenset[str]
     locked: tuple[str, ...]
     wheels: tuple[str, ...]
     wheel_signs: tuple[float, ...]
@@ -76,6 +91,11 @@ class JointNames:
     def accepted(self) -> tuple[str, ...]:
         """Every name an input mapping may contain."""
         return (*self.coordinates, *self.locked)
+
+    def follower_value(self, name: str, values: Mapping[str, float], rate: bool) -> float:
+        """multiplier × leader (+ offset for a position) of follower ``name``."""
+        leader, mult, offset = self.mimic[name]
+        return mult * values[leader] + (0.0 if rate else offset)
 
 
 _CACHE: weakref.WeakKeyDictionary[Robot, JointNames] = weakref.WeakKeyDictionary()
@@ -91,7 +111,10 @@ def joint_names(robot: Robot) -> JointNames:
 
 
 def _build(robot: Robot) -> JointNames:
-    coords = tuple(robot.arm_joint_names)
+    base = robot.base_model
+    wheel_coords = (tuple(base.wheel_names) if isinstance(base, DifferentialDriveWheels)
+                    else ())
+    coords = (*wheel_coords, *robot.arm_joint_names)
     joints = {j.name: j for j in robot.composed.robot.joints}
     mimic = {}
     for name in coords:
@@ -99,15 +122,42 @@ def _build(robot: Robot) -> JointNames:
         if m is not None and m.joint in coords:
             mult = 1.0 if m.multiplier is None else float(m.multiplier)
             mimic[name] = (m.joint, mult, 0.0 if m.offset is None else float(m.offset))
+    enforced = frozenset(f for f, *_ in robot.composed.mimic)
     locked = tuple(robot.composed.locked_wheels)
-    wheels: tuple[str, ...] = ()
-    signs: tuple[float, ...] = ()
+    wheels, signs = _rate_wheels(robot, locked)
+    return JointNames(coords, robot.n_base - len(wheel_coords), mimic, enforced, locked,
+                      wheels, signs)
+
+
+def _rate_wheels(robot: Robot, locked: tuple[str, ...]
+                 ) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """(wheel joint names, signs) of the drive wheels whose rates follow from ν, or ((), ())."""
     base = robot.base_model
-    if isinstance(base, DifferentialDrive) and all(w in locked for w in base.wheel_names):
-        axes = [locked_axis(robot, w) for w in base.wheel_names]
-        if all(abs(a[1]) > 0.99 for a in axes):
-            wheels, signs = tuple(base.wheel_names), tuple(math.copysign(1.0, a[1]) for a in axes)
-    return JointNames(coords, mimic, locked, wheels, signs)
+    if isinstance(base, DifferentialDriveWheels):
+        return tuple(base.wheel_names), tuple(base.wheel_signs)
+    if isinstance(base, DifferentialDrive):
+        lefts = [(0.0, 1.0)] * 2  # axle along the base's +y: positive rate drives forward
+    elif isinstance(base, Mecanum):
+        lefts = [(-math.sin(w.heading), math.cos(w.heading)) for w in base.wheels]
+    else:
+        return (), ()
+    names = tuple(base.wheel_names)
+    if not all(w in locked for w in names):
+        return (), ()
+    along = [float(locked_axis(robot, w)[:2] @ np.array(left)) for w, left in zip(names, lefts)]
+    if not all(abs(a) > 0.99 for a in along):
+        return (), ()
+    return names, tuple(math.copysign(1.0, a) for a in along)
+
+
+def _rolling(robot: Robot, q: FloatArray) -> FloatArray:
+    """A(q) (n_wheels, base_model.nu) [rad/m or rad/rad]: the drive wheels' forward rolling rates
+    are A ν_b (the joint rates are wheel_signs ⊙ A ν_b)."""
+    base = robot.base_model
+    if isinstance(base, Mecanum):
+        return base.wheel_rate_matrix(q[:3])
+    assert isinstance(base, DifferentialDrive)
+    return np.column_stack([base.wheel_rates(e) for e in np.eye(2)])
 
 
 def locked_axis(robot: Robot, name: str) -> FloatArray:
@@ -127,23 +177,25 @@ def locked_axis(robot: Robot, name: str) -> FloatArray:
 
 
 def joint_positions(robot: Robot, q: Any) -> dict[str, float]:
-    """``{joint name: position}`` [rad or m] of every coordinate joint at q (nq,), in q order."""
+    """``{joint name: position}`` [rad or m] of every coordinate joint at q (nq,), in q order
+    (an enforced mimic follower from its leader)."""
     q = robot.check_q(q)
-    nb = robot.n_base
-    return {n: float(q[nb + i]) for i, n in enumerate(joint_names(robot).coordinates)}
+    names = joint_names(robot)
+    out = {n: float(q[names.n_pose + i]) for i, n in enumerate(names.coordinates)}
+    for f in names.enforced:
+        out[f] = names.follower_value(f, out, rate=False)
+    return out
 
 
 def joint_velocities(robot: Robot, q: Any, nu: Any) -> dict[str, float]:
-    """``{joint name: rate}`` [rad/s or m/s] from q̇ = S(q) ν: the coordinates in q order, then a
-    differential drive's wheel joints (about their own axes) when they are known."""
+    """``{joint name: rate}`` [rad/s or m/s] from q̇ = S(q) ν: the coordinates in q order, then
+    locked drive wheels (about their own axes) when they are known."""
     qd = robot.velocity(q, nu)
     names = joint_names(robot)
-    nb = robot.n_base
-    out = {n: float(qd[nb + i]) for i, n in enumerate(names.coordinates)}
-    if names.wheels:
-        base = robot.base_model
-        assert isinstance(base, DifferentialDrive)
-        rates = base.wheel_rates(robot.check_nu(nu)[: base.nu])
+    out = {n: float(qd[names.n_pose + i]) for i, n in enumerate(names.coordinates)}
+    if names.wheels and names.wheels[0] not in out:
+        q = robot.check_q(q)
+        rates = _rolling(robot, q) @ robot.check_nu(nu)[: robot.base_model.nu]
         for w, sign, rate in zip(names.wheels, names.wheel_signs, rates):
             out[w] = float(sign * rate)
     return out
@@ -177,20 +229,31 @@ def _values(what: str, mapping: Any, names: JointNames) -> dict[str, float]:
 
 def _coordinates(what: str, values: dict[str, float], names: JointNames,
                  rates: bool) -> FloatArray:
-    """The coordinate values in q order; missing mimic followers from their leaders."""
-    missing = [n for n in names.coordinates if n not in values
-               and (n not in names.mimic or names.mimic[n][0] not in values)]
+    """The coordinate values in q order; missing mimic followers from their leaders (an
+    enforced follower that is given must agree with its leader); with ``rates``, missing wheel
+    coordinates are NaN (their rates are optional: :func:`_wheel_nu`)."""
+    optional = {n for n in names.mimic if names.mimic[n][0] in values}
+    if rates:
+        optional |= set(names.wheels)
+    missing = [n for n in names.coordinates if n not in values and n not in optional]
     if missing:
         raise ConfigurationError(
             f"{what} missing for joints {missing}; give every one of {list(names.coordinates)} "
             "(mimic followers may be left out)")
     out = []
     for n in names.coordinates:
-        if n in values:
-            out.append(values[n])
+        if n in names.mimic and (n not in values or n in names.enforced):
+            x = names.follower_value(n, values, rates)
+            if n in values and abs(values[n] - x) > _AGREE * (1.0 + abs(x)):
+                leader, mult, offset = names.mimic[n]
+                rule = f"{mult:g} × {leader}" + ("" if rates else f" + {offset:g}")
+                raise ConfigurationError(
+                    f"{what}[{n!r}] = {values[n]!r} disagrees with its enforced mimic rule "
+                    f"{n} = {rule} = {x!r} (by {values[n] - x:.3g}); leave the follower out or "
+                    "load with mimic=False")
+            out.append(x)
         else:
-            leader, mult, offset = names.mimic[n]
-            out.append(mult * values[leader] + (0.0 if rates else offset))
+            out.append(values.get(n, math.nan))
     return np.array(out, dtype=float)
 
 
@@ -199,56 +262,69 @@ def q_from_joint_positions(robot: Robot, mapping: Mapping[str, float], *,
     """q (nq,) from ``{joint name: position}`` and the base pose.
 
     Args:
-        mapping: a position for every coordinate joint (mimic followers optional; locked wheels
-            accepted and ignored).
+        mapping: a position for every coordinate joint, wheel coordinates included (mimic
+            followers optional; locked wheels accepted and ignored).
         base_pose: ``(x, y, θ)`` [m, m, rad] in the world frame (car-like: ``(x, y, θ, φ)``),
-            required.
+            required (the wheel angles of ``wheels="coordinates"`` come from ``mapping``).
 
     Raises:
         UnknownNameError: a name that is not a joint of the model (valid names listed).
-        ConfigurationError: missing joints, a non-finite value, no base pose.
+        ConfigurationError: missing joints, a non-finite value, no base pose, an enforced mimic
+            follower that disagrees with its leader.
         ShapeError: a base pose of the wrong length.
     """
     names = joint_names(robot)
     coords = _coordinates("joint positions", _values("joint positions", mapping, names), names,
                           rates=False)
+    pose_names = tuple(robot.base_model.coordinate_names[: names.n_pose])
     if base_pose is None:
-        raise ConfigurationError(
-            f"base_pose is required: {tuple(robot.base_model.coordinate_names)} [m, rad]")
-    pose = as_array("base_pose", base_pose, (robot.n_base,))
+        raise ConfigurationError(f"base_pose is required: {pose_names} [m, rad]")
+    pose = as_array("base_pose", base_pose, (names.n_pose,))
     return robot.check_q(np.concatenate((pose, coords)))
 
 
-def _base_nu(robot: Robot, q: FloatArray, twist: Any) -> FloatArray:
-    """ν_b from a base twist given as ν_b (base_model.nu,) or as q̇_b (n_base,)."""
+def _base_nu(robot: Robot, q: FloatArray, twist: Any, n_pose: int) -> FloatArray:
+    """ν_b from a base twist given as ν_b (base_model.nu,) or as the rates of the base pose
+    (n_pose,) or of all base coordinates (n_base,)."""
     base = robot.base_model
     shape = np.shape(twist)
     if shape == (base.nu,):
         return as_array("base_twist", twist, (base.nu,))
-    if shape != (robot.n_base,):
+    coords = tuple(base.coordinate_names)
+    if shape not in ((n_pose,), (robot.n_base,)):
+        rates = f"{coords[:n_pose]} (shape ({n_pose},))" + (
+            f" or of {coords} (shape ({robot.n_base},))" if robot.n_base != n_pose else "")
         raise ConfigurationError(
             f"base_twist must be {base.reduced_names} (shape ({base.nu},)) or the rates of "
-            f"{base.coordinate_names} (shape ({robot.n_base},)), received shape {shape}")
-    qd_b = as_array("base_twist", twist, (robot.n_base,))
-    S_b = robot.null_space(q)[: robot.n_base, : base.nu]
+            f"{rates}, received shape {shape}")
+    n = shape[0]
+    qd_b = as_array("base_twist", twist, (n,))
+    S_b = robot.null_space(q)[:n, : base.nu]
     nu_b, *_ = np.linalg.lstsq(S_b, qd_b, rcond=None)
     resid = float(np.linalg.norm(S_b @ nu_b - qd_b))
     if resid > 1e-9 * (1.0 + float(np.linalg.norm(qd_b))):
         raise ConfigurationError(
-            f"base_twist {qd_b.tolist()} as {base.coordinate_names} rates violates the base's "
+            f"base_twist {qd_b.tolist()} as {coords[:n]} rates violates the base's "
             f"rolling constraint by {resid:.3g}; give {base.reduced_names} instead")
     return np.asarray(nu_b)
 
 
-def _wheel_nu(robot: Robot, names: JointNames, values: dict[str, float]) -> FloatArray | None:
-    """(v, ω) of a differential drive from both wheel rates, or None if they are not given."""
+def _wheel_nu(robot: Robot, q: FloatArray, names: JointNames,
+              values: dict[str, float]) -> FloatArray | None:
+    """ν_b from all the drive wheels' rates (least squares), or None if they are not all given.
+    ConfigurationError when they are no motion of the base (a mecanum base's four rates)."""
     if not names.wheels or not all(w in values for w in names.wheels):
         return None
-    base = robot.base_model
-    assert isinstance(base, DifferentialDrive)
-    r, b = base.wheel_radius, base.half_track
-    right, left = (s * values[w] for w, s in zip(names.wheels, names.wheel_signs))
-    return np.array([r * (right + left) / 2.0, r * (right - left) / (2.0 * b)])
+    A = _rolling(robot, q)
+    rolling = np.array([s * values[w] for w, s in zip(names.wheels, names.wheel_signs)])
+    nu_b, *_ = np.linalg.lstsq(A, rolling, rcond=None)
+    resid = float(np.linalg.norm(A @ nu_b - rolling))
+    if resid > _AGREE * (1.0 + float(np.linalg.norm(rolling))):
+        raise ConfigurationError(
+            f"the wheel rates {dict((w, values[w]) for w in names.wheels)} [rad/s] are no "
+            f"rigid motion of the base: the closest {robot.base_model.reduced_names} = "
+            f"{nu_b.tolist()} misses them by {resid:.3g} rad/s")
+    return np.asarray(nu_b)
 
 
 def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float], *,
@@ -257,36 +333,38 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
 
     Args:
         q: (nq,) configuration (S(q) maps a world-frame twist to ν).
-        mapping: a rate for every coordinate joint (mimic followers optional); a differential
-            drive's wheel joints may be given, other locked joints are ignored.
+        mapping: a rate for every coordinate joint (mimic followers and wheel coordinates
+            optional); the drive wheels' joints may be given, other locked joints are ignored.
         base_twist: ν's base part (differential drive ``(v, ω)``, car-like ``(v, φ̇)``, holonomic
-            ``(ẋ, ẏ, θ̇)``) or the base coordinates' rates q̇_b (``(ẋ, ẏ, θ̇)``, car-like with
-            φ̇), which must satisfy the rolling constraint. Optional when both wheel rates
-            are given; when both are given they must agree.
+            ``(ẋ, ẏ, θ̇)``) or the base pose's rates (``(ẋ, ẏ, θ̇)``, car-like with φ̇; with
+            ``wheels="coordinates"`` also all five base rates), which must satisfy the rolling
+            constraint. Optional when every drive wheel's rate is given; when both are given
+            they must agree.
 
     Raises:
         UnknownNameError: a name that is not a joint of the model (valid names listed).
         ConfigurationError: missing joints or twist, a twist of the wrong length, wheel rates
-            that disagree with it, a twist violating the rolling constraint, non-finite values.
+            that disagree with it or with each other, a twist violating the rolling constraint,
+            an enforced mimic follower's rate that disagrees with its leader's, non-finite values.
     """
     q = robot.check_q(q)
     names = joint_names(robot)
     values = _values("joint velocities", mapping, names)
     rates = _coordinates("joint velocities", values, names, rates=True)
-    from_wheels = _wheel_nu(robot, names, values)
+    from_wheels = _wheel_nu(robot, q, names, values)
     if base_twist is None and from_wheels is None:
         raise ConfigurationError(
             f"base_twist is required: {robot.base_model.reduced_names} or the rates of "
-            f"{robot.base_model.coordinate_names}"
-            + (f" (or give both wheel rates {list(names.wheels)})" if names.wheels else ""))
-    nu_b = from_wheels if base_twist is None else _base_nu(robot, q, base_twist)
+            f"{tuple(robot.base_model.coordinate_names[: names.n_pose])}"
+            + (f" (or give all wheel rates {list(names.wheels)})" if names.wheels else ""))
+    nu_b = from_wheels if base_twist is None else _base_nu(robot, q, base_twist, names.n_pose)
     assert nu_b is not None
     if from_wheels is not None:
         scale = 1.0 + float(np.linalg.norm(nu_b))
         if float(np.linalg.norm(from_wheels - nu_b)) > _AGREE * scale:
             raise ConfigurationError(
-                f"the wheel rates imply (v, omega) = {from_wheels.tolist()}, the base_twist "
-                f"gives {nu_b.tolist()}: they disagree")
-    in_nu = set(robot.reduced_names)  # enforced mimic followers (mimic=True) are not in ν
+                f"the wheel rates imply {robot.base_model.reduced_names} = "
+                f"{from_wheels.tolist()}, the base_twist gives {nu_b.tolist()}: they disagree")
+    in_nu = set(robot.reduced_names)  # wheel coordinates and enforced followers are not in ν
     rates = rates[[i for i, n in enumerate(names.coordinates) if n in in_nu]]
     return robot.check_nu(np.concatenate((nu_b, rates)))

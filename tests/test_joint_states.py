@@ -54,20 +54,23 @@ def mimic_arm(tmp_path_factory) -> mmrbd.Robot:
                             geometry=False)
 
 
-@pytest.fixture(scope="module")
-def flipped_wheels(erd, tmp_path_factory) -> mmrbd.Robot:
-    """A UR5 on the Dong–Xu base with both wheel axes along −y: the left one by its <axis>, the
-    right one by its joint origin turned half a turn about x."""
+def _flipped_base_xml() -> str:
+    """The Dong–Xu base with both wheel axes along −y: the left one by its <axis>, the right one
+    by its joint origin turned half a turn about x."""
     xml = urdf_path("dongxu_base.urdf").read_text()
     right = '<origin xyz="0 -0.25 0" rpy="0 0 0"/>\n    <axis xyz="0 1 0"/>'
     left = '<origin xyz="0 0.25 0" rpy="0 0 0"/>\n    <axis xyz="0 1 0"/>'
     assert right in xml and left in xml
     xml = xml.replace(right, '<origin xyz="0 -0.25 0" rpy="3.141592653589793 0 0"/>\n'
                              '    <axis xyz="0 1 0"/>')
-    xml = xml.replace(left, '<origin xyz="0 0.25 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>')
-    path = tmp_path_factory.mktemp("flipped") / "base.urdf"
-    path.write_text(xml)
-    return mmrbd.load_robot(base=path, arm=erd / UR5, mount="arm_mount", geometry=False)
+    return xml.replace(left, '<origin xyz="0 0.25 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>')
+
+
+@pytest.fixture(scope="module")
+def flipped_wheels(erd) -> mmrbd.Robot:
+    """A UR5 on the flipped base (:func:`_flipped_base_xml`), wheels locked."""
+    return mmrbd.load_robot(base=_flipped_base_xml(), arm=erd / UR5, mount="arm_mount",
+                            geometry=False)
 
 
 def _moving_joints(path: Path) -> set[str]:
@@ -270,3 +273,195 @@ def test_refusals(ur5, ur5_carlike):
                                      base_twist=(0.0, 0.0))
     with pytest.raises(mmrbd.UnknownNameError, match="unknown joint"):
         ur5.nu_from_joint_velocities(q, {**vel, "x": 1.0}, base_twist=(0.0, 0.0))
+
+
+# ---------------------------------------------------------------- wheels="coordinates"
+
+
+@pytest.fixture(scope="module")
+def ur5_coords(erd) -> mmrbd.Robot:
+    return mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=erd / UR5,
+                            mount="arm_mount", geometry=False, wheels="coordinates")
+
+
+@pytest.fixture(scope="module")
+def flipped_coords(erd) -> mmrbd.Robot:
+    return mmrbd.load_robot(base=_flipped_base_xml(), arm=erd / UR5, mount="arm_mount",
+                            geometry=False, wheels="coordinates")
+
+
+def _urdf_wheels(path: Path) -> list[str]:
+    """The continuous joints whose parent is base_link (the wheels), by ElementTree."""
+    return sorted(j.get("name") for j in ET.parse(path).getroot().iter("joint")
+                  if j.get("type") == "continuous" and j.find("parent").get("link") == "base_link")
+
+
+@pytest.mark.parametrize("name", ["ur5_coords", "flipped_coords"])
+def test_wheel_coordinates_round_trip_and_name_the_urdf_wheels(request, name):
+    robot = request.getfixturevalue(name)
+    wheels = _urdf_wheels(urdf_path("dongxu_base.urdf"))
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, nu = random_state(robot, rng)
+        pos = robot.joint_positions(q)
+        assert sorted(list(pos)[:2]) == wheels
+        assert list(pos)[2:] == list(robot.arm_joint_names)
+        for i, w in enumerate(robot.base_model.wheel_names):
+            assert pos[w] == q[3 + i]  # the wheel angle, as a coordinate of q
+        back = robot.q_from_joint_positions(pos, base_pose=q[:3])
+        assert np.array_equal(back, q)
+        vel = robot.joint_velocities(q, nu)
+        assert set(vel) == set(pos)
+        np.testing.assert_array_equal(
+            robot.nu_from_joint_velocities(q, vel, base_twist=nu[:2]), nu)
+        # from the wheel rates alone, and from (ẋ, ẏ, θ̇) or all five base rates
+        np.testing.assert_allclose(robot.nu_from_joint_velocities(q, vel), nu, atol=1e-12)
+        qd = robot.velocity(q, nu)
+        arm = {k: v for k, v in vel.items() if k in robot.arm_joint_names}
+        for n in (3, 5):
+            np.testing.assert_allclose(
+                robot.nu_from_joint_velocities(q, arm, base_twist=qd[:n]), nu, atol=1e-12)
+
+
+def test_wheel_coordinate_rates_equal_the_locked_models_and_roll(ur5, ur5_coords,
+                                                                flipped_wheels, flipped_coords):
+    """The same pose, arm and ν: the wheel-coordinate robot reports the same wheel rates as
+    the locked one (those are checked against rolling in test_wheel_rates_roll_without_slipping),
+    and forward driving turns each wheel at ±1/R, the sign of its URDF axis along y."""
+    rng = np.random.default_rng(6)
+    for locked, coords, sign in ((ur5, ur5_coords, 1.0), (flipped_wheels, flipped_coords, -1.0)):
+        R = coords.base_model.wheel_radius
+        fwd = coords.joint_velocities(coords.neutral(), np.r_[1.0, np.zeros(coords.n_reduced - 1)])
+        for w in coords.base_model.wheel_names:
+            assert fwd[w] == pytest.approx(sign / R, rel=1e-14)
+        for _ in range(3):
+            qL, nu = random_state(locked, rng)
+            qC = np.concatenate((qL[:3], rng.uniform(-3, 3, 2), qL[3:]))
+            a, b = locked.joint_velocities(qL, nu), coords.joint_velocities(qC, nu)
+            assert set(a) == set(b)
+            for k in a:
+                assert b[k] == pytest.approx(a[k], rel=1e-13, abs=1e-13)
+
+
+def test_wheel_coordinates_refusals(ur5_coords):
+    robot = ur5_coords
+    q = robot.neutral()
+    pos = robot.joint_positions(q)
+    del pos["wheel_left"]
+    with pytest.raises(mmrbd.ConfigurationError, match=r"missing for joints \['wheel_left'\]"):
+        robot.q_from_joint_positions(pos, base_pose=(0, 0, 0))
+    pos["wheel_left"] = 0.0
+    with pytest.raises(mmrbd.ShapeError, match=r"base_pose must have shape \(3,\)"):
+        robot.q_from_joint_positions(pos, base_pose=(0, 0, 0, 0, 0))
+    with pytest.raises(mmrbd.ConfigurationError, match=r"base_pose is required: \('x', 'y', "
+                                                       r"'theta'\)"):
+        robot.q_from_joint_positions(pos)
+    vel = {k: 0.0 for k in robot.arm_joint_names}
+    with pytest.raises(mmrbd.ConfigurationError, match="disagree"):
+        robot.nu_from_joint_velocities(q, {**vel, "wheel_right": 1.0, "wheel_left": 1.0},
+                                       base_twist=(0.0, 0.0))
+    with pytest.raises(mmrbd.ConfigurationError,
+                       match=r"\(shape \(3,\)\) or of \('x', 'y', 'theta', 'wheel_right', "
+                             r"'wheel_left'\) \(shape \(5,\)\), received shape \(4,\)"):
+        robot.nu_from_joint_velocities(q, vel, base_twist=(0.0, 0.0, 0.0, 0.0))
+
+
+# ---------------------------------------------------------------- enforced mimic joints
+
+
+def _mimic_rules(xml: str) -> dict[str, tuple[str, float, float]]:
+    """follower → (leader, multiplier, offset) read from the URDF text with ElementTree."""
+    out = {}
+    for j in ET.fromstring(xml).iter("joint"):
+        m = j.find("mimic")
+        if m is not None:
+            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", "1")),
+                                  float(m.get("offset", "0")))
+    return out
+
+
+@pytest.fixture(scope="module")
+def panda_mimic(erd) -> tuple[mmrbd.Robot, str]:
+    """Panda on the Dong–Xu base, finger 2 mimicking finger 1 with ×0.5 + 0.01, enforced."""
+    xml = (erd / "panda_description/urdf/panda.urdf").read_text()
+    old = '<mimic joint="panda_finger_joint1"/>'
+    assert xml.count(old) == 1
+    xml = xml.replace(old, '<mimic joint="panda_finger_joint1" multiplier="0.5" '
+                           'offset="0.01"/>')
+    robot = mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=xml, mount="arm_mount",
+                             geometry=False, mimic=True)
+    return robot, xml
+
+
+def test_enforced_mimic_follower_from_its_leader(panda_mimic):
+    robot, xml = panda_mimic
+    ((follower, (leader, mult, offset)),) = _mimic_rules(xml).items()
+    assert (follower, leader, mult, offset) == ("panda_finger_joint2", "panda_finger_joint1",
+                                                0.5, 0.01)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q, nu = random_state(robot, rng)
+        q = robot.apply_mimic(q)
+        pos = robot.joint_positions(q)
+        assert pos[follower] == pytest.approx(mult * pos[leader] + offset, rel=1e-15)
+        assert np.array_equal(robot.q_from_joint_positions(pos, base_pose=q[:3]), q)
+        del pos[follower]  # left out: from the leader
+        assert np.array_equal(robot.q_from_joint_positions(pos, base_pose=q[:3]), q)
+        vel = robot.joint_velocities(q, nu)
+        assert vel[follower] == pytest.approx(mult * vel[leader], rel=1e-15)
+        assert follower not in robot.reduced_names
+        np.testing.assert_array_equal(
+            robot.nu_from_joint_velocities(q, vel, base_twist=nu[:2]), nu)
+    # a q off the constraint reports the follower the constraint gives
+    q = robot.neutral()
+    q[robot.velocity_names.index(follower)] = 0.03
+    assert robot.joint_positions(q)[follower] == pytest.approx(mult * q[robot.velocity_names.index(
+        leader)] + offset)
+
+
+def test_enforced_mimic_refuses_a_follower_off_its_leader(panda_mimic):
+    robot, _ = panda_mimic
+    q = robot.apply_mimic(robot.neutral())
+    pos = robot.joint_positions(q)
+    pos["panda_finger_joint2"] += 1e-3
+    with pytest.raises(mmrbd.ConfigurationError,
+                       match=r"panda_finger_joint2.*disagrees with its enforced mimic rule "
+                             r"panda_finger_joint2 = 0.5 × panda_finger_joint1 \+ 0.01"):
+        robot.q_from_joint_positions(pos, base_pose=(0, 0, 0))
+    vel = robot.joint_velocities(q, np.zeros(robot.n_reduced))
+    vel["panda_finger_joint2"] = 0.1
+    with pytest.raises(mmrbd.ConfigurationError, match="joint velocities.*disagrees"):
+        robot.nu_from_joint_velocities(q, vel, base_twist=(0.0, 0.0))
+
+
+# ---------------------------------------------------------------- mecanum wheel rates
+
+
+@pytest.fixture(scope="module")
+def mecanum() -> mmrbd.Robot:
+    from mmrbd.scenarios.mecanum import MECANUM_URDF, mecanum_base_model
+
+    return mmrbd.load_robot(base=MECANUM_URDF, base_model=mecanum_base_model(), geometry=False)
+
+
+def test_mecanum_wheel_rates_are_modern_robotics_and_give_the_twist_back(mecanum):
+    """φ̇ = H(0) (ω, v_x, v_y) (Modern Robotics (13.10), typed in test_mecanum) with the body
+    twist from the world rates; the URDF's axes are +y, so the joint rates are φ̇ as they are."""
+    from .test_mecanum import _h0_modern_robotics
+
+    H0 = _h0_modern_robotics(0.1, 0.25, 0.25)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        q, nu = random_state(mecanum, rng)
+        th = q[2]
+        body = np.array([nu[2], np.cos(th) * nu[0] + np.sin(th) * nu[1],
+                         -np.sin(th) * nu[0] + np.cos(th) * nu[1]])
+        vel = mecanum.joint_velocities(q, nu)
+        assert list(vel) == list(mecanum.base_model.wheel_names)
+        np.testing.assert_allclose([vel[w] for w in mecanum.base_model.wheel_names], H0 @ body,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(mecanum.nu_from_joint_velocities(q, vel), nu, atol=1e-12)
+    bad = dict(vel)
+    bad["wheel_front_left"] += 1.0  # 4 rates, 3 DoF: one roller would have to slip
+    with pytest.raises(mmrbd.ConfigurationError, match="no rigid motion of the base"):
+        mecanum.nu_from_joint_velocities(q, bad)
