@@ -369,7 +369,7 @@ def compose(
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
     if wheels not in WHEEL_MODES:
-        raise ModelError(f"wheels must be one of {list(WHEEL_MODES)}, got {wheels!r}")
+        raise UnknownNameError("wheels mode", str(wheels), WHEEL_MODES)
     if (urdf is None) == (base is None):
         raise ModelError("give either urdf= (one combined URDF) or base= (plus optionally arm=)")
     if urdf is not None and arm is not None:

@@ -29,6 +29,7 @@ from mmrbd.controllers.references import (
     WaypointsPath,
 )
 from mmrbd.faults import Stuck
+from mmrbd.scenarios.files import load_scenario_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "examples" / "robots" / "my_base.urdf"
@@ -444,3 +445,60 @@ def test_bad_paths_are_refused():
     with pytest.raises(mmrbd.MmrbdError, match="period"):
         FigureEightPath(1.0, 1.0, -2.0)
     assert CirclePath(1.0, 0.5)(0.0)[0].tolist() == [0.0, 0.0]
+
+
+# ------------------------------------------------------------ [robot] wheels, mimic
+def _continuous_on(path: Path, link: str) -> list[str]:
+    """Continuous joints whose parent is ``link``, from the XML (the base's wheels)."""
+    return [j.get("name") for j in ET.parse(path).getroot().iter("joint")
+            if j.get("type") == "continuous" and j.find("parent").get("link") == link]
+
+
+def test_wheels_coordinates_key_puts_the_wheel_joints_in_q_and_runs(tmp_path):
+    """my_base's two wheel joints (read from the XML) become q's entries after θ; a short
+    computed-torque run closes the 5 cm start error, and the wheel angles roll the distance O
+    travelled: R (s_r Δφ_r + s_l Δφ_l) / 2 = ∫ v dt, the arc length of the recorded (x, y)."""
+    setup = scenario(tmp_path, '[initial]\noffset = { x = 0.05 }\n[run]\nduration = 2.0\n'
+                               'dt = 0.002\n', robot=ROBOT + 'wheels = "coordinates"\n')
+    robot = setup.plant
+    wheels = robot.velocity_names[3:5]
+    assert sorted(wheels) == sorted(_continuous_on(BASE, "base_link"))
+    assert robot.velocity_names[5:] == UR5_JOINTS and robot.n_base == 5
+    assert setup.y_names == ("x", "y", "theta", *UR5_JOINTS)  # pose and arm, as before
+    res = mmrbd.run_scenario(setup)
+    err = np.linalg.norm((res.y - res.y_ref)[:, :2], axis=1)
+    assert err[0] == pytest.approx(0.05, rel=1e-9) and err[-1] < 0.5 * err[0]
+    # the arm's outputs: the sinusoid written out, after the two wheel angles in q
+    arm_ref = robot.neutral()[5:] + 0.3 * np.sin(2 * np.pi * res.t / 10.0)[:, None]
+    np.testing.assert_allclose(res.y_ref[:, 3:], arm_ref, atol=1e-12)
+    assert np.max(np.abs(res.y[-1, 3:] - arm_ref[-1])) < 1e-2
+    base = robot.base_model
+    sim = mmrbd.simulate(robot, setup.controller, setup.q0, setup.nu0, 0.5, 0.002,
+                         progress=False)  # the same loop, with the whole q recorded
+    dphi = sim.q[-1, 3:5] - sim.q[0, 3:5]
+    rolled = base.wheel_radius * float(np.dot(base.wheel_signs, dphi)) / 2.0
+    arc = float(np.sum(np.linalg.norm(np.diff(sim.q[:, :2], axis=0), axis=1)))
+    assert arc > 0.05
+    assert rolled == pytest.approx(arc, rel=1e-4)
+
+
+def test_mimic_key_enforces_the_urdf_mimic_joints(tmp_path):
+    panda = (f'[robot]\nbase = "{BASE}"\narm = "package://example-robot-data/robots/'
+             'panda_description/urdf/panda.urdf"\nmount = "arm_mount"\n')
+    free = load_scenario_robot(write(tmp_path, panda), geometry=False)
+    tied = load_scenario_robot(write(tmp_path, panda + "mimic = true\n"), geometry=False)
+    assert "panda_finger_joint2" in free.reduced_names
+    assert "panda_finger_joint2" not in tied.reduced_names
+    assert tied.n_reduced == free.n_reduced - 1
+    assert [f for f, *_ in tied.composed.mimic] == ["panda_finger_joint2"]
+
+
+@pytest.mark.parametrize(("line", "error", "match"), [
+    ('wheels = "free"\n', mmrbd.UnknownNameError,
+     "unknown wheels mode 'free'; valid wheels modes are: coordinates, locked"),
+    ("wheels = 2\n", mmrbd.ConfigurationError, r"\[robot\] wheels must be a string"),
+    ('mimic = "yes"\n', mmrbd.ConfigurationError, r"\[robot\] mimic must be true or false"),
+])
+def test_bad_wheels_and_mimic_values(tmp_path, line, error, match):
+    with pytest.raises(error, match=match):
+        load_scenario_robot(write(tmp_path, ROBOT + line), geometry=False)

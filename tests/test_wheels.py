@@ -351,7 +351,8 @@ def test_computed_torque_tracks_like_the_locked_model(erd):
 
 # ---------------------------------------------------------------- bad input
 def test_bad_wheels_arguments(erd):
-    with pytest.raises(mmrbd.ModelError, match=r"wheels must be one of \['locked', "):
+    with pytest.raises(mmrbd.UnknownNameError, match=r"unknown wheels mode 'free'; valid wheels "
+                                                     r"modes are: coordinates, locked"):
         mmrbd.load_robot(base=DONGXU_BASE, geometry=False, wheels="free")
     with pytest.raises(mmrbd.ModelError, match="needs a differential drive"):
         mmrbd.load_robot(base=DONGXU_BASE, geometry=False, wheels="coordinates",

@@ -23,6 +23,14 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
     package_dirs  list of folders to resolve ``package://`` URIs in
     lock          list of joint names made rigid at 0 (e.g. a gripper's fingers)
     name          the robot's name (default: the URDF's)
+    wheels        "locked" (default: wheel joints rigid with the base) | "coordinates" (a
+                  differential drive's two wheel angles are coordinates of q, named by their
+                  URDF joints, rolling constraints in S) | any other mode ``load_robot(wheels=)``
+                  takes; the value goes to load_robot, which refuses an unknown one listing the
+                  valid ones. The reference and the outputs keep the pose and arm layout: the
+                  wheel angles start at 0 (plus any ``[initial] offset``) and are no outputs
+    mimic         true | false (default false): enforce the URDF's ``<mimic>`` joints (the
+                  follower's rate = multiplier × its leader's, through S)
     base_model    { kind = "differential-drive", wheel_radius [m], half_track [m] }
                   | { kind = "car-like", wheelbase [m], wheel_radius [m] } | { kind = "holonomic" }
                   | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m] }
@@ -115,7 +123,7 @@ __all__ = ["TABLES", "base_model_from_spec", "load_scenario", "load_scenario_rob
 #: the keys of each table (``[controller]`` also takes its controller's options)
 TABLES: dict[str, tuple[str, ...]] = {
     "robot": ("base", "arm", "mount", "urdf", "paper", "package_dirs", "lock", "name",
-              "base_model"),
+              "base_model", "wheels", "mimic"),
     "plant": ("mass_scale", "masses", "friction", "disturbance"),
     "plant.friction": ("viscous", "coulomb", "smoothing"),
     "plant.disturbance": ("amplitude", "frequency", "phase", "offset"),
@@ -319,7 +327,9 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
     kw: dict[str, Any] = dict(
         package_dirs=dirs,
         lock=_strings(spec, "lock", "robot"), name=_string(spec, "name", "robot", None),
-        base_model=None if bm is None else base_model_from_spec(bm), geometry=geometry)
+        base_model=None if bm is None else base_model_from_spec(bm), geometry=geometry,
+        wheels=_string(spec, "wheels", "robot", "locked"),
+        mimic=_bool(spec, "mimic", "robot", False))
     if "urdf" in spec:
         return load_robot(_path(spec["urdf"], "urdf", folder, dirs), **kw)
     return load_robot(base=_path(spec["base"], "base", folder, dirs),
@@ -539,11 +549,21 @@ def _nominal(tables: Mapping[str, dict[str, Any]], path: Path, geometry: bool) -
         k: _number(effort, k, "actuators.effort", positive=True, unit="N m | N") for k in effort})
 
 
+def _robot_layout(robot: Robot, q_ref: FloatArray) -> FloatArray:
+    """A reference's q (pose + arm) in the robot's layout (nq,): wheel-coordinate angles 0."""
+    extra = robot.nq - len(q_ref)
+    if extra == 0:
+        return np.asarray(q_ref)
+    n_pose = robot.n_base - extra
+    return np.concatenate((q_ref[:n_pose], np.zeros(extra), q_ref[n_pose:]))
+
+
 def _initial_state(robot: Robot, ref: Any, init: Mapping[str, Any]
                    ) -> tuple[FloatArray, FloatArray]:
     """q0 = q*(0) + offset; ν0 = 0 ("rest") or ν*(0) ("reference")."""
     s0 = ref(0.0)
-    q0 = s0.q + _axes(init.get("offset", 0.0), robot.velocity_names, "offset", "initial")
+    q0 = _robot_layout(robot, s0.q) + _axes(init.get("offset", 0.0), robot.velocity_names,
+                                            "offset", "initial")
     velocity = _string(init, "velocity", "initial", "rest")
     if velocity not in ("rest", "reference"):
         raise UnknownNameError("[initial] velocity", velocity, ("rest", "reference"))
@@ -602,7 +622,7 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     y_names = ("x", "y", "theta", *nominal.arm_joint_names)
 
     def outputs(t: float, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return q[idx], ref(t).q[idx]
+        return q[idx], _robot_layout(nominal, ref(t).q)[idx]
 
     meta = {"scenario": path.stem, "scenario_file": str(path),
             "controller": tables["controller"]["kind"],
