@@ -13,6 +13,7 @@ from .bases import (
     OmniWheel,
 )
 from .check import CheckReport, CheckResult, check_robot
+from .compose import mecanum_from_urdf
 from .errors import (
     ConfigurationError,
     ControllerError,
@@ -82,6 +83,7 @@ __all__ = [
     "load_paper_robot",
     "load_robot",
     "load_scenario",
+    "mecanum_from_urdf",
     "parameter_vector",
     "reduced_acceleration",
     "reduced_dynamics",

@@ -28,6 +28,7 @@ Composition (all at the URDF level, then one Pinocchio build)::
 from __future__ import annotations
 
 import copy
+import math
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -37,11 +38,19 @@ import numpy as np
 import pinocchio as pin
 import yourdfpy
 
-from .bases import BaseModel, CarLike, DifferentialDrive, DifferentialDriveWheels
+from .bases import (
+    BaseModel,
+    CarLike,
+    DifferentialDrive,
+    DifferentialDriveWheels,
+    Mecanum,
+    OmniWheel,
+)
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["BASE_JOINTS", "WHEEL_MODES", "ComposedUrdf", "compose", "recognise_base"]
+__all__ = ["BASE_JOINTS", "MECANUM_HINT", "WHEEL_MODES", "ComposedUrdf", "compose",
+           "mecanum_from_urdf", "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
@@ -50,6 +59,9 @@ _WORLD = "mmrbd_world"
 #: valid values of ``wheels=``
 WHEEL_MODES = ("locked", "coordinates")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
+#: a URDF whose robot name, wheel joint names or wheel link names contain this (any case) is
+#: recognised as a mecanum base when it has no differential drive (``base_model=None``)
+MECANUM_HINT = "mecanum"
 
 
 class ComposedUrdf:
@@ -162,16 +174,12 @@ def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive
             ``base_model=``.
     """
     root = root_link(robot)
-    group = _rigid_group(robot, root)
     links = {link.name: link for link in robot.links}
-    cands = []
-    for j in robot.joints:
-        if j.type == "continuous" and j.parent in group:
-            T = group[j.parent] @ _origin(j)
-            cands.append((j, T[:3, 3].copy(), T[:3, :3] @ _axis(j)))
+    cands = _root_wheels(robot)
     hint = (
         "pass base_model=mmrbd.DifferentialDrive(wheel_radius=..., half_track=...), "
-        "mmrbd.CarLike(...) or mmrbd.Holonomic()"
+        "mmrbd.CarLike(...), mmrbd.Holonomic() or, for four mecanum wheels, "
+        "mmrbd.mecanum_from_urdf(urdf)"
     )
     pairs = []
     for i in range(len(cands)):
@@ -213,6 +221,122 @@ def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive
         wheel_names=(j1.name, j2.name),
     )
     return dd, (j1.name, j2.name)
+
+
+def urdf_wheel_radius(robot: yourdfpy.Robot, joint: str) -> float | None:
+    """The radius [m] of the cylinder or sphere (collision first, then visual) of the child link
+    of ``joint``, or None when it has none."""
+    by_name = {j.name: j for j in robot.joints}
+    if joint not in by_name:
+        raise UnknownNameError("joint", joint, by_name)
+    links = {link.name: link for link in robot.links}
+    return _wheel_radius(links[by_name[joint].child])
+
+
+def _root_wheels(robot: yourdfpy.Robot) -> list[tuple[yourdfpy.Joint, np.ndarray, np.ndarray]]:
+    """(joint, position, axis) of each ``continuous`` joint on the root body, in its frame."""
+    group = _rigid_group(robot, root_link(robot))
+    out = []
+    for j in robot.joints:
+        if j.type == "continuous" and j.parent in group:
+            T = group[j.parent] @ _origin(j)
+            out.append((j, T[:3, 3].copy(), T[:3, :3] @ _axis(j)))
+    return out
+
+
+def _mecanum_hinted(robot: yourdfpy.Robot) -> bool:
+    """True when the robot's name or a root-body wheel joint's or link's name says mecanum."""
+    names = [robot.name or ""] + [n for j, _, _ in _root_wheels(robot) for n in (j.name, j.child)]
+    return any(MECANUM_HINT in n.lower() for n in names)
+
+
+def recognise_mecanum(robot: yourdfpy.Robot, label: str,
+                      roller_angle: float = math.pi / 4) -> Mecanum:
+    """A :class:`~mmrbd.bases.Mecanum` base from four ``continuous`` wheel joints on the root body.
+
+    A URDF has no rollers, so the roller angle γ0 is an argument (default 45°) and the rollers
+    are taken to be in the standard arrangement of :class:`~mmrbd.bases.Mecanum` (front-left and
+    rear-right γ = −γ0, the other two +γ0: moving left spins front-left and rear-right backwards).
+    The URDF gives the rest: the wheel centres (±a, ±b) (a rectangle centred on the root link's
+    origin, which is q's (x, y)), R from the wheel links' cylinder or sphere, and each wheel's
+    sense from its joint axis (±y: a wheel whose axis is −y gets heading π, so a positive joint
+    rate still is the model's rate). With every axis +y the result is the standard
+    ``Mecanum(R, a, b, γ0, wheel_names)``; otherwise the same wheels as ``OmniWheel`` s.
+
+    Raises:
+        ModelError: not four wheel joints, an axle not along the base's y axis, centres that
+            are not (±a, ±b) about the root link's origin, no primitive geometry to read R from,
+            or different radii; the message names what was found.
+    """
+    root = root_link(robot)
+    found = _root_wheels(robot)
+    hint = ("pass base_model=mmrbd.Mecanum(wheel_radius=..., wheels=(mmrbd.OmniWheel(...), ...)) "
+            "for another layout")
+    if len(found) != 4:
+        raise ModelError(f"{label}: a mecanum base needs 4 continuous wheel joints on the root "
+                         f"body {root!r}, found {len(found)}: {[j.name for j, _, _ in found]}; "
+                         f"{hint}")
+    for j, _, a in found:
+        if abs(a[1]) < 0.99:
+            raise ModelError(f"{label}: mecanum wheel joint {j.name!r} has axle direction "
+                             f"{a.round(3)} in the frame of {root!r}; a mecanum wheel's axle "
+                             f"must be the base's y axis (x forward); {hint}")
+    a_half, b_half = (float(np.mean([abs(p[k]) for _, p, _ in found])) for k in (0, 1))
+    # front-left, front-right, rear-right, rear-left: the quadrants of (±a, ±b)
+    quadrant = {(1.0, 1.0): 0, (1.0, -1.0): 1, (-1.0, -1.0): 2, (-1.0, 1.0): 3}
+    order: list[Any] = [None] * 4
+    for w in found:
+        k = quadrant.get((float(np.sign(w[1][0])), float(np.sign(w[1][1]))))
+        if k is not None and order[k] is None:
+            order[k] = w
+    tol = 1e-6 * max(1.0, a_half, b_half)
+    if any(w is None for w in order) or any(
+            abs(abs(p[0]) - a_half) > tol or abs(abs(p[1]) - b_half) > tol for _, p, _ in found):
+        centres = {j.name: (round(float(p[0]), 6), round(float(p[1]), 6)) for j, p, _ in found}
+        raise ModelError(f"{label}: the wheel centres {centres} (m, frame of {root!r}) are not "
+                         f"a rectangle (±a, ±b) centred on its origin, one wheel in each "
+                         f"quadrant; {hint}")
+    found_r = [urdf_wheel_radius(robot, j.name) for j, _, _ in order]
+    radii = [x for x in found_r if x is not None]
+    if len(radii) != 4:
+        raise ModelError(f"{label}: the wheel links {[j.child for j, _, _ in order]} need "
+                         f"cylinder or sphere geometry to read the wheel radius from; {hint}")
+    r = radii[0]
+    if any(abs(x - r) > 1e-6 * r for x in radii):
+        raise ModelError(f"{label}: the mecanum wheels have different radii {radii} m; {hint}")
+    names = tuple(j.name for j, _, _ in order)
+    if all(a[1] > 0 for _, _, a in order):
+        return Mecanum(wheel_radius=r, half_length=a_half, half_width=b_half,
+                       roller_angle=roller_angle, wheel_names=names)
+    corners = ((a_half, b_half), (a_half, -b_half), (-a_half, -b_half), (-a_half, b_half))
+    return Mecanum(wheel_radius=r, wheels=tuple(
+        OmniWheel(c, sg * roller_angle, 0.0 if a[1] > 0 else math.pi, j.name)
+        for c, sg, (j, _, a) in zip(corners, (-1.0, 1.0, -1.0, 1.0), order)))
+
+
+def mecanum_from_urdf(urdf: Any, roller_angle: float = math.pi / 4) -> Mecanum:
+    """:func:`recognise_mecanum` on a URDF given as a path, XML text or xacro (the base's URDF,
+    or one combined URDF): ``load_robot(base=urdf, base_model=mmrbd.mecanum_from_urdf(urdf))``.
+
+    Args:
+        urdf: the URDF (read and validated by :func:`mmrbd.urdf_io.read_urdf`).
+        roller_angle: γ0 [rad], the rollers' angle to the wheel axle's normal, 0 < γ0 < 85°
+            (not in a URDF: 45° for the usual mecanum wheel).
+    """
+    src = read_urdf(urdf, "base")
+    return recognise_mecanum(src.robot, src.label, roller_angle)
+
+
+def _recognise(robot: yourdfpy.Robot, label: str) -> BaseModel:
+    """``base_model=None``: a differential drive; failing that a mecanum base when the names
+    say so (:data:`MECANUM_HINT`); otherwise the differential drive's error."""
+    try:
+        dd, _ = recognise_base(robot, label)
+    except ModelError:
+        if _mecanum_hinted(robot):
+            return recognise_mecanum(robot, label)
+        raise
+    return dd
 
 
 # --------------------------------------------------------------------------------------------
@@ -381,7 +505,7 @@ def compose(
         _absolutise_meshes(base_robot, main, package_dirs)
 
     if base_model is None:
-        base_model, _ = recognise_base(base_robot, main.label)
+        base_model = _recognise(base_robot, main.label)
     elif not isinstance(base_model, BaseModel):
         raise ModelError(
             f"base_model must be a DifferentialDrive, CarLike or Holonomic, "

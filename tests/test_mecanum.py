@@ -244,3 +244,112 @@ def test_scenario_file_and_cli_name_the_mecanum_base(tmp_path):
     res = mmrbd.run_scenario(setup)
     assert res.input_names[:4] == _base().wheel_names
     assert np.all(np.isfinite(res.tau)) and np.max(np.abs(res.y - res.y_ref)[-1]) < 0.1
+
+
+# ---------------------------------------------------------------- recognised from the URDF
+def _joint_block(xml: str, name: str) -> str:
+    start = xml.index(f'<joint name="{name}"')
+    return xml[start: xml.index("</joint>", start) + len("</joint>")]
+
+
+def _edit_joint(name: str, old: str, new: str) -> str:
+    xml = URDF.read_text()
+    block = _joint_block(xml, name)
+    assert block.count(old) == 1
+    return xml.replace(block, block.replace(old, new))
+
+
+def _urdf_geometry(xml: str) -> tuple[float, dict[str, tuple[float, float]]]:
+    """R and {wheel joint: (x, y)} from the URDF text (ElementTree)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(xml)
+    links = {lk.get("name"): lk for lk in root.iter("link")}
+    radii, centres = set(), {}
+    for j in root.iter("joint"):
+        if j.get("type") == "continuous":
+            x, y, _ = (float(v) for v in j.find("origin").get("xyz").split())
+            centres[j.get("name")] = (x, y)
+            cyl = links[j.find("child").get("link")].find("collision/geometry/cylinder")
+            radii.add(float(cyl.get("radius")))
+    (r,) = radii
+    return r, centres
+
+
+def test_mecanum_recognised_from_the_urdf_equals_the_hand_built_one():
+    r, centres = _urdf_geometry(URDF.read_text())
+    a = {abs(x) for x, _ in centres.values()}
+    b = {abs(y) for _, y in centres.values()}
+    assert (r, a, b) == (R, {A}, {B_HALF})  # the constants above are the URDF's
+    hand = _base()
+    got = mmrbd.mecanum_from_urdf(URDF)
+    assert got == hand  # the standard layout: same radius, a, b, 45°, wheel order
+    auto = mmrbd.load_robot(base=URDF, geometry=False)  # robot name "mecanum_base": the hint
+    assert auto.base_model == hand and auto.input_names == hand.wheel_names
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        qb = rng.uniform(-3, 3, 3)
+        np.testing.assert_allclose(got.input_matrix(qb), hand.input_matrix(qb), rtol=0,
+                                   atol=1e-12)
+    steep = mmrbd.mecanum_from_urdf(URDF, roller_angle=math.radians(30))
+    assert steep.roller_angle == pytest.approx(math.radians(30))
+
+
+def test_a_wheel_axis_along_minus_y_turns_its_column():
+    """The rear-left joint's axis flipped: a positive joint rate now rolls backwards, so its
+    column of B is the standard one negated (the others unchanged), and B still matches the
+    wheel rates from Pinocchio's wheel-centre velocities about the URDF axes."""
+    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', '<axis xyz="0 -1 0"/>')
+    base = mmrbd.mecanum_from_urdf(xml)
+    robot = mmrbd.load_robot(base=xml, base_model=base, geometry=False)
+    sign = np.array([1.0, 1.0, 1.0, -1.0])
+    rng = np.random.default_rng(12)
+    for _ in range(4):
+        q, qd = rng.uniform(-3, 3, 3), rng.standard_normal(3)
+        np.testing.assert_allclose(base.input_matrix(q), _base().input_matrix(q) * sign,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(robot.input_matrix(q).T @ qd,
+                                   _oracle_wheel_rates(robot, q, qd), atol=1e-12)
+
+
+@pytest.mark.parametrize(("edit", "match"), [
+    (("wheel_front_left", 'xyz="0.25 0.25 0"', 'xyz="0.3 0.25 0"'),
+     r"wheel centres \{.*'wheel_front_left': \(0.3, 0.25\).*\} \(m, frame of 'base_link'\) "
+     r"are not a rectangle \(±a, ±b\)"),
+    (("wheel_front_left", 'xyz="0.25 0.25 0"', 'xyz="0.25 -0.25 0"'),
+     "one wheel in each quadrant"),
+    (("wheel_rear_left", '<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>'),
+     r"'wheel_rear_left' has axle direction \[1. 0. 0.\]"),
+    (("wheel_rear_left", 'type="continuous"', 'type="fixed"'),
+     r"needs 4 continuous wheel joints on the root body 'base_link', found 3: "
+     r"\['wheel_front_left', 'wheel_front_right', 'wheel_rear_right'\]"),
+])
+def test_mecanum_recognition_refuses_other_geometry(edit, match):
+    with pytest.raises(mmrbd.ModelError, match=match):
+        mmrbd.mecanum_from_urdf(_edit_joint(*edit))
+
+
+def test_different_radii_and_no_hint_are_refused():
+    xml = URDF.read_text()
+    link = xml.index('<link name="wheel_rear_left_link">')
+    end = xml.index("</link>", link)
+    body = xml[link:end].replace('radius="0.1"', 'radius="0.12"')
+    with pytest.raises(mmrbd.ModelError, match=r"different radii \[0.1, 0.1, 0.1, 0.12\]"):
+        mmrbd.mecanum_from_urdf(xml[:link] + body + xml[end:])
+    plain = xml.replace('<robot name="mecanum_base">', '<robot name="four_wheels">')
+    with pytest.raises(mmrbd.ModelError, match=r"found 2 pairs.*mecanum_from_urdf\(urdf\)"):
+        mmrbd.load_robot(base=plain, geometry=False)
+
+
+def test_scenario_file_recognises_the_mecanum_base(tmp_path):
+    from mmrbd.scenarios.files import load_scenario_robot
+
+    body = f'[robot]\nbase = "{URDF}"\nbase_model = {{ kind = "mecanum" }}\n'
+    path = tmp_path / "m.toml"
+    path.write_text(body)
+    assert load_scenario_robot(path, geometry=False).base_model == _base()
+    path.write_text(body.replace('"mecanum" }', '"mecanum", wheel_radius = 0.1 }'))
+    with pytest.raises(mmrbd.ConfigurationError, match=r"all of \['wheel_radius', "
+                                                       r"'half_length', 'half_width'\] \[m\] "
+                                                       r"or none"):
+        load_scenario_robot(path, geometry=False)

@@ -33,8 +33,12 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
                   follower's rate = multiplier × its leader's, through S)
     base_model    { kind = "differential-drive", wheel_radius [m], half_track [m] }
                   | { kind = "car-like", wheelbase [m], wheel_radius [m] } | { kind = "holonomic" }
-                  | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m] }
-                  (default: recognised from two coaxial continuous wheel joints)
+                  | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m],
+                      roller_angle [rad] (default π/4) }: the three lengths all or none; none
+                  recognises them from the base URDF's four wheel joints
+                  (:func:`mmrbd.mecanum_from_urdf`; rollers in the standard arrangement)
+                  (default: recognised from two coaxial continuous wheel joints, or a mecanum
+                  base when the URDF's robot or wheel names contain "mecanum")
 
 ``[plant]`` — how the simulated robot differs from the controller's model:
     mass_scale    factor [-] on every arm link's mass and rotational inertia: with base + arm,
@@ -151,6 +155,8 @@ BASE_MODELS: dict[str, tuple[str, ...]] = {
     "holonomic": (),
     "mecanum": ("wheel_radius", "half_length", "half_width"),
 }
+#: keys a base model kind may also take, beyond BASE_MODELS' (which the CLI's --base-model lists)
+_OPTIONAL_KEYS: dict[str, tuple[str, ...]] = {"mecanum": ("roller_angle",)}
 _ALIASES = {"diff-drive": "differential-drive", "carlike": "car-like"}
 _REQUIRED = object()
 
@@ -254,13 +260,15 @@ def _kind(table: Mapping[str, Any], kinds: Mapping[str, tuple[str, ...]], where:
 
 
 # ------------------------------------------------------------------------------ robot
-def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model") -> BaseModel:
+def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model",
+                         urdf: Any = None) -> BaseModel:
     """A base model from ``{kind = "differential-drive" | "car-like" | "holonomic" |
-    "mecanum", …}`` (mecanum: the standard four wheels, rollers at 45°)."""
-    kind = _kind(spec, BASE_MODELS, where)
+    "mecanum", …}`` (mecanum: the standard four wheels, rollers at ``roller_angle``, default
+    45°; without its three lengths, recognised from ``urdf``, the base's URDF)."""
+    kind = _kind(spec, {k: (*v, *_OPTIONAL_KEYS.get(k, ())) for k, v in BASE_MODELS.items()},
+                 where)
     if kind == "mecanum":
-        r, a, b = (_number(spec, k, where, positive=True, unit="m") for k in BASE_MODELS[kind])
-        return Mecanum(wheel_radius=r, half_length=a, half_width=b)
+        return _mecanum(spec, where, urdf)
     if kind == "holonomic":
         return Holonomic()
     if kind == "car-like":
@@ -269,6 +277,22 @@ def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model
     return DifferentialDrive(
         wheel_radius=_number(spec, "wheel_radius", where, positive=True, unit="m"),
         half_track=_number(spec, "half_track", where, positive=True, unit="m"))
+
+
+def _mecanum(spec: Mapping[str, Any], where: str, urdf: Any) -> Mecanum:
+    from ..compose import mecanum_from_urdf
+
+    gamma = _number(spec, "roller_angle", where, math.pi / 4, positive=True, unit="rad")
+    lengths = BASE_MODELS["mecanum"]
+    given = [k for k in lengths if k in spec]
+    if not given and urdf is not None:
+        return mecanum_from_urdf(urdf, roller_angle=gamma)
+    if len(given) != len(lengths):
+        raise ConfigurationError(
+            f"[{where}] mecanum takes all of {list(lengths)} [m] or none (then recognised from "
+            f"the base URDF's four wheel joints), got {given}")
+    r, a, b = (_number(spec, k, where, positive=True, unit="m") for k in lengths)
+    return Mecanum(wheel_radius=r, half_length=a, half_width=b, roller_angle=gamma)
 
 
 def _path(value: Any, key: str, folder: Path, package_dirs: Sequence[str] = ()) -> str:
@@ -324,15 +348,18 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
         raise ConfigurationError("[robot] arm needs a base (or use urdf = one combined file)")
     bm = spec.get("base_model")
     dirs = [_path(d, "package_dirs", folder) for d in _strings(spec, "package_dirs", "robot")]
+    main = _path(spec["urdf" if "urdf" in spec else "base"], "urdf" if "urdf" in spec else "base",
+                 folder, dirs)
     kw: dict[str, Any] = dict(
         package_dirs=dirs,
         lock=_strings(spec, "lock", "robot"), name=_string(spec, "name", "robot", None),
-        base_model=None if bm is None else base_model_from_spec(bm), geometry=geometry,
+        base_model=None if bm is None else base_model_from_spec(bm, urdf=main),
+        geometry=geometry,
         wheels=_string(spec, "wheels", "robot", "locked"),
         mimic=_bool(spec, "mimic", "robot", False))
     if "urdf" in spec:
-        return load_robot(_path(spec["urdf"], "urdf", folder, dirs), **kw)
-    return load_robot(base=_path(spec["base"], "base", folder, dirs),
+        return load_robot(main, **kw)
+    return load_robot(base=main,
                       arm=_path(spec["arm"], "arm", folder, dirs) if "arm" in spec else None,
                       mount=_string(spec, "mount", "robot", None), **kw)
 
