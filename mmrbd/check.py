@@ -20,7 +20,15 @@ base model = URDF wheels              differential drive with URDF wheels: ‖B_
                                       (cos θ, sin θ, 0)/R‖ / ‖·‖ per wheel (J_w the wheel
                                       centre's Jacobian; checks b and O, R is the model's),
                                       and the wheel centres' velocity along their axles /
-                                      their speed (0 when not applicable)
+                                      their speed. wheels="coordinates": the contact point's
+                                      velocity v_c + ω_w × (0, 0, −R_urdf) / max(‖v_c‖,
+                                      R_urdf ‖ω_w‖) (Pinocchio's wheel-frame velocity, spin
+                                      included; R_urdf the wheel link's cylinder: checks R, b,
+                                      O, signs) and Sᵀ B_w vs Sᵀ J_wᵀ (cos θ, sin θ, 0)/R.
+                                      Mecanum: ‖B_i − J_iᵀ (d_i + tan γ_i z × d_i)/R‖ / ‖·‖,
+                                      d_i = R(θ)(axis_i × z) (positions, headings, senses;
+                                      γ is the model's) and |R − R_urdf| / R_urdf
+                                      (0 when not applicable)
 reduced ν̇ = KKT solution              ‖q̈ − q̈_kkt‖_M / ‖q̈_kkt‖_M, q̈ = S ν̇ + Ṡ ν               1e-8
 constraint force λ = KKT multiplier   ‖λ − λ_kkt‖ / ‖λ_kkt‖                                  1e-7
 energy conserved, unforced            max_t |E(t) − E(0)| / max_t T(t) over a short run      1e-6
@@ -38,13 +46,14 @@ conservative system must stay constant; the ideal rolling constraint does no wor
 
 Notes (not failures): total and per-link masses, inertias near the physical limits (triangle
 inequality nearly tight, a tiny principal moment), inputs without an effort limit, unactuated
-joints, locked wheels, mimic joints (not enforced), URDF joint damping/friction (not modelled).
+joints, locked wheels, mimic joints (enforced with mimic=True, or not), URDF joint
+damping/friction (not modelled).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,7 +62,8 @@ import pinocchio as pin
 
 from . import reduced as _reduced
 from ._checks import FloatArray
-from .bases import DifferentialDrive
+from .bases import DifferentialDrive, DifferentialDriveWheels, Mecanum
+from .compose import urdf_wheel_radius
 from .errors import ConfigurationError, SimulationError
 from .joint_states import joint_names, locked_axis
 from .robot import PassiveJoint, Robot, Workspace
@@ -269,33 +279,117 @@ def _sdot(robot: Robot, states: list[_State]) -> tuple[float, str]:
 
 
 def _wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
+    """The base model against its URDF wheels (module docstring), per kind of base."""
+    base = robot.base_model
+    locked = all(w in robot.composed.locked_wheels for w in getattr(base, "wheel_names", ("",)))
+    if isinstance(base, DifferentialDriveWheels):
+        return _rolling_wheels(robot, states)
+    if isinstance(base, DifferentialDrive) and locked:
+        return _locked_drive(robot, states)
+    if isinstance(base, Mecanum) and locked:
+        return _mecanum_wheels(robot, states)
+    return 0.0, "not checked: no URDF wheel joints known for this base model"
+
+
+def _wheel_jacobians(robot: Robot, ws: Workspace, q: FloatArray,
+                     wheels: Sequence[str]) -> list[FloatArray]:
+    """Each wheel joint frame's (6, nv) Jacobian at q, LOCAL_WORLD_ALIGNED (linear: the wheel
+    centre's velocity; angular: the wheel's angular velocity, spin included)."""
+    model, data = robot.model, ws.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    return [pin.getFrameJacobian(model, data, robot.frame_id(w), pin.LOCAL_WORLD_ALIGNED)
+            for w in wheels]
+
+
+def _turn(theta: float, a: FloatArray) -> FloatArray:
+    """A base-frame vector in the world frame (a turn by θ about z)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([c * a[0] - s * a[1], s * a[0] + c * a[1], a[2]])
+
+
+def _locked_drive(robot: Robot, states: list[_State]) -> tuple[float, str]:
     """A differential drive against its URDF wheels: B's wheel columns are the virtual work of a
     forward force τ/R at each wheel centre, J_wᵀ (cos θ, sin θ, 0)/R (this checks b and O; R is
     the base model's own); and q̇ = S ν moves no wheel centre along its axle (O on the axle)."""
     base = robot.base_model
-    if not (isinstance(base, DifferentialDrive)
-            and all(w in robot.composed.locked_wheels for w in base.wheel_names)):
-        return 0.0, "not checked: no URDF wheel joints known for this base model"
+    assert isinstance(base, DifferentialDrive)
     ws = robot.workspace()
-    model, data = robot.model, ws.data
     axes = [locked_axis(robot, w) for w in base.wheel_names]
     worst_b = worst_slip = 0.0
     for s in states:
-        c, sn = math.cos(s.q[2]), math.sin(s.q[2])
         qd = robot.velocity(s.q, s.nu)
         B = robot.input_matrix(s.q)
-        pin.computeJointJacobians(model, data, s.q)
-        pin.updateFramePlacements(model, data)
-        for col, (w, a) in enumerate(zip(base.wheel_names, axes)):
-            Jw = pin.getFrameJacobian(model, data, robot.frame_id(w), pin.LOCAL_WORLD_ALIGNED)[:3]
-            ref = Jw.T @ np.array([c, sn, 0.0]) / base.wheel_radius
+        forward = _turn(s.q[2], np.array([1.0, 0.0, 0.0]))
+        jacs = _wheel_jacobians(robot, ws, s.q, base.wheel_names)
+        for col, (J, a) in enumerate(zip(jacs, axes)):
+            ref = J[:3].T @ forward / base.wheel_radius
             worst_b = max(worst_b, _norm(B[:, col] - ref) / _norm(ref))
-            vel = Jw @ qd
-            axle = np.array([c * a[0] - sn * a[1], sn * a[0] + c * a[1], a[2]])
-            worst_slip = max(worst_slip, abs(float(vel @ axle)) / max(_norm(vel), 1e-300))
+            vel = J[:3] @ qd
+            worst_slip = max(worst_slip, abs(float(vel @ _turn(s.q[2], a)))
+                             / max(_norm(vel), 1e-300))
     wheels = ", ".join(base.wheel_names)
     return max(worst_b, worst_slip), (f"B vs wheel forces {worst_b:.1e}, lateral slip of the "
                                       f"wheel centres {worst_slip:.1e} ({wheels})")
+
+
+def _urdf_radius(robot: Robot, wheel: str, model_radius: float) -> tuple[float, str]:
+    """The wheel link's cylinder/sphere radius [m] from the URDF, or the model's (and a word)."""
+    r = urdf_wheel_radius(robot.composed.robot, wheel)
+    return (model_radius, " (no URDF radius: the model's)") if r is None else (r, "")
+
+
+def _rolling_wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
+    """Wheel angles as coordinates: the contact point of each wheel, R_urdf below its centre,
+    does not move under q̇ = S ν, v_c + ω × (0, 0, −R_urdf) = 0 (Pinocchio's wheel-frame
+    velocity, spin included; R_urdf the wheel link's cylinder: checks R, b, O and the signs),
+    and Sᵀ B's wheel columns are Sᵀ J_wᵀ (cos θ, sin θ, 0)/R, a forward force τ/R at the centre."""
+    base = robot.base_model
+    assert isinstance(base, DifferentialDriveWheels)
+    ws = robot.workspace()
+    radii = [_urdf_radius(robot, w, base.wheel_radius) for w in base.wheel_names]
+    worst_b = worst_slip = 0.0
+    for s in states:
+        qd, S, B = robot.velocity(s.q, s.nu), robot.null_space(s.q), robot.input_matrix(s.q)
+        forward = _turn(s.q[2], np.array([1.0, 0.0, 0.0]))
+        jacs = _wheel_jacobians(robot, ws, s.q, base.wheel_names)
+        for col, (J, (r, _)) in enumerate(zip(jacs, radii)):
+            ref = S.T @ J[:3].T @ forward / base.wheel_radius
+            worst_b = max(worst_b, _norm(S.T @ B[:, col] - ref) / _norm(ref))
+            v, w = J[:3] @ qd, J[3:] @ qd
+            contact = v + np.cross(w, [0.0, 0.0, -r])
+            worst_slip = max(worst_slip, _norm(contact) / max(_norm(v), r * _norm(w), 1e-300))
+    note = "".join(sorted({n for _, n in radii}))
+    return max(worst_b, worst_slip), (
+        f"wheel coordinates: contact-point slip {worst_slip:.1e} (R_urdf = "
+        f"{', '.join(f'{r:g}' for r, _ in radii)} m{note}), reduced B vs wheel forces "
+        f"{worst_b:.1e} ({', '.join(base.wheel_names)})")
+
+
+def _mecanum_wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
+    """A mecanum/omni base against its URDF wheels: B's column i is the virtual work of wheel i,
+    J_iᵀ (d_i + tan γ_i n_i)/R with d_i = axis × z (the rolling direction of the URDF axis) and
+    n_i = z × d_i at the wheel centre (Modern Robotics (13.5); checks positions, headings and
+    senses; γ is the model's, a URDF has no rollers); and R against the wheel links' radius."""
+    base = robot.base_model
+    assert isinstance(base, Mecanum)
+    ws = robot.workspace()
+    axes = [locked_axis(robot, w.name) for w in base.wheels]
+    radii = [_urdf_radius(robot, w.name, base.wheel_radius) for w in base.wheels]
+    worst_r = max(abs(base.wheel_radius - r) / r for r, _ in radii)
+    worst_b = 0.0
+    z = np.array([0.0, 0.0, 1.0])
+    for s in states:
+        B = robot.input_matrix(s.q)
+        jacs = _wheel_jacobians(robot, ws, s.q, base.wheel_names)
+        for col, (J, a, w) in enumerate(zip(jacs, axes, base.wheels)):
+            d = _turn(s.q[2], np.cross(a, z))
+            ref = J[:3].T @ (d + math.tan(w.roller_angle) * np.cross(z, d)) / base.wheel_radius
+            worst_b = max(worst_b, _norm(B[:, col] - ref) / _norm(ref))
+    note = "".join(sorted({n for _, n in radii}))
+    return max(worst_b, worst_r), (
+        f"mecanum: B vs wheel forces {worst_b:.1e}, |R − R_urdf|/R_urdf {worst_r:.1e}{note} "
+        f"({', '.join(base.wheel_names)})")
 
 
 def _kkt(robot: Robot, s: _State, ws: Workspace) -> tuple[FloatArray, FloatArray]:
@@ -432,12 +526,16 @@ def _joint_notes(robot: Robot) -> list[str]:
     if robot.composed.locked_wheels:
         notes.append(f"locked wheel joints (rigid with the base, spin inertia not modelled): "
                      f"{list(robot.composed.locked_wheels)}")
-    mimic = joint_names(robot).mimic
-    if mimic:
+    names = joint_names(robot)
+    for enforced, what in ((False, "independent coordinates in mmrbd, not enforced: load with "
+                                   "mimic=True to enforce them"),
+                           (True, "enforced through S, mimic=True: the follower's rate is "
+                                  "multiplier × its leader's; q keeps the offset when q0 does")):
         rules = [f"{n} = {mult:g} × {leader} + {offset:g}"
-                 for n, (leader, mult, offset) in mimic.items()]
-        notes.append("mimic joints (independent coordinates in mmrbd, not enforced): "
-                     + "; ".join(rules))
+                 for n, (leader, mult, offset) in names.mimic.items()
+                 if (n in names.enforced) == enforced]
+        if rules:
+            notes.append(f"mimic joints ({what}): " + "; ".join(rules))
     dyn = [j.name for j in robot.composed.robot.joints
            if j.type != "fixed" and j.dynamics is not None
            and ((j.dynamics.damping or 0.0) != 0.0 or (j.dynamics.friction or 0.0) != 0.0)]

@@ -330,3 +330,65 @@ def test_check_passes_on_random_robots(sample):
     robot = sample[0]
     report = mmrbd.check_robot(robot, samples=2, energy_duration=0.5)
     assert report.ok, report.format()
+
+
+_DX_WHEELS = ("wheel_right", "wheel_left")
+
+
+@pytest.mark.parametrize(("dd", "what"), [
+    (None, "recognised"),
+    (mmrbd.DifferentialDrive(0.12, 0.25, wheel_names=_DX_WHEELS), "R"),  # the cylinder's is 0.1
+    (mmrbd.DifferentialDrive(0.1, 0.3, wheel_names=_DX_WHEELS), "b"),
+    (mmrbd.DifferentialDrive(0.1, 0.25, axle_midpoint=(0.05, 0.0), wheel_names=_DX_WHEELS),
+     "O"),
+])
+def test_wheel_coordinates_checked_against_the_urdf_wheels(dd, what):
+    """wheels="coordinates": the wheels' contact points (R_urdf, the cylinder's radius, below
+    the centres) must not slip under q̇ = S ν. A wrong radius, half-track or no-slip point keeps
+    the model self-consistent (every other check passes) but fails this one by far."""
+    robot = mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=urdf_path("dongxu_arm.urdf"),
+                             mount="arm_mount", base_model=dd, geometry=False,
+                             wheels="coordinates")
+    assert isinstance(robot.base_model, mmrbd.DifferentialDriveWheels)
+    report = mmrbd.check_robot(robot, samples=2)
+    res = _result(report, "base model = URDF wheels")
+    assert "contact-point slip" in res.detail and "R_urdf = 0.1, 0.1 m" in res.detail
+    if what == "recognised":
+        assert report.ok, report.format()
+        assert res.value < 1e-3 * res.limit
+    else:
+        assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
+        assert res.value > 1e6 * res.limit
+
+
+@pytest.mark.parametrize("what", ["R", "a", "b", "order"])
+def test_mecanum_base_checked_against_the_urdf_wheels(what):
+    """A hand-written Mecanum for examples/robots/mecanum_base.urdf with one thing wrong (the
+    radius, half-length or half-width, or the wheels named in another order): only the wheel
+    check fails. (The roller angle is the model's: a URDF has no rollers.)"""
+    from mmrbd.scenarios.mecanum import MECANUM_URDF
+
+    good = dict(wheel_radius=0.1, half_length=0.25, half_width=0.25)
+    names = ("wheel_front_left", "wheel_front_right", "wheel_rear_right", "wheel_rear_left")
+    bad = {"R": dict(wheel_radius=0.12), "a": dict(half_length=0.3), "b": dict(half_width=0.2),
+           "order": dict(wheel_names=names[1:] + names[:1])}[what]
+    robot = mmrbd.load_robot(base=MECANUM_URDF, base_model=mmrbd.Mecanum(**{**good, **bad}),
+                             geometry=False)
+    report = mmrbd.check_robot(robot, samples=2)
+    res = _result(report, "base model = URDF wheels")
+    assert res.detail.startswith("mecanum: B vs wheel forces")
+    assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
+    assert res.value > 1e6 * res.limit
+    right = mmrbd.load_robot(base=MECANUM_URDF, base_model=mmrbd.Mecanum(**good), geometry=False)
+    assert _result(mmrbd.check_robot(right, samples=2), "base model = URDF wheels").value < 1e-12
+
+
+def test_mimic_note_says_whether_enforced(erd):
+    kw = dict(base=urdf_path("dongxu_base.urdf"), arm=erd / "panda_description/urdf/panda.urdf",
+              mount="arm_mount", geometry=False)
+    rule = "panda_finger_joint2 = 1 × panda_finger_joint1 + 0"
+    free = "\n".join(chk.robot_notes(mmrbd.load_robot(**kw)))
+    tied = "\n".join(chk.robot_notes(mmrbd.load_robot(**kw, mimic=True)))
+    assert f"not enforced: load with mimic=True to enforce them): {rule}" in free
+    assert "mimic joints (enforced through S" in tied and rule in tied
+    assert "not enforced" not in tied
