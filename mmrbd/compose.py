@@ -11,7 +11,8 @@ Composition (all at the URDF level, then one Pinocchio build)::
 * Wheels are **locked** by default (``wheels="locked"``): every ``continuous`` joint on the base
   URDF's root body (the root link and links fixed to it) is made fixed, its link's mass merging
   into the base; the wheels' spin inertia is not modelled and the rolling constraint is imposed
-  on (x, y, θ) instead.
+  on (x, y, θ) instead. So is every ``continuous`` joint on a body such a joint carries: a
+  caster's wheel below its (continuous) swivel is locked with it, not left an actuated joint.
 * With ``wheels="coordinates"`` (differential drive only) the two drive wheels stay joints:
   q = [x, y, θ, φ_right, φ_left, arm…]. Each wheel joint is re-attached (same world pose) to a
   massless carrier link fixed to the θ link, so Pinocchio puts the wheels right after θ; the
@@ -511,10 +512,7 @@ def compose(
             f"base_model must be a DifferentialDrive, CarLike or Holonomic, "
             f"got {type(base_model).__name__}"
         )
-    # every continuous joint on the base's root body is a wheel: locked (see module docstring)
-    root_group = _rigid_group(base_robot, root_link(base_robot))
-    locked = tuple(j.name for j in base_robot.joints
-                   if j.type == "continuous" and j.parent in root_group)
+    locked = _base_wheels(base_robot)
     carriers: tuple[list[yourdfpy.Link], list[yourdfpy.Joint]] = ([], [])
     base_joints: tuple[str, ...] = BASE_JOINTS
     if wheels == "coordinates":
@@ -636,6 +634,23 @@ def compose(
     enforced = _mimic_joints(joints, locked, sources[0]) if mimic else ()
     return ComposedUrdf(robot, base_model, tuple(unbounded), tuple(locked), renamed,
                         tuple(sources), base_joints, enforced)
+
+
+def _base_wheels(robot: yourdfpy.Robot) -> tuple[str, ...]:
+    """The joints locked as wheels (module docstring), in URDF order: every ``continuous`` joint
+    on the base's root body and, repeatedly, on the bodies those carry (a caster's wheel below
+    its swivel), so that no part of a caster becomes an actuated coordinate."""
+    body = set(_rigid_group(robot, root_link(robot)))
+    found: set[str] = set()
+    grew = True
+    while grew:
+        new = [j for j in robot.joints
+               if j.type == "continuous" and j.parent in body and j.name not in found]
+        for j in new:
+            found.add(j.name)
+            body |= set(_rigid_group(robot, j.child))
+        grew = bool(new)
+    return tuple(j.name for j in robot.joints if j.name in found)
 
 
 def _mimic_joints(joints: list[yourdfpy.Joint], locked: Sequence[str],
