@@ -315,7 +315,9 @@ def recognise_mecanum(robot: yourdfpy.Robot, label: str,
         for c, sg, (j, _, a) in zip(corners, (-1.0, 1.0, -1.0, 1.0), order)))
 
 
-def mecanum_from_urdf(urdf: Any, roller_angle: float = math.pi / 4) -> Mecanum:
+def mecanum_from_urdf(urdf: Any, roller_angle: float = math.pi / 4, *,
+                      package_dirs: Any = None,
+                      xacro_args: Any = None) -> Mecanum:
     """:func:`recognise_mecanum` on a URDF given as a path, XML text or xacro (the base's URDF,
     or one combined URDF): ``load_robot(base=urdf, base_model=mmrbd.mecanum_from_urdf(urdf))``.
 
@@ -323,8 +325,10 @@ def mecanum_from_urdf(urdf: Any, roller_angle: float = math.pi / 4) -> Mecanum:
         urdf: the URDF (read and validated by :func:`mmrbd.urdf_io.read_urdf`).
         roller_angle: γ0 [rad], the rollers' angle to the wheel axle's normal, 0 < γ0 < 85°
             (not in a URDF: 45° for the usual mecanum wheel).
+        package_dirs, xacro_args: as for :func:`mmrbd.load_robot` (a xacro's ``$(find pkg)``).
     """
-    src = read_urdf(urdf, "base")
+    src = read_urdf(urdf, "base", xacro_args=xacro_args,
+                    package_dirs=package_search_dirs(package_dirs))
     return recognise_mecanum(src.robot, src.label, roller_angle)
 
 

@@ -261,14 +261,15 @@ def _kind(table: Mapping[str, Any], kinds: Mapping[str, tuple[str, ...]], where:
 
 # ------------------------------------------------------------------------------ robot
 def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model",
-                         urdf: Any = None) -> BaseModel:
+                         urdf: Any = None, package_dirs: Sequence[str] = ()) -> BaseModel:
     """A base model from ``{kind = "differential-drive" | "car-like" | "holonomic" |
     "mecanum", …}`` (mecanum: the standard four wheels, rollers at ``roller_angle``, default
-    45°; without its three lengths, recognised from ``urdf``, the base's URDF)."""
+    45°; without its three lengths, recognised from ``urdf``, the base's URDF, with
+    ``package_dirs`` for a xacro's ``$(find pkg)``)."""
     kind = _kind(spec, {k: (*v, *_OPTIONAL_KEYS.get(k, ())) for k, v in BASE_MODELS.items()},
                  where)
     if kind == "mecanum":
-        return _mecanum(spec, where, urdf)
+        return _mecanum(spec, where, urdf, package_dirs)
     if kind == "holonomic":
         return Holonomic()
     if kind == "car-like":
@@ -279,14 +280,15 @@ def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model
         half_track=_number(spec, "half_track", where, positive=True, unit="m"))
 
 
-def _mecanum(spec: Mapping[str, Any], where: str, urdf: Any) -> Mecanum:
+def _mecanum(spec: Mapping[str, Any], where: str, urdf: Any,
+             package_dirs: Sequence[str]) -> Mecanum:
     from ..compose import mecanum_from_urdf
 
     gamma = _number(spec, "roller_angle", where, math.pi / 4, positive=True, unit="rad")
     lengths = BASE_MODELS["mecanum"]
     given = [k for k in lengths if k in spec]
     if not given and urdf is not None:
-        return mecanum_from_urdf(urdf, roller_angle=gamma)
+        return mecanum_from_urdf(urdf, roller_angle=gamma, package_dirs=list(package_dirs))
     if len(given) != len(lengths):
         raise ConfigurationError(
             f"[{where}] mecanum takes all of {list(lengths)} [m] or none (then recognised from "
@@ -353,7 +355,7 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
     kw: dict[str, Any] = dict(
         package_dirs=dirs,
         lock=_strings(spec, "lock", "robot"), name=_string(spec, "name", "robot", None),
-        base_model=None if bm is None else base_model_from_spec(bm, urdf=main),
+        base_model=None if bm is None else base_model_from_spec(bm, urdf=main, package_dirs=dirs),
         geometry=geometry,
         wheels=_string(spec, "wheels", "robot", "locked"),
         mimic=_bool(spec, "mimic", "robot", False))
