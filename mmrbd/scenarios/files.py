@@ -23,10 +23,22 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
     package_dirs  list of folders to resolve ``package://`` URIs in
     lock          list of joint names made rigid at 0 (e.g. a gripper's fingers)
     name          the robot's name (default: the URDF's)
+    wheels        "locked" (default: wheel joints rigid with the base) | "coordinates" (a
+                  differential drive's two wheel angles are coordinates of q, named by their
+                  URDF joints, rolling constraints in S) | any other mode ``load_robot(wheels=)``
+                  takes; the value goes to load_robot, which refuses an unknown one listing the
+                  valid ones. The reference and the outputs keep the pose and arm layout: the
+                  wheel angles start at 0 (plus any ``[initial] offset``) and are no outputs
+    mimic         true | false (default false): enforce the URDF's ``<mimic>`` joints (the
+                  follower's rate = multiplier × its leader's, through S)
     base_model    { kind = "differential-drive", wheel_radius [m], half_track [m] }
                   | { kind = "car-like", wheelbase [m], wheel_radius [m] } | { kind = "holonomic" }
-                  | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m] }
-                  (default: recognised from two coaxial continuous wheel joints)
+                  | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m],
+                      roller_angle [rad] (default π/4) }: the three lengths all or none; none
+                  recognises them from the base URDF's four wheel joints
+                  (:func:`mmrbd.mecanum_from_urdf`; rollers in the standard arrangement)
+                  (default: recognised from two coaxial continuous wheel joints, or a mecanum
+                  base when the URDF's robot or wheel names contain "mecanum")
 
 ``[plant]`` — how the simulated robot differs from the controller's model:
     mass_scale    factor [-] on every arm link's mass and rotational inertia: with base + arm,
@@ -115,7 +127,7 @@ __all__ = ["TABLES", "base_model_from_spec", "load_scenario", "load_scenario_rob
 #: the keys of each table (``[controller]`` also takes its controller's options)
 TABLES: dict[str, tuple[str, ...]] = {
     "robot": ("base", "arm", "mount", "urdf", "paper", "package_dirs", "lock", "name",
-              "base_model"),
+              "base_model", "wheels", "mimic"),
     "plant": ("mass_scale", "masses", "friction", "disturbance"),
     "plant.friction": ("viscous", "coulomb", "smoothing"),
     "plant.disturbance": ("amplitude", "frequency", "phase", "offset"),
@@ -143,6 +155,8 @@ BASE_MODELS: dict[str, tuple[str, ...]] = {
     "holonomic": (),
     "mecanum": ("wheel_radius", "half_length", "half_width"),
 }
+#: keys a base model kind may also take, beyond BASE_MODELS' (which the CLI's --base-model lists)
+_OPTIONAL_KEYS: dict[str, tuple[str, ...]] = {"mecanum": ("roller_angle",)}
 _ALIASES = {"diff-drive": "differential-drive", "carlike": "car-like"}
 _REQUIRED = object()
 
@@ -246,13 +260,16 @@ def _kind(table: Mapping[str, Any], kinds: Mapping[str, tuple[str, ...]], where:
 
 
 # ------------------------------------------------------------------------------ robot
-def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model") -> BaseModel:
+def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model",
+                         urdf: Any = None, package_dirs: Sequence[str] = ()) -> BaseModel:
     """A base model from ``{kind = "differential-drive" | "car-like" | "holonomic" |
-    "mecanum", …}`` (mecanum: the standard four wheels, rollers at 45°)."""
-    kind = _kind(spec, BASE_MODELS, where)
+    "mecanum", …}`` (mecanum: the standard four wheels, rollers at ``roller_angle``, default
+    45°; without its three lengths, recognised from ``urdf``, the base's URDF, with
+    ``package_dirs`` for a xacro's ``$(find pkg)``)."""
+    kind = _kind(spec, {k: (*v, *_OPTIONAL_KEYS.get(k, ())) for k, v in BASE_MODELS.items()},
+                 where)
     if kind == "mecanum":
-        r, a, b = (_number(spec, k, where, positive=True, unit="m") for k in BASE_MODELS[kind])
-        return Mecanum(wheel_radius=r, half_length=a, half_width=b)
+        return _mecanum(spec, where, urdf, package_dirs)
     if kind == "holonomic":
         return Holonomic()
     if kind == "car-like":
@@ -261,6 +278,23 @@ def base_model_from_spec(spec: Mapping[str, Any], where: str = "robot.base_model
     return DifferentialDrive(
         wheel_radius=_number(spec, "wheel_radius", where, positive=True, unit="m"),
         half_track=_number(spec, "half_track", where, positive=True, unit="m"))
+
+
+def _mecanum(spec: Mapping[str, Any], where: str, urdf: Any,
+             package_dirs: Sequence[str]) -> Mecanum:
+    from ..compose import mecanum_from_urdf
+
+    gamma = _number(spec, "roller_angle", where, math.pi / 4, positive=True, unit="rad")
+    lengths = BASE_MODELS["mecanum"]
+    given = [k for k in lengths if k in spec]
+    if not given and urdf is not None:
+        return mecanum_from_urdf(urdf, roller_angle=gamma, package_dirs=list(package_dirs))
+    if len(given) != len(lengths):
+        raise ConfigurationError(
+            f"[{where}] mecanum takes all of {list(lengths)} [m] or none (then recognised from "
+            f"the base URDF's four wheel joints), got {given}")
+    r, a, b = (_number(spec, k, where, positive=True, unit="m") for k in lengths)
+    return Mecanum(wheel_radius=r, half_length=a, half_width=b, roller_angle=gamma)
 
 
 def _path(value: Any, key: str, folder: Path, package_dirs: Sequence[str] = ()) -> str:
@@ -316,13 +350,18 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
         raise ConfigurationError("[robot] arm needs a base (or use urdf = one combined file)")
     bm = spec.get("base_model")
     dirs = [_path(d, "package_dirs", folder) for d in _strings(spec, "package_dirs", "robot")]
+    main = _path(spec["urdf" if "urdf" in spec else "base"], "urdf" if "urdf" in spec else "base",
+                 folder, dirs)
     kw: dict[str, Any] = dict(
         package_dirs=dirs,
         lock=_strings(spec, "lock", "robot"), name=_string(spec, "name", "robot", None),
-        base_model=None if bm is None else base_model_from_spec(bm), geometry=geometry)
+        base_model=None if bm is None else base_model_from_spec(bm, urdf=main, package_dirs=dirs),
+        geometry=geometry,
+        wheels=_string(spec, "wheels", "robot", "locked"),
+        mimic=_bool(spec, "mimic", "robot", False))
     if "urdf" in spec:
-        return load_robot(_path(spec["urdf"], "urdf", folder, dirs), **kw)
-    return load_robot(base=_path(spec["base"], "base", folder, dirs),
+        return load_robot(main, **kw)
+    return load_robot(base=main,
                       arm=_path(spec["arm"], "arm", folder, dirs) if "arm" in spec else None,
                       mount=_string(spec, "mount", "robot", None), **kw)
 
@@ -539,11 +578,21 @@ def _nominal(tables: Mapping[str, dict[str, Any]], path: Path, geometry: bool) -
         k: _number(effort, k, "actuators.effort", positive=True, unit="N m | N") for k in effort})
 
 
+def _robot_layout(robot: Robot, q_ref: FloatArray) -> FloatArray:
+    """A reference's q (pose + arm) in the robot's layout (nq,): wheel-coordinate angles 0."""
+    extra = robot.nq - len(q_ref)
+    if extra == 0:
+        return np.asarray(q_ref)
+    n_pose = robot.n_base - extra
+    return np.concatenate((q_ref[:n_pose], np.zeros(extra), q_ref[n_pose:]))
+
+
 def _initial_state(robot: Robot, ref: Any, init: Mapping[str, Any]
                    ) -> tuple[FloatArray, FloatArray]:
     """q0 = q*(0) + offset; ν0 = 0 ("rest") or ν*(0) ("reference")."""
     s0 = ref(0.0)
-    q0 = s0.q + _axes(init.get("offset", 0.0), robot.velocity_names, "offset", "initial")
+    q0 = _robot_layout(robot, s0.q) + _axes(init.get("offset", 0.0), robot.velocity_names,
+                                            "offset", "initial")
     velocity = _string(init, "velocity", "initial", "rest")
     if velocity not in ("rest", "reference"):
         raise UnknownNameError("[initial] velocity", velocity, ("rest", "reference"))
@@ -602,7 +651,7 @@ def load_scenario(path: str | os.PathLike[str], run: Mapping[str, Any] | None = 
     y_names = ("x", "y", "theta", *nominal.arm_joint_names)
 
     def outputs(t: float, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return q[idx], ref(t).q[idx]
+        return q[idx], _robot_layout(nominal, ref(t).q)[idx]
 
     meta = {"scenario": path.stem, "scenario_file": str(path),
             "controller": tables["controller"]["kind"],
