@@ -39,6 +39,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import (
     FloatArray,
+    as_choice,
     as_instance,
     as_positive,
     as_positive_int,
@@ -53,7 +54,7 @@ from .clutch import Clutch
 from .gpi_observer import GPIObserver
 from .tracking import ChainTracker
 
-__all__ = ["FlatReference", "GPIFlatController", "circle_and_sinusoid"]
+__all__ = ["FEEDBACK", "FlatReference", "GPIFlatController", "circle_and_sinusoid"]
 
 
 class FlatReference(NamedTuple):
@@ -70,13 +71,21 @@ def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float 
 
     def ref(t: float) -> FlatReference:
         c, s = math.cos(w1 * t), math.sin(w1 * t)
-        x = radius * np.array([c, -w1 * s, -w1**2 * c, w1**3 * s])
-        y = radius * np.array([s, w1 * c, -w1**2 * s, -w1**3 * c])
         c2, s2 = math.cos(w2 * t), math.sin(w2 * t)
-        F = amplitude * np.array([c2, -w2 * s2, -w2**2 * c2, w2**3 * s2, w2**4 * c2])
-        return FlatReference(x, y, F)
+        # one array, three views: the same products as R·[c, −ω1 s, …] element by element
+        a = np.array([radius * c, radius * (-w1 * s), radius * (-w1**2 * c),
+                      radius * (w1**3 * s),
+                      radius * s, radius * (w1 * c), radius * (-w1**2 * s),
+                      radius * (-w1**3 * c),
+                      amplitude * c2, amplitude * (-w2 * s2), amplitude * (-w2**2 * c2),
+                      amplitude * (w2**3 * s2), amplitude * (w2**4 * c2)])
+        return FlatReference(a[0:4], a[4:8], a[8:13])
 
     return ref
+
+
+#: the values of ``GPIFlatController(feedback=...)``
+FEEDBACK = ("state", "output")
 
 
 class GPIFlatController:
@@ -91,18 +100,25 @@ class GPIFlatController:
         clutch: the fade-in s_f(t).
         v_min: smallest |v| [m/s] at which Δ is inverted.
         disturbance_order: p, the Taylor-polynomial states per observer (5 in the paper).
+        feedback: where Δ(θ, v) of (59) and the observers' input terms take θ and v from:
+            ``"state"`` (default): the measured heading q[2] and speed ν[0] (odometry);
+            ``"output"``: rebuilt from the observers' flat-output derivative estimates as in
+            (59) / (33), θ̂ = atan2(ŷ̇, x̂̇), v̂ = √(x̂̇² + ŷ̇²) (so v̂ ≥ 0: forward motion).
+            In both, the torque map (43) reads the measured (q, ν), and the observers start
+            from the first measurement (outputs, and ẋ, ẏ, Ḟ from the measured velocity).
     """
 
     def __init__(self, model: Robot, reference: Callable[[float], FlatReference], dt: float,
                  observer_rate: float = 15.0, tracking_rate: float = 0.5,
                  clutch: Clutch | None = None, v_min: float = 0.05,
-                 disturbance_order: int = 5) -> None:
+                 disturbance_order: int = 5, *, feedback: str = "state") -> None:
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
         dt = as_positive("dt", dt)
         as_positive("observer_rate", observer_rate), as_positive("tracking_rate", tracking_rate)
         as_instance("clutch", clutch, (Clutch, type(None)), "a Clutch or None")
         as_positive("v_min", v_min)
         as_positive_int("disturbance_order", disturbance_order, minimum=0)
+        self.feedback = as_choice("feedback", feedback, FEEDBACK)
         call_checked("reference", reference, (0.0,), {"x": (4,), "y": (4,), "F": (5,)})
         if not isinstance(model.base_model, DifferentialDrive) or model.nv != 5:
             raise ModelError("GPIFlatController needs a differential drive with a 2-joint arm "
@@ -122,6 +138,8 @@ class GPIFlatController:
                     GPIObserver(4, p, dt, rate=observer_rate)]
         self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
                       ChainTracker(4, rate=tracking_rate)]
+        # (k, n) per channel: the tracking gains [k_0 … k_{n−1}] and the chain length
+        self._gains = [(tr.k, tr.n) for tr in self.track]
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -133,14 +151,23 @@ class GPIFlatController:
         self._bu = np.zeros(3)
         # what log() reports of the last step: the observers' state arrays (each update makes
         # new ones, so holding them is safe) and the scalars; the dict is built only when asked
-        self._logged: tuple[tuple[FloatArray, ...], float, float, float, float, float] | None = None
+        self._logged: tuple[tuple[FloatArray, ...], tuple[float, ...]] | None = None
 
-    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        q, nu = self.model.check_q(q), self.model.check_nu(nu)
-        th, v = float(q[2]), float(nu[0])
+    def heading_speed(self, q: FloatArray, nu: FloatArray) -> tuple[float, float]:
+        """(θ [rad], v [m/s]) that Δ (59) uses now: measured, or rebuilt from the observers'
+        ẋ̂, ẏ̂ (``feedback="output"``; the observers must have been started)."""
+        if self.feedback == "state":
+            return float(q[2]), float(nu[0])
+        xd, yd = float(self.obs[0].z[1]), float(self.obs[1].z[1])
+        return math.atan2(yd, xd), math.hypot(xd, yd)  # (33): θ = arctan(ẏ/ẋ), v = √(ẋ² + ẏ²)
+
+    def _observe(self, t: float, q: FloatArray, nu: FloatArray) -> None:
+        """Feed the measured flat outputs x, y, F = θ + θ1 + θ2 to the observers (62)-(64);
+        at the first call start them there, with ẋ, ẏ, Ḟ from the measured velocity."""
         meas = (float(q[0]), float(q[1]), float(q[2] + q[3] + q[4]))
         if self._t0 is None:
             self._t0 = t
+            th, v = float(q[2]), float(nu[0])
             c, s = math.cos(th), math.sin(th)
             rates = (v * c, v * s, float(nu[1] + nu[2] + nu[3]))
             for o, y0, d0 in zip(self.obs, meas, rates):
@@ -148,25 +175,36 @@ class GPIFlatController:
         else:
             for o, y, bu in zip(self.obs, meas, self._bu):
                 o.update(y, bu)
+
+    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
+        self._observe(t, q, nu)
+        th, v = self.heading_speed(q, nu)
         if abs(v) < self.v_min:
             raise ControllerError(
                 f"GPI flat parameterisation singular: |v| = {abs(v):.3g} m/s < v_min = "
-                f"{self.v_min} m/s (det Δ = v k2/a4)"
+                f"{self.v_min} m/s (det Δ = v k2/a4; v {self.feedback!s} feedback)"
             )
-        ref = self.reference(t)
-        sf = self.clutch(t - self._t0)
-        theta = np.empty(3)
-        for i, (o, tr, r) in enumerate(zip(self.obs, self.track, ref)):
-            correction = tr.k @ (o.y_hat - r[: tr.n]) + o.disturbance[0]
-            theta[i] = r[tr.n] - sf * correction
+        sf = self.clutch(t - (self._t0 or 0.0))
+        # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
+        tx, ty, tF = (r[n] - sf * (k @ (o.z[:n] - r[:n]) + o.z[n])
+                      for o, (k, n), r in zip(self.obs, self._gains, self.reference(t)))
         c, s = math.cos(th), math.sin(th)
         g = self.k2 / self.a4
         Delta = np.array([[c, -v * s, 0.0], [s, v * c, 0.0], [0.0, g, g]])
         # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
-        tx, ty, tF = theta.tolist()
         tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
         tau_c = tF / g - tau_b
-        # torques from the nominal reduced model, rows 1-3, with the passive row closing ν̇
+        tau = self._torques(t, q, nu, tau_b, tau_c)
+        self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])  # input terms of (62)-(64)
+        self._logged = (tuple(o.z for o in self.obs),
+                        (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v))
+        self.tau_a += self.dt * tau_a_dot
+        return tau
+
+    def _torques(self, t: float, q: FloatArray, nu: FloatArray, tau_b: float,
+                 tau_c: float) -> FloatArray:
+        """τ from the nominal reduced model, rows 1-3, with the passive row closing ν̇ (43)."""
         red = self._ev.terms(q, nu)  # q, ν: the simulator's checked arrays
         h = red.C @ nu + red.G
         nud = np.array([self.tau_a, tau_b, tau_c, 0.0])
@@ -174,15 +212,14 @@ class GPIFlatController:
         _, _, tau, info = _dgesv(red.B[:3], red.M[:3] @ nud + h[:3])
         if info != 0:
             raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
-        self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])
-        self._logged = (tuple(o.z for o in self.obs), sf, self.tau_a, tau_a_dot, tau_b, tau_c)
-        self.tau_a += self.dt * tau_a_dot
         return np.asarray(tau)
 
     def log(self) -> dict[str, FloatArray]:
+        """The last step: observer estimates, φ̂, clutch, τa, τ̇a, the virtual inputs and the
+        θ [rad], v [m/s] that Δ used (``theta_used``, ``v_used``)."""
         if self._logged is None:
             return {}
-        zs, sf, tau_a, tau_a_dot, tau_b, tau_c = self._logged
+        zs, (sf, tau_a, tau_a_dot, tau_b, tau_c, th, v) = self._logged
         ns = [o.n for o in self.obs]  # z = [ŷ (n), disturbance states]
         return {
             "x_hat": zs[0][: ns[0]].copy(), "y_hat": zs[1][: ns[1]].copy(),
@@ -190,4 +227,5 @@ class GPIFlatController:
             "phi_hat": np.array([z[n] for z, n in zip(zs, ns)]),
             "clutch": np.array(sf), "tau_a": np.array(tau_a),
             "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([tau_a, tau_b, tau_c]),
+            "theta_used": np.array(th), "v_used": np.array(v),
         }
