@@ -115,8 +115,9 @@ def test_controller_needs_the_spring_joint(dongxu):
         GPIFlatController(dongxu, circle_and_sinusoid(), 1e-3)
 
 
-def test_gpi_scenario_converges_on_full_plant():
-    res = mmrbd.run_scenario("gpi", duration=40.0)
+@pytest.mark.parametrize("name", ["gpi", "gpi-output"])
+def test_gpi_scenario_converges_on_full_plant(name):
+    res = mmrbd.run_scenario(name, duration=40.0)
     assert res.y_names == ("x", "y", "F")
     e = np.abs(res.error)
     assert e[0, 0] == pytest.approx(1.0) and e[0, 2] == pytest.approx(0.5)
@@ -126,3 +127,59 @@ def test_gpi_scenario_converges_on_full_plant():
     assert np.abs(res.tau).max() < 2.0  # N m
     assert {"x_hat", "phi_hat", "clutch", "tau_a"} <= set(res.logs)
     assert res.clutch[0] == 0.0 and res.clutch[-1] == 1.0
+
+
+def _wrapped(a):
+    """Angles to (−π, π]."""
+    return np.angle(np.exp(1j * np.asarray(a)))
+
+
+def test_output_feedback_rebuilds_theta_and_v_from_the_observers():
+    """feedback="output": the θ, v in Δ are atan2(ẏ̂, ẋ̂), √(ẋ̂² + ẏ̂²) of the observers, and on
+    a noise-free run they match the plant's heading and speed (the oracle: the simulated
+    state). The start heading π/2 + 0.2 is in the second quadrant, so arctan(ẏ/ẋ) without the
+    quadrant, or swapped arguments, miss by ≈ π or ≈ 0.4 rad."""
+    res = mmrbd.run_scenario("gpi-output", duration=4.0, record_every=20, progress=False)
+    k = slice(0, len(res.t) - 1)  # the last row's log is the previous period's
+    L = {key: np.asarray(val)[k] for key, val in res.logs.items()}
+    th, v = L["theta_used"], L["v_used"]
+    # the controller's θ, v are the observers' (logged at the same step)
+    np.testing.assert_allclose(th, np.arctan2(L["y_hat"][:, 1], L["x_hat"][:, 1]), atol=1e-12)
+    np.testing.assert_allclose(v, np.hypot(L["y_hat"][:, 1], L["x_hat"][:, 1]), atol=1e-12)
+    # ... and they converge to the plant's (heading in the second quadrant: ẋ < 0 < ẏ)
+    assert np.all((res.q[k, 2] > math.pi / 2 + 0.1) & (res.q[k, 2] < math.pi)) and np.all(v > 0.9)
+    assert np.abs(_wrapped(th - res.q[k, 2])).max() < 1e-5      # rad
+    assert np.abs(v - res.nu[k, 0]).max() < 1e-5                 # m/s
+    # and it is a different controller from the state-feedback one (same start, same plant)
+    state = mmrbd.run_scenario("gpi", duration=4.0, record_every=20, progress=False)
+    assert not np.array_equal(state.tau, res.tau)
+    assert np.abs(state.tau - res.tau).max() < 1e-3  # N m: both see the same θ, v to 1e-5
+    np.testing.assert_array_equal(np.asarray(state.logs["theta_used"])[k], state.q[k, 2])
+
+
+@pytest.mark.parametrize("name", ["gpi", "gpi-output"])
+def test_noise_reaches_every_measured_quantity_including_v(name):
+    """noise=σ: the controller's v (and θ) differ from the plant's by seeded white noise of
+    std σ (state feedback: σ on v itself; the run repeats to the digit); velocity_noise=0
+    leaves v exact."""
+    sigma = 1e-3
+    res = mmrbd.run_scenario(name, duration=0.5, noise=sigma, record_every=1, progress=False)
+    k = slice(1, len(res.t) - 1)
+    seen_v, seen_th = (np.asarray(res.logs[key])[k] for key in ("v_used", "theta_used"))
+    dv, dth = seen_v - res.nu[k, 0], _wrapped(seen_th - res.q[k, 2])
+    if name == "gpi":   # the measured v, θ: σ each (a priori band for 499 draws: ±15 %)
+        assert 0.85 * sigma < dv.std() < 1.15 * sigma and abs(dv.mean()) < 0.2 * sigma
+        assert 0.85 * sigma < dth.std() < 1.15 * sigma
+    else:               # through the observers: filtered, but not exact
+        assert np.abs(dv).max() > 1e-6 and np.abs(dth).max() > 1e-6
+    again = mmrbd.run_scenario(name, duration=0.5, noise=sigma, record_every=1, progress=False)
+    np.testing.assert_array_equal(again.tau, res.tau)
+    if name == "gpi":
+        exact_v = mmrbd.run_scenario(name, duration=0.5, noise=sigma, velocity_noise=0.0,
+                                     record_every=1, progress=False)
+        np.testing.assert_array_equal(np.asarray(exact_v.logs["v_used"])[k], exact_v.nu[k, 0])
+
+
+def test_feedback_option_is_checked(gpi):
+    with pytest.raises(mmrbd.UnknownNameError, match="feedback"):
+        GPIFlatController(gpi, circle_and_sinusoid(), 1e-3, feedback="observer")
