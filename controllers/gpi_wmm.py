@@ -19,10 +19,14 @@ with tracking poles at −0.5 ((s + 0.5)³, (s + 0.5)³, (s + 0.5)⁴, (71)) and
 first three rows of the (nominal) reduced model (17), i.e. (43) without the spurious −1:
 
     B̄[:3] τ = M̄[:3] ν̇_d + (C̄ν)[:3] + Ḡ[:3],   ν̇_d = [τa, τb, τc, θ̈2],
-    θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0.
+    θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0
 
-Departures from the print, all documented: Δ uses the measured heading θ and speed v (odometry)
-rather than atan2 of estimated derivatives; the clutch multiplies the whole observer-based
+(evaluated as one RNEA at θ̈2 = 0 plus joint 2's CRBA column; B̄[:3] is constant for a
+differential drive and factored once).
+
+Departures from the print, all documented: by default (``feedback="state"``) Δ uses the measured
+heading θ and speed v (odometry) rather than (59)'s θ, v rebuilt from the observers'
+derivative estimates, which ``feedback="output"`` uses; the clutch multiplies the whole observer-based
 correction (the print's "smoothed observer variables"); observers start at the first measurement
 (outputs and their first derivatives from the measured velocity). The scheme is singular at v = 0:
 below ``v_min`` the controller stops with a ControllerError naming the speed and the time.
@@ -35,7 +39,9 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _dgesv
+import pinocchio as pin
+from scipy.linalg.lapack import dgetrf as _dgetrf
+from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from mmrbd._checks import (
     FloatArray,
@@ -131,6 +137,7 @@ class GPIFlatController:
         self.dt = float(dt)
         red = reduced_dynamics(model, model.neutral(), np.zeros(4))
         self.a4 = float(red.M[3, 3])
+        self._lu, self._piv = _input_rows(model, red.B)
         self.k2 = float(model.stiffness[4])
         p = disturbance_order
         self.obs = [GPIObserver(3, p, dt, rate=observer_rate),
@@ -204,14 +211,19 @@ class GPIFlatController:
 
     def _torques(self, t: float, q: FloatArray, nu: FloatArray, tau_b: float,
                  tau_c: float) -> FloatArray:
-        """τ from the nominal reduced model, rows 1-3, with the passive row closing ν̇ (43)."""
-        red = self._ev.terms(q, nu)  # q, ν: the simulator's checked arrays
-        h = red.C @ nu + red.G
-        nud = np.array([self.tau_a, tau_b, tau_c, 0.0])
-        nud[3] = -(red.M[3, :3] @ nud[:3] + h[3]) / red.M[3, 3]
-        _, _, tau, info = _dgesv(red.B[:3], red.M[:3] @ nud + h[:3])
-        if info != 0:
-            raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
+        """τ from the nominal reduced model (43), rows 1-3, the passive row closing ν̇:
+
+            f(ν̇) = M̄ ν̇ + C̄ ν + Ḡ (+ Sᵀ D q̇) = B̄ τ,   ν̇ = [τa, τb, τc, θ̈2],  f₃ = 0.
+
+        f is affine in θ̈2 with slope M̄[:, 3] = Sᵀ M[:, 4] (joint 2's column), so one RNEA
+        (f at θ̈2 = 0) and one CRBA column give θ̈2 = −f₃ / M̄₃₃ and B̄[:3] τ = f[:3] + θ̈2 M̄[:3, 3]."""
+        ev = self._ev  # q, ν: the simulator's checked arrays
+        f0 = ev.inverse(q, nu, np.array([self.tau_a, tau_b, tau_c, 0.0]))
+        m3 = ev.S.T.dot(pin.crba(ev.model, ev.data, q)[:, 4])  # S at q, filled by inverse
+        rhs = f0[:3] - (f0[3] / m3[3]) * m3[:3]
+        tau, info = _dgetrs(self._lu, self._piv, rhs)
+        if info != 0:  # pragma: no cover - LAPACK argument error only
+            raise ControllerError(f"LAPACK dgetrs failed (info {info}) at t = {t:g} s")
         return np.asarray(tau)
 
     def log(self) -> dict[str, FloatArray]:
@@ -229,3 +241,17 @@ class GPIFlatController:
             "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([tau_a, tau_b, tau_c]),
             "theta_used": np.array(th), "v_used": np.array(v),
         }
+
+
+def _input_rows(model: Robot, B_neutral: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """LU factors of B̄[:3] (wheel and joint-1 rows of Sᵀ B), constant for a differential
+    drive (Sᵀ E_A has no θ in it): checked at a second configuration, and for rank."""
+    q = model.neutral()
+    q[2:5] = (1.1, 0.7, -0.4)
+    B = reduced_dynamics(model, q, np.zeros(4)).B[:3]
+    if not np.allclose(B, B_neutral[:3], rtol=0.0, atol=1e-12 * np.abs(B).max()):
+        raise ModelError(f"the input rows B̄[:3] depend on q:\n{B_neutral[:3]}\nvs\n{B}")
+    lu, piv, info = _dgetrf(B_neutral[:3])
+    if info != 0:
+        raise ModelError(f"the input rows B̄[:3] are singular:\n{B_neutral[:3]}")
+    return lu, piv

@@ -183,3 +183,20 @@ def test_noise_reaches_every_measured_quantity_including_v(name):
 def test_feedback_option_is_checked(gpi):
     with pytest.raises(mmrbd.UnknownNameError, match="feedback"):
         GPIFlatController(gpi, circle_and_sinusoid(), 1e-3, feedback="observer")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_torques_realise_the_virtual_inputs_on_the_nominal_model(gpi, seed):
+    """(43): applied to the nominal model, the controller's τ gives ν̇[:3] = [τa, τb, τc] (the
+    oracle: mmrbd's forward dynamics, CRBA + Cholesky, not the controller's RNEA path)."""
+    rng = np.random.default_rng(seed)
+    ctrl = GPIFlatController(gpi, circle_and_sinusoid(), 1e-3)
+    q = np.array([14.0, -0.5, 0.0, 0.0, 0.0]) + rng.normal(0.0, 0.3, 5)
+    nu = np.array([1.2, 0.1, 0.0, 0.0]) + rng.normal(0.0, 0.3, 4)
+    ctrl(0.0, q, nu)
+    ctrl.tau_a = rng.normal()  # the integrated τ̇a state, set so that τa ≠ 0
+    tau = ctrl(1e-3, q, nu)
+    virtual = ctrl.log()["virtual"]
+    assert np.abs(virtual).min() > 1e-3
+    nud = mmrbd.reduced_acceleration(gpi, q, nu, tau)
+    np.testing.assert_allclose(nud[:3], virtual, rtol=1e-9, atol=1e-12)
