@@ -84,7 +84,7 @@ class GPIObserver:
     def reset(self, y0: float, derivatives: Sequence[float] = (),
               disturbance: Sequence[float] = ()) -> None:
         """Start at the measured output (and any known derivatives / disturbance states)."""
-        self.z = np.zeros(self.N)
+        self.z = np.zeros(self.N)  # a new array: updates then overwrite it in place
         self.z[0] = float(y0)
         d = np.asarray(derivatives, dtype=float)[: self.n - 1]
         self.z[1 : 1 + d.size] = d
@@ -94,14 +94,15 @@ class GPIObserver:
 
     def update(self, y: float, bu: float) -> FloatArray:
         """Advance one period to the new measurement ``y``; ``bu`` is the known input term b·u
-        that was held over that period. Returns the estimate at the new sample time."""
+        that was held over that period. Returns the estimate at the new sample time (the
+        observer's state array ``z`` itself, overwritten by the next update)."""
         y = float(y)
-        x, N = self._x, self.N
-        x[:N] = self.z
+        x, N, z = self._x, self.N, self.z
+        x[:N] = z
         x[N], x[N + 1], x[N + 2] = bu, self._y_prev, (y - self._y_prev) / self.dt
-        self.z = self._step.dot(x)  # a new array each period (callers may hold the old one)
+        np.dot(self._step, x, out=z)  # in place: z is the observer's one state array
         self._y_prev = y
-        return self.z
+        return z
 
     @property
     def y_hat(self) -> FloatArray:

@@ -155,9 +155,9 @@ class GPIFlatController:
     def reset(self) -> None:
         self._t0: float | None = None
         self.tau_a = 0.0
-        self._bu = np.zeros(3)
-        # what log() reports of the last step: the observers' state arrays (each update makes
-        # new ones, so holding them is safe) and the scalars; the dict is built only when asked
+        self._bu: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        # what log() reports of the last step: the observers' state arrays (updated in place
+        # by the next step: log() copies them) and the scalars; the dict is built only when asked
         self._logged: tuple[tuple[FloatArray, ...], tuple[float, ...]] | None = None
 
     def heading_speed(self, q: FloatArray, nu: FloatArray) -> tuple[float, float]:
@@ -194,16 +194,17 @@ class GPIFlatController:
             )
         sf = self.clutch(t - (self._t0 or 0.0))
         # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
-        tx, ty, tF = (r[n] - sf * (k @ (o.z[:n] - r[:n]) + o.z[n])
+        tx, ty, tF = (r[n] - sf * (k.dot(o.z[:n] - r[:n]) + o.z[n])
                       for o, (k, n), r in zip(self.obs, self._gains, self.reference(t)))
         c, s = math.cos(th), math.sin(th)
         g = self.k2 / self.a4
-        Delta = np.array([[c, -v * s, 0.0], [s, v * c, 0.0], [0.0, g, g]])
         # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
         tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
         tau_c = tF / g - tau_b
         tau = self._torques(t, q, nu, tau_b, tau_c)
-        self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])  # input terms of (62)-(64)
+        # input terms of (62)-(64): Δ(θ, v) [τ̇a, τb, τc] (46)
+        self._bu = (c * tau_a_dot - v * s * tau_b, s * tau_a_dot + v * c * tau_b,
+                    g * tau_b + g * tau_c)
         self._logged = (tuple(o.z for o in self.obs),
                         (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v))
         self.tau_a += self.dt * tau_a_dot
