@@ -220,8 +220,11 @@ class GPIFlatController:
         (f at θ̈2 = 0) and one CRBA column give θ̈2 = −f₃ / M̄₃₃ and B̄[:3] τ = f[:3] + θ̈2 M̄[:3, 3]."""
         ev = self._ev  # q, ν: the simulator's checked arrays
         f0 = ev.inverse(q, nu, np.array([self.tau_a, tau_b, tau_c, 0.0]))
-        m3 = ev.S.T.dot(pin.crba(ev.model, ev.data, q)[:, 4])  # S at q, filled by inverse
-        rhs = f0[:3] - (f0[3] / m3[3]) * m3[:3]
+        # joint 2's column of M̄ = Sᵀ M[:, 4], with S at q (inverse filled it)
+        m = pin.crba(ev.model, ev.data, q)[:, 4].dot(ev.S).tolist()
+        f = f0.tolist()
+        a = f[3] / m[3]  # −θ̈2
+        rhs = [f[0] - a * m[0], f[1] - a * m[1], f[2] - a * m[2]]
         tau, info = _dgetrs(self._lu, self._piv, rhs)
         if info != 0:  # pragma: no cover - LAPACK argument error only
             raise ControllerError(f"LAPACK dgetrs failed (info {info}) at t = {t:g} s")
