@@ -24,12 +24,13 @@ first three rows of the (nominal) reduced model (17), i.e. (43) without the spur
 (evaluated as one RNEA at θ̈2 = 0 plus joint 2's CRBA column; B̄[:3] is constant for a
 differential drive and factored once).
 
-Departures from the print, all documented: by default (``feedback="state"``) Δ uses the measured
-heading θ and speed v (odometry) rather than (59)'s θ, v rebuilt from the observers'
-derivative estimates, which ``feedback="output"`` uses; the clutch multiplies the whole observer-based
-correction (the print's "smoothed observer variables"); observers start at the first measurement
-(outputs and their first derivatives from the measured velocity). The scheme is singular at v = 0:
-below ``v_min`` the controller stops with a ControllerError naming the speed and the time.
+Departures from the print, all documented: by default (``feedback="state"``) Δ uses the
+measured heading θ and speed v (odometry) rather than (59)'s θ, v rebuilt from the observers'
+derivative estimates, which ``feedback="output"`` uses; the clutch multiplies the whole
+observer-based correction (the print's "smoothed observer variables"); observers start at the
+first measurement (outputs and their first derivatives from the measured velocity). The scheme
+is singular at v = 0: below ``v_min`` the controller stops with a ControllerError naming the
+speed and the time. Output feedback assumes forward motion (v̂ = √(ẋ̂² + ẏ̂²) ≥ 0).
 """
 
 from __future__ import annotations
@@ -190,7 +191,7 @@ class GPIFlatController:
         if abs(v) < self.v_min:
             raise ControllerError(
                 f"GPI flat parameterisation singular: |v| = {abs(v):.3g} m/s < v_min = "
-                f"{self.v_min} m/s (det Δ = v k2/a4; v {self.feedback!s} feedback)"
+                f"{self.v_min} m/s (det Δ = v k2/a4; v from {self.feedback} feedback)"
             )
         sf = self.clutch(t - (self._t0 or 0.0))
         # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
