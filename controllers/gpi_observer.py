@@ -27,7 +27,7 @@ from mmrbd.errors import ConfigurationError
 
 from .polynomials import coefficients_from_roots, repeated_root
 
-__all__ = ["GPIObserver"]
+__all__ = ["GPIObserver", "GPIObserverBank"]
 
 
 class GPIObserver:
@@ -77,6 +77,11 @@ class GPIObserver:
         self._y_prev = 0.0
 
     @property
+    def step_matrix(self) -> FloatArray:
+        """[Φ, g_bu, g_y⁻, g_ẏ], (N, N + 3): z⁺ = Φ z + g_bu bu + g_y⁻ y⁻ + g_ẏ (y − y⁻)/T."""
+        return self._step
+
+    @property
     def error_matrix(self) -> FloatArray:
         """A − L Cᵀ, (N, N): the continuous estimation-error dynamics."""
         return np.asarray(self.A - np.outer(self.L, self.C))
@@ -116,3 +121,61 @@ class GPIObserver:
 
     def set_state(self, z: Sequence[float]) -> None:
         self.z = as_array("z", z, (self.N,)).copy()
+
+
+class GPIObserverBank:
+    """Observers of one sample period advanced together: one block matrix-vector product per
+    period, ẑ⁺ = S [ẑ, bu, y⁻, (y − y⁻)/T] with S = blocks of each ``step_matrix``.
+
+    The state is one preallocated array ``z`` (ΣN,), updated in place; each channel's
+    ``GPIObserver.z`` is a view of its block, so ``y_hat`` / ``disturbance`` stay current.
+    """
+
+    def __init__(self, observers: Sequence[GPIObserver]) -> None:
+        self.channels = list(observers)
+        if not self.channels or len({o.dt for o in self.channels}) != 1:
+            raise ConfigurationError("a GPIObserverBank needs one or more observers of one dt")
+        self.dt = self.channels[0].dt
+        k, n_total = len(self.channels), sum(o.N for o in self.channels)
+        self._step = np.zeros((n_total, n_total + 3 * k))
+        self._blocks: list[slice] = []
+        row = 0
+        for i, o in enumerate(self.channels):
+            rows = slice(row, row + o.N)
+            step = o.step_matrix
+            self._step[rows, rows] = step[:, : o.N]
+            for j in range(3):  # bu, y⁻, ẏ columns of channel i
+                self._step[rows, n_total + j * k + i] = step[:, o.N + j]
+            self._blocks.append(rows)
+            row += o.N
+        self._n, self._k = n_total, k
+        self._x = np.zeros(n_total + 3 * k)
+        self._y_prev = np.zeros(k)
+        self.z = np.zeros(n_total)
+        self._share()
+
+    def _share(self) -> None:
+        for o, rows in zip(self.channels, self._blocks):
+            o.z = self.z[rows]
+
+    def reset(self, y0: Sequence[float], derivatives: Sequence[Sequence[float]]) -> None:
+        """Start channel i at output y0[i] with known derivatives[i] (see GPIObserver.reset)."""
+        for o, rows, y, d in zip(self.channels, self._blocks, y0, derivatives):
+            o.reset(y, d)
+            self.z[rows] = o.z
+        self._y_prev[:] = y0
+        self._share()
+
+    def update(self, y: Sequence[float], bu: Sequence[float]) -> FloatArray:
+        """Advance every channel one period to the measurements ``y`` (k,) with the held input
+        terms ``bu`` (k,); returns ``z`` (updated in place)."""
+        x, n, k, yp = self._x, self._n, self._k, self._y_prev
+        x[:n] = self.z
+        x[n : n + k] = bu
+        x[n + k : n + 2 * k] = yp
+        rate = x[n + 2 * k :]
+        np.subtract(y, yp, out=rate)
+        rate /= self.dt  # (y − y⁻)/T
+        np.dot(self._step, x, out=self.z)
+        yp[:] = y
+        return self.z

@@ -58,7 +58,7 @@ from mmrbd.reduced import ProjectedDynamics, reduced_dynamics
 from mmrbd.robot import Robot
 
 from .clutch import Clutch
-from .gpi_observer import GPIObserver
+from .gpi_observer import GPIObserver, GPIObserverBank
 from .tracking import ChainTracker
 
 __all__ = ["FEEDBACK", "FlatReference", "GPIFlatController", "circle_and_sinusoid"]
@@ -144,10 +144,19 @@ class GPIFlatController:
         self.obs = [GPIObserver(3, p, dt, rate=observer_rate),
                     GPIObserver(3, p, dt, rate=observer_rate),
                     GPIObserver(4, p, dt, rate=observer_rate)]
+        self.bank = GPIObserverBank(self.obs)  # the three advanced as one block
         self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
                       ChainTracker(4, rate=tracking_rate)]
-        # (k, n) per channel: the tracking gains [k_0 … k_{n−1}] and the chain length
-        self._gains = [(tr.k, tr.n) for tr in self.track]
+        # (60) for the three channels at once: ϑ = r_top − s_f (K_z ẑ − K_r r), ẑ the bank's
+        # state, r = [x*, y*, F*] concatenated (4 + 4 + 5), K_z rows [k, 1 at φ̂], K_r rows [k]
+        self._Kz, self._Kr = np.zeros((3, self.bank.z.size)), np.zeros((3, 13))
+        self._top = np.array([3, 7, 12])
+        z0 = r0 = 0
+        for i, (o, tr) in enumerate(zip(self.obs, self.track)):
+            self._Kz[i, z0 : z0 + tr.n] = tr.k
+            self._Kz[i, z0 + tr.n] = 1.0
+            self._Kr[i, r0 : r0 + tr.n] = tr.k
+            z0, r0 = z0 + o.N, r0 + tr.n + 1
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -157,9 +166,9 @@ class GPIFlatController:
         self._t0: float | None = None
         self.tau_a = 0.0
         self._bu: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        # what log() reports of the last step: the observers' state arrays (updated in place
-        # by the next step: log() copies them) and the scalars; the dict is built only when asked
-        self._logged: tuple[tuple[FloatArray, ...], tuple[float, ...]] | None = None
+        # what log() reports of the last step besides the observers' states (log() copies
+        # those): the scalars; the dict is built only when asked
+        self._logged: tuple[float, ...] | None = None
 
     def heading_speed(self, q: FloatArray, nu: FloatArray) -> tuple[float, float]:
         """(θ [rad], v [m/s]) that Δ (59) uses now: measured, or rebuilt from the observers'
@@ -178,11 +187,9 @@ class GPIFlatController:
             th, v = float(q[2]), float(nu[0])
             c, s = math.cos(th), math.sin(th)
             rates = (v * c, v * s, float(nu[1] + nu[2] + nu[3]))
-            for o, y0, d0 in zip(self.obs, meas, rates):
-                o.reset(y0, [d0])
+            self.bank.reset(meas, [[d0] for d0 in rates])
         else:
-            for o, y, bu in zip(self.obs, meas, self._bu):
-                o.update(y, bu)
+            self.bank.update(meas, self._bu)
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         q, nu = self.model.check_q(q), self.model.check_nu(nu)
@@ -195,8 +202,9 @@ class GPIFlatController:
             )
         sf = self.clutch(t - (self._t0 or 0.0))
         # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
-        tx, ty, tF = (r[n] - sf * (k.dot(o.z[:n] - r[:n]) + o.z[n])
-                      for o, (k, n), r in zip(self.obs, self._gains, self.reference(t)))
+        r = np.concatenate(self.reference(t))
+        tx, ty, tF = (r.take(self._top)
+                      - sf * (self._Kz.dot(self.bank.z) - self._Kr.dot(r))).tolist()
         c, s = math.cos(th), math.sin(th)
         g = self.k2 / self.a4
         # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
@@ -206,8 +214,7 @@ class GPIFlatController:
         # input terms of (62)-(64): Δ(θ, v) [τ̇a, τb, τc] (46)
         self._bu = (c * tau_a_dot - v * s * tau_b, s * tau_a_dot + v * c * tau_b,
                     g * tau_b + g * tau_c)
-        self._logged = (tuple(o.z for o in self.obs),
-                        (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v))
+        self._logged = (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v)
         self.tau_a += self.dt * tau_a_dot
         return tau
 
@@ -236,7 +243,8 @@ class GPIFlatController:
         θ [rad], v [m/s] that Δ used (``theta_used``, ``v_used``)."""
         if self._logged is None:
             return {}
-        zs, (sf, tau_a, tau_a_dot, tau_b, tau_c, th, v) = self._logged
+        sf, tau_a, tau_a_dot, tau_b, tau_c, th, v = self._logged
+        zs = [o.z for o in self.obs]  # views of the bank's state: copied below
         ns = [o.n for o in self.obs]  # z = [ŷ (n), disturbance states]
         return {
             "x_hat": zs[0][: ns[0]].copy(), "y_hat": zs[1][: ns[1]].copy(),

@@ -9,7 +9,7 @@ import pytest
 
 import mmrbd
 from mmrbd.controllers.clutch import Clutch
-from mmrbd.controllers.gpi_observer import GPIObserver
+from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank
 from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
 from mmrbd.controllers.polynomials import coefficients_from_roots, repeated_root
 from mmrbd.controllers.tracking import ChainTracker
@@ -70,6 +70,31 @@ def test_observer_recovers_polynomial_disturbance_on_integrator_chain():
     np.testing.assert_allclose(obs.disturbance, xi(T), atol=1e-3)
     # and the disturbance being estimated is not trivially small
     assert abs(obs.disturbance[0]) > 0.5
+
+
+def test_observer_bank_steps_like_its_observers_one_by_one():
+    """The bank's block product against each observer stepped alone (separate instances),
+    with different inputs and measurements per channel; the channels' y_hat are live views."""
+    dt, rng = 1e-3, np.random.default_rng(3)
+    make = [lambda: GPIObserver(3, 5, dt, rate=15.0), lambda: GPIObserver(2, 2, dt, rate=9.0),
+            lambda: GPIObserver(4, 5, dt, rate=15.0)]
+    alone, bank = [m() for m in make], GPIObserverBank([m() for m in make])
+    y0, d0 = [1.0, -2.0, 0.5], [[0.3], [0.1], [-0.2]]
+    for o, y, d in zip(alone, y0, d0):
+        o.reset(y, d)
+    bank.reset(y0, d0)
+    for k in range(200):
+        y = [math.sin(0.01 * k) + 1.0, -2.0 + 0.002 * k, 0.5 * math.cos(0.02 * k)]
+        bu = rng.normal(size=3).tolist()
+        for o, yi, bi in zip(alone, y, bu):
+            o.update(yi, bi)
+        bank.update(y, bu)
+    for o, b in zip(alone, bank.channels):
+        np.testing.assert_allclose(b.z, o.z, rtol=1e-12, atol=1e-12 * np.abs(o.z).max())
+        assert np.shares_memory(b.y_hat, bank.z)  # a live view of the bank's state
+    assert np.abs(alone[2].disturbance).max() > 1e-3  # the inputs moved the estimates
+    with pytest.raises(mmrbd.ConfigurationError, match="one dt"):
+        GPIObserverBank([GPIObserver(3, 5, 1e-3, rate=15.0), GPIObserver(3, 5, 2e-3, rate=15.0)])
 
 
 @pytest.mark.parametrize("n", [3, 4])
