@@ -129,6 +129,8 @@ class GPIObserverBank:
 
     The state is one preallocated array ``z`` (ΣN,), updated in place; each channel's
     ``GPIObserver.z`` is a view of its block, so ``y_hat`` / ``disturbance`` stay current.
+    Reset and step the channels through the bank only (a channel's own ``reset`` or
+    ``set_state`` gives it a new array, detached from the bank).
     """
 
     def __init__(self, observers: Sequence[GPIObserver]) -> None:
