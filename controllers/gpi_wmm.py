@@ -19,13 +19,18 @@ with tracking poles at −0.5 ((s + 0.5)³, (s + 0.5)³, (s + 0.5)⁴, (71)) and
 first three rows of the (nominal) reduced model (17), i.e. (43) without the spurious −1:
 
     B̄[:3] τ = M̄[:3] ν̇_d + (C̄ν)[:3] + Ḡ[:3],   ν̇_d = [τa, τb, τc, θ̈2],
-    θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0.
+    θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0
 
-Departures from the print, all documented: Δ uses the measured heading θ and speed v (odometry)
-rather than atan2 of estimated derivatives; the clutch multiplies the whole observer-based
-correction (the print's "smoothed observer variables"); observers start at the first measurement
-(outputs and their first derivatives from the measured velocity). The scheme is singular at v = 0:
-below ``v_min`` the controller stops with a ControllerError naming the speed and the time.
+(evaluated as one RNEA at θ̈2 = 0 plus joint 2's CRBA column; B̄[:3] is constant for a
+differential drive and factored once).
+
+Departures from the print, all documented: by default (``feedback="state"``) Δ uses the
+measured heading θ and speed v (odometry) rather than (59)'s θ, v rebuilt from the observers'
+derivative estimates, which ``feedback="output"`` uses; the clutch multiplies the whole
+observer-based correction (the print's "smoothed observer variables"); observers start at the
+first measurement (outputs and their first derivatives from the measured velocity). The scheme
+is singular at v = 0: below ``v_min`` the controller stops with a ControllerError naming the
+speed and the time. Output feedback assumes forward motion (v̂ = √(ẋ̂² + ẏ̂²) ≥ 0).
 """
 
 from __future__ import annotations
@@ -35,10 +40,13 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _dgesv
+import pinocchio as pin
+from scipy.linalg.lapack import dgetrf as _dgetrf
+from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from mmrbd._checks import (
     FloatArray,
+    as_choice,
     as_instance,
     as_positive,
     as_positive_int,
@@ -50,10 +58,10 @@ from mmrbd.reduced import ProjectedDynamics, reduced_dynamics
 from mmrbd.robot import Robot
 
 from .clutch import Clutch
-from .gpi_observer import GPIObserver
+from .gpi_observer import GPIObserver, GPIObserverBank
 from .tracking import ChainTracker
 
-__all__ = ["FlatReference", "GPIFlatController", "circle_and_sinusoid"]
+__all__ = ["FEEDBACK", "FlatReference", "GPIFlatController", "circle_and_sinusoid"]
 
 
 class FlatReference(NamedTuple):
@@ -70,13 +78,21 @@ def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float 
 
     def ref(t: float) -> FlatReference:
         c, s = math.cos(w1 * t), math.sin(w1 * t)
-        x = radius * np.array([c, -w1 * s, -w1**2 * c, w1**3 * s])
-        y = radius * np.array([s, w1 * c, -w1**2 * s, -w1**3 * c])
         c2, s2 = math.cos(w2 * t), math.sin(w2 * t)
-        F = amplitude * np.array([c2, -w2 * s2, -w2**2 * c2, w2**3 * s2, w2**4 * c2])
-        return FlatReference(x, y, F)
+        # one array, three views: the same products as R·[c, −ω1 s, …] element by element
+        a = np.array([radius * c, radius * (-w1 * s), radius * (-w1**2 * c),
+                      radius * (w1**3 * s),
+                      radius * s, radius * (w1 * c), radius * (-w1**2 * s),
+                      radius * (-w1**3 * c),
+                      amplitude * c2, amplitude * (-w2 * s2), amplitude * (-w2**2 * c2),
+                      amplitude * (w2**3 * s2), amplitude * (w2**4 * c2)])
+        return FlatReference(a[0:4], a[4:8], a[8:13])
 
     return ref
+
+
+#: the values of ``GPIFlatController(feedback=...)``
+FEEDBACK = ("state", "output")
 
 
 class GPIFlatController:
@@ -91,18 +107,25 @@ class GPIFlatController:
         clutch: the fade-in s_f(t).
         v_min: smallest |v| [m/s] at which Δ is inverted.
         disturbance_order: p, the Taylor-polynomial states per observer (5 in the paper).
+        feedback: where Δ(θ, v) of (59) and the observers' input terms take θ and v from:
+            ``"state"`` (default): the measured heading q[2] and speed ν[0] (odometry);
+            ``"output"``: rebuilt from the observers' flat-output derivative estimates as in
+            (59) / (33), θ̂ = atan2(ŷ̇, x̂̇), v̂ = √(x̂̇² + ŷ̇²) (so v̂ ≥ 0: forward motion).
+            In both, the torque map (43) reads the measured (q, ν), and the observers start
+            from the first measurement (outputs, and ẋ, ẏ, Ḟ from the measured velocity).
     """
 
     def __init__(self, model: Robot, reference: Callable[[float], FlatReference], dt: float,
                  observer_rate: float = 15.0, tracking_rate: float = 0.5,
                  clutch: Clutch | None = None, v_min: float = 0.05,
-                 disturbance_order: int = 5) -> None:
+                 disturbance_order: int = 5, *, feedback: str = "state") -> None:
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
         dt = as_positive("dt", dt)
         as_positive("observer_rate", observer_rate), as_positive("tracking_rate", tracking_rate)
         as_instance("clutch", clutch, (Clutch, type(None)), "a Clutch or None")
         as_positive("v_min", v_min)
         as_positive_int("disturbance_order", disturbance_order, minimum=0)
+        self.feedback = as_choice("feedback", feedback, FEEDBACK)
         call_checked("reference", reference, (0.0,), {"x": (4,), "y": (4,), "F": (5,)})
         if not isinstance(model.base_model, DifferentialDrive) or model.nv != 5:
             raise ModelError("GPIFlatController needs a differential drive with a 2-joint arm "
@@ -115,13 +138,25 @@ class GPIFlatController:
         self.dt = float(dt)
         red = reduced_dynamics(model, model.neutral(), np.zeros(4))
         self.a4 = float(red.M[3, 3])
+        self._lu, self._piv = _input_rows(model, red.B)
         self.k2 = float(model.stiffness[4])
         p = disturbance_order
         self.obs = [GPIObserver(3, p, dt, rate=observer_rate),
                     GPIObserver(3, p, dt, rate=observer_rate),
                     GPIObserver(4, p, dt, rate=observer_rate)]
+        self.bank = GPIObserverBank(self.obs)  # the three advanced as one block
         self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
                       ChainTracker(4, rate=tracking_rate)]
+        # (60) for the three channels at once: ϑ = r_top − s_f (K_z ẑ − K_r r), ẑ the bank's
+        # state, r = [x*, y*, F*] concatenated (4 + 4 + 5), K_z rows [k, 1 at φ̂], K_r rows [k]
+        self._Kz, self._Kr = np.zeros((3, self.bank.z.size)), np.zeros((3, 13))
+        self._top = np.array([3, 7, 12])
+        z0 = r0 = 0
+        for i, (o, tr) in enumerate(zip(self.obs, self.track)):
+            self._Kz[i, z0 : z0 + tr.n] = tr.k
+            self._Kz[i, z0 + tr.n] = 1.0
+            self._Kr[i, r0 : r0 + tr.n] = tr.k
+            z0, r0 = z0 + o.N, r0 + tr.n + 1
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -130,59 +165,86 @@ class GPIFlatController:
     def reset(self) -> None:
         self._t0: float | None = None
         self.tau_a = 0.0
-        self._bu = np.zeros(3)
-        # what log() reports of the last step: the observers' state arrays (each update makes
-        # new ones, so holding them is safe) and the scalars; the dict is built only when asked
-        self._logged: tuple[tuple[FloatArray, ...], float, float, float, float, float] | None = None
+        self._bu: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        # what log() reports of the last step besides the observers' states (log() copies
+        # those): the scalars; the dict is built only when asked
+        self._logged: tuple[float, ...] | None = None
 
-    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        q, nu = self.model.check_q(q), self.model.check_nu(nu)
-        th, v = float(q[2]), float(nu[0])
+    def heading_speed(self, q: FloatArray, nu: FloatArray) -> tuple[float, float]:
+        """(θ [rad], v [m/s]) that Δ (59) uses now: measured, or rebuilt from the observers'
+        ẋ̂, ẏ̂ (``feedback="output"``; the observers must have been started)."""
+        if self.feedback == "state":
+            return float(q[2]), float(nu[0])
+        xd, yd = float(self.obs[0].z[1]), float(self.obs[1].z[1])
+        return math.atan2(yd, xd), math.hypot(xd, yd)  # (33): θ = arctan(ẏ/ẋ), v = √(ẋ² + ẏ²)
+
+    def _observe(self, t: float, q: FloatArray, nu: FloatArray) -> None:
+        """Feed the measured flat outputs x, y, F = θ + θ1 + θ2 to the observers (62)-(64);
+        at the first call start them there, with ẋ, ẏ, Ḟ from the measured velocity."""
         meas = (float(q[0]), float(q[1]), float(q[2] + q[3] + q[4]))
         if self._t0 is None:
             self._t0 = t
+            th, v = float(q[2]), float(nu[0])
             c, s = math.cos(th), math.sin(th)
             rates = (v * c, v * s, float(nu[1] + nu[2] + nu[3]))
-            for o, y0, d0 in zip(self.obs, meas, rates):
-                o.reset(y0, [d0])
+            self.bank.reset(meas, [[d0] for d0 in rates])
         else:
-            for o, y, bu in zip(self.obs, meas, self._bu):
-                o.update(y, bu)
+            self.bank.update(meas, self._bu)
+
+    def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
+        self._observe(t, q, nu)
+        th, v = self.heading_speed(q, nu)
         if abs(v) < self.v_min:
             raise ControllerError(
                 f"GPI flat parameterisation singular: |v| = {abs(v):.3g} m/s < v_min = "
-                f"{self.v_min} m/s (det Δ = v k2/a4)"
+                f"{self.v_min} m/s (det Δ = v k2/a4; v from {self.feedback} feedback)"
             )
-        ref = self.reference(t)
-        sf = self.clutch(t - self._t0)
-        theta = np.empty(3)
-        for i, (o, tr, r) in enumerate(zip(self.obs, self.track, ref)):
-            correction = tr.k @ (o.y_hat - r[: tr.n]) + o.disturbance[0]
-            theta[i] = r[tr.n] - sf * correction
+        sf = self.clutch(t - (self._t0 or 0.0))
+        # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
+        r = np.concatenate(self.reference(t))
+        tx, ty, tF = (r.take(self._top)
+                      - sf * (self._Kz.dot(self.bank.z) - self._Kr.dot(r))).tolist()
         c, s = math.cos(th), math.sin(th)
         g = self.k2 / self.a4
-        Delta = np.array([[c, -v * s, 0.0], [s, v * c, 0.0], [0.0, g, g]])
         # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
-        tx, ty, tF = theta.tolist()
         tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
         tau_c = tF / g - tau_b
-        # torques from the nominal reduced model, rows 1-3, with the passive row closing ν̇
-        red = self._ev.terms(q, nu)  # q, ν: the simulator's checked arrays
-        h = red.C @ nu + red.G
-        nud = np.array([self.tau_a, tau_b, tau_c, 0.0])
-        nud[3] = -(red.M[3, :3] @ nud[:3] + h[3]) / red.M[3, 3]
-        _, _, tau, info = _dgesv(red.B[:3], red.M[:3] @ nud + h[:3])
-        if info != 0:
-            raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
-        self._bu = Delta @ np.array([tau_a_dot, tau_b, tau_c])
-        self._logged = (tuple(o.z for o in self.obs), sf, self.tau_a, tau_a_dot, tau_b, tau_c)
+        tau = self._torques(t, q, nu, tau_b, tau_c)
+        # input terms of (62)-(64): Δ(θ, v) [τ̇a, τb, τc] (46)
+        self._bu = (c * tau_a_dot - v * s * tau_b, s * tau_a_dot + v * c * tau_b,
+                    g * tau_b + g * tau_c)
+        self._logged = (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v)
         self.tau_a += self.dt * tau_a_dot
+        return tau
+
+    def _torques(self, t: float, q: FloatArray, nu: FloatArray, tau_b: float,
+                 tau_c: float) -> FloatArray:
+        """τ from the nominal reduced model (43), rows 1-3, the passive row closing ν̇:
+
+            f(ν̇) = M̄ ν̇ + C̄ ν + Ḡ (+ Sᵀ D q̇) = B̄ τ,   ν̇ = [τa, τb, τc, θ̈2],  f₃ = 0.
+
+        f is affine in θ̈2 with slope M̄[:, 3] = Sᵀ M[:, 4] (joint 2's column), so one RNEA
+        (f at θ̈2 = 0) and one CRBA column give θ̈2 = −f₃ / M̄₃₃ and B̄[:3] τ = f[:3] + θ̈2 M̄[:3, 3]."""
+        ev = self._ev  # q, ν: the simulator's checked arrays
+        f0 = ev.inverse(q, nu, np.array([self.tau_a, tau_b, tau_c, 0.0]))
+        # joint 2's column of M̄ = Sᵀ M[:, 4], with S at q (inverse filled it)
+        m = pin.crba(ev.model, ev.data, q)[:, 4].dot(ev.S).tolist()
+        f = f0.tolist()
+        a = f[3] / m[3]  # −θ̈2
+        rhs = [f[0] - a * m[0], f[1] - a * m[1], f[2] - a * m[2]]
+        tau, info = _dgetrs(self._lu, self._piv, rhs)
+        if info != 0:  # pragma: no cover - LAPACK argument error only
+            raise ControllerError(f"LAPACK dgetrs failed (info {info}) at t = {t:g} s")
         return np.asarray(tau)
 
     def log(self) -> dict[str, FloatArray]:
+        """The last step: observer estimates, φ̂, clutch, τa, τ̇a, the virtual inputs and the
+        θ [rad], v [m/s] that Δ used (``theta_used``, ``v_used``)."""
         if self._logged is None:
             return {}
-        zs, sf, tau_a, tau_a_dot, tau_b, tau_c = self._logged
+        sf, tau_a, tau_a_dot, tau_b, tau_c, th, v = self._logged
+        zs = [o.z for o in self.obs]  # views of the bank's state: copied below
         ns = [o.n for o in self.obs]  # z = [ŷ (n), disturbance states]
         return {
             "x_hat": zs[0][: ns[0]].copy(), "y_hat": zs[1][: ns[1]].copy(),
@@ -190,4 +252,19 @@ class GPIFlatController:
             "phi_hat": np.array([z[n] for z, n in zip(zs, ns)]),
             "clutch": np.array(sf), "tau_a": np.array(tau_a),
             "tau_a_dot": np.array(tau_a_dot), "virtual": np.array([tau_a, tau_b, tau_c]),
+            "theta_used": np.array(th), "v_used": np.array(v),
         }
+
+
+def _input_rows(model: Robot, B_neutral: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """LU factors of B̄[:3] (wheel and joint-1 rows of Sᵀ B), constant for a differential
+    drive (Sᵀ E_A has no θ in it): checked at a second configuration, and for rank."""
+    q = model.neutral()
+    q[2:5] = (1.1, 0.7, -0.4)
+    B = reduced_dynamics(model, q, np.zeros(4)).B[:3]
+    if not np.allclose(B, B_neutral[:3], rtol=0.0, atol=1e-12 * np.abs(B).max()):
+        raise ModelError(f"the input rows B̄[:3] depend on q:\n{B_neutral[:3]}\nvs\n{B}")
+    lu, piv, info = _dgetrf(B_neutral[:3])
+    if info != 0:
+        raise ModelError(f"the input rows B̄[:3] are singular:\n{B_neutral[:3]}")
+    return lu, piv
