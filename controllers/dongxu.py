@@ -44,20 +44,17 @@ and not at δ_c, at 0.5–5 kHz; ERRATA's cruder bound (ρ λmax(Y2 Y2ᵀ) + χ1
 is 3.8 × δ_c there.
 """
 
+
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesv as _dgesv
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dsyevd as _dsyevd
-from scipy.linalg.lapack import dsygvd as _dsygvd
-from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from mmrbd._checks import (
     FloatArray,
@@ -69,7 +66,7 @@ from mmrbd._checks import (
     call_checked,
 )
 from mmrbd.bases import DifferentialDrive
-from mmrbd.errors import ControllerError, ModelError, UnknownNameError
+from mmrbd.errors import ConfigurationError, ControllerError, ModelError, UnknownNameError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
     SlotineLiRegressor,
@@ -81,8 +78,16 @@ from mmrbd.robot import Robot
 
 from .chained import ChainedForm, ThetaChain
 from .references import RefSample
+from .robust_terms import (
+    AxisDisturbanceTerms,
+    NormDisturbanceTerm,
+    ParameterGroup,
+    ParameterTerms,
+    RobustTerms,
+)
+from .sampling_guard import make_guard
 
-__all__ = ["DongXuGains", "DongXuRobust", "RobustnessBound", "chained_dynamics"]
+__all__ = ["DongXuConfig", "DongXuGains", "DongXuRobust", "RobustnessBound", "chained_dynamics"]
 
 
 @dataclass(frozen=True)
@@ -133,39 +138,6 @@ class DongXuGains:
                 self, name))))
 
 
-def _inv(x: float) -> float:
-    """1/x with 1/0 = ∞ and 1/∞ = 0."""
-    return math.inf if x == 0 else 1.0 / x
-
-
-def _generalized_eig(G: FloatArray, M2: FloatArray, vectors: bool = False
-                     ) -> tuple[FloatArray, FloatArray]:
-    """Eigenvalues (ascending) and, with ``vectors``, M2-orthonormal eigenvectors of
-    G v = λ M2 v: LAPACK dsygvd exactly as ``scipy.linalg.eigh(G, M2)`` calls it (same numbers),
-    without its per-call validation (the controller's arrays are finite by construction)."""
-    w, V, info = _dsygvd(G, M2, jobz="V" if vectors else "N")
-    if info != 0:
-        raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK dsygvd info {info})")
-    return w, V
-
-
-def _norm2(Om: FloatArray) -> float:
-    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (3, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
-    eigenvalue in closed form)."""
-    OmI = Om[:3, :2]
-    (a, b), (_, d) = (OmI.T @ OmI).tolist()
-    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
-
-
-def _block_omega(chain: ChainedForm, q: FloatArray, nu: FloatArray, n2: int
-                 ) -> tuple[FloatArray, FloatArray]:
-    m = 2 + n2
-    Om = np.zeros((3 + n2, m))
-    Omd = np.zeros((3 + n2, m))
-    Om[:3, :2] = chain.omega(q[:3])
-    Omd[:3, :2] = chain.omega_dot(q[:3], nu[:2])
-    Om[3:, 2:] = np.eye(n2)
-    return Om, Omd
 
 
 class ChainedBasis:
@@ -193,25 +165,25 @@ def chained_dynamics(model: Robot, chain: ChainedForm, q: FloatArray, nu: FloatA
     return red.M, red.C, red.G, red.B
 
 
-class DongXuRobust:
-    """The robust law on a nominal ``model`` (any arm on a differential drive).
 
-    Args:
-        model: the controller's nominal robot (its inertial parameters are a0).
-        reference: ``ref(t) -> RefSample`` (q*, ν*, ν̇*), feasible and C².
-        dt: control period [s] in the digital mode (p advanced by Euler); in the continuous
-            mode, the integration step (see ``step_guard``).
+@dataclass(frozen=True)
+class DongXuConfig:
+    """The options of :class:`DongXuRobust` (each also accepted as a keyword of it).
+
+    Attributes:
         chain: :class:`ThetaChain` (default, about the world origin) or :class:`XChain`.
         form: "paper" (default): one ρ-term and one χ1-term sharing δ, exactly the paper's law;
             "split": one ρ-term per uncertain body and one χ-term per axis, each with its own δ
-            (see :meth:`_split_terms`). The paper's form is the split form with a single group.
+            (module docstring). The paper's form is the split form with a single group.
         rho: ("paper") bound on ‖a − a0‖ over all Slotine–Li parameters (0: no ρ-term).
         rho_bodies: ("split") ``{link name: ρ_k}`` with ‖a_k − a0_k‖ ≤ ρ_k for the body that
             carries the link; bodies not listed are taken as exact.
         c1, c2: ("paper") scalars with ‖F + D‖ ≤ c1 + c2 ‖q̇‖; ("split") per coordinate,
             (nv,) or broadcast, with |F_j + D_j| ≤ c1_j + c2_j |q̇_j| [N | N m, N s/m | N m s].
             0: no such term.
-        delta: δ(t).
+        terms: the robust terms themselves (:class:`~controllers.robust_terms.RobustTerms`),
+            instead of ``form``, ``rho``, ``rho_bodies``, ``c1``, ``c2``.
+        delta: δ(t) (:class:`RobustnessBound`).
         gains: :class:`DongXuGains`.
         sampling_margin: the guard keeps the held loop's gain, Kp plus the robust terms'
             linearisation G/δ, at T λmax(Kp + G/δ, M2)/2 ≤ 1/``sampling_margin``, evaluated at
@@ -222,30 +194,60 @@ class DongXuRobust:
             the guard sets δ): the paper's form chatters (5–8 N m per sample) at margin 0.7
             and not at 1.0, at 0.5, 1, 2 and 5 kHz alike; the split form first chatters at
             0.5. The default 1.25 keeps a 25 % reserve.
-        guard: "generalized" (default): the above, with generalised eigenvalues; "errata":
-            δ ≥ margin × (ρ λmax(Y2 Y2ᵀ) + χ1²) T / (2 λmin(M2)), ERRATA's bound, without Kp.
+        guard: "generalized" (default, :class:`~controllers.sampling_guard.GeneralizedGuard`)
+            or "errata" (:class:`~controllers.sampling_guard.ErrataGuard`).
         guard_period: [s] hold the guard's δ (per term) between evaluations for up to this
-            long (0: every step). The guard is mmrbd's sampled-data addition, not part of the
-            proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not; what the hold costs
-            is that the held-loop number T λmax(Kp + Σ G/δ, M2)/2, set to 1/margin at the
-            evaluation, drifts with the state until the next one — inside the margin's 25 %
-            reserve at 10 ms on the scenarios (README). It is re-evaluated early when the
-            robust gain's trace, trace(Σ G), grows or min diag(M2) falls by more than 5 %
-            since the last evaluation, or when the set of live terms changes.
+            long (0: every step), re-evaluated early on the 5 % triggers of
+            :mod:`controllers.sampling_guard`. What the hold costs is that the held-loop
+            number, set to 1/margin at the evaluation, drifts with the state until the next
+            one — inside the margin's 25 % reserve at 10 ms on the scenarios (README).
         step_guard: in the continuous mode too, keep δ above the guard with T = ``dt`` (pass
             the integration step): an explicit integrator cannot follow a gain ≫ 1/h any more
             than a sampled one can (RK4: |λ h| < 2.8). Default True; False gives the paper's
             unguarded δ(t), which then needs h small enough by itself.
     """
 
+    chain: ChainedForm | None = None
+    rho: float = 0.0
+    c1: float | Sequence[float] = 0.0
+    c2: float | Sequence[float] = 0.0
+    delta: RobustnessBound | None = None
+    gains: DongXuGains | None = None
+    sampling_margin: float = 1.25
+    guard: str = "generalized"
+    form: str = "paper"
+    rho_bodies: Mapping[str, float] | None = None
+    step_guard: bool = True
+    guard_period: float = 0.01
+    terms: RobustTerms | None = None
+
+
+_OPTIONS = tuple(f.name for f in dataclasses.fields(DongXuConfig))
+
+
+class DongXuRobust:
+    """The robust law on a nominal ``model`` (any arm on a differential drive).
+
+    Args:
+        model: the controller's nominal robot (its inertial parameters are a0).
+        reference: ``ref(t) -> RefSample`` (q*, ν*, ν̇*), feasible and C².
+        dt: control period [s] in the digital mode (p advanced by Euler); in the continuous
+            mode, the integration step (see ``step_guard``).
+        config: a :class:`DongXuConfig`; keywords (its field names) override its fields.
+
+    Attributes: ``terms`` (the robust terms), ``guard`` (the sampling guard), ``rho`` (Σ ρ_k),
+    ``c1``, ``c2`` (as configured), ``a0`` (the nominal parameters), ``Kp``, ``K_II``.
+    """
+
     def __init__(self, model: Robot, reference: Callable[[float], RefSample], dt: float,
-                 chain: ChainedForm | None = None, rho: float = 0.0,
-                 c1: float | Sequence[float] = 0.0,
-                 c2: float | Sequence[float] = 0.0, delta: RobustnessBound | None = None,
-                 gains: DongXuGains | None = None, sampling_margin: float = 1.25,
-                 guard: str = "generalized", form: str = "paper",
-                 rho_bodies: Mapping[str, float] | None = None, step_guard: bool = True,
-                 guard_period: float = 0.01) -> None:
+                 config: DongXuConfig | None = None, **options: Any) -> None:
+        as_instance("config", config, (DongXuConfig, type(None)), "a DongXuConfig or None")
+        unknown = sorted(set(options) - set(_OPTIONS))
+        if unknown:
+            raise ConfigurationError(f"DongXuRobust got unknown option(s) {unknown}; valid "
+                                     f"options are {list(_OPTIONS)}")
+        cfg = dataclasses.replace(config or DongXuConfig(), **options)
+        self.config = cfg
         as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
         if not isinstance(model.base_model, DifferentialDrive):
             raise ModelError(f"DongXuRobust needs a differential-drive base, got "
@@ -254,89 +256,108 @@ class DongXuRobust:
             raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
                              f"{list(model.passive)}")
         dt = as_positive("dt", dt)
-        as_instance("chain", chain, (ChainedForm, type(None)),
-                    "a ChainedForm (ThetaChain(), XChain()) or None")
-        as_nonnegative("rho", rho)
-        as_gains("c1", c1, model.nv), as_gains("c2", c2, model.nv)
-        as_instance("delta", delta, (RobustnessBound, type(None)), "a RobustnessBound or None")
-        as_instance("gains", gains, (DongXuGains, type(None)), "a DongXuGains or None")
-        if gains is not None:
-            as_gains("gains.K_II", gains.K_II, model.nv - 3)
-            as_gains("gains.Kp", gains.Kp, model.n_reduced)
-        as_nonnegative("sampling_margin", sampling_margin)
-        as_instance("rho_bodies", rho_bodies, (Mapping, type(None)),
-                    "a dict {link name: ρ_k ≥ 0} or None")
-        for link, r in (rho_bodies or {}).items():
-            as_nonnegative(f"rho_bodies[{link!r}]", r)
-        as_instance("step_guard", step_guard, (bool, np.bool_), "True or False")
+        self._check_options(model, cfg)
         call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         self.model = model
         self.reference = reference
         self.dt = float(dt)
-        self.chain = chain or ThetaChain()
+        self.chain = cfg.chain or ThetaChain()
         if self.chain.n_base != 3:
             raise ModelError(f"DongXuRobust is built for the differential drive's s = 3 chain "
                              f"(ThetaChain, XChain); got {type(self.chain).__name__} with "
                              f"{self.chain.n_base} base coordinates")
-        if form not in ("paper", "split"):
-            raise ModelError(f"form must be 'paper' or 'split', got {form!r}")
-        self.form = form
-        self.delta = delta or RobustnessBound()
-        self.g = gains or DongXuGains()
-        self.sampling_margin = float(sampling_margin)
-        if guard not in ("generalized", "errata"):
-            raise ModelError(f"guard must be 'generalized' or 'errata', got {guard!r}")
-        self.guard = guard
-        self.step_guard = bool(step_guard)
-        if not (guard_period >= 0 and math.isfinite(guard_period)):
-            raise ModelError(f"guard_period must be ≥ 0 s, got {guard_period}")
-        self.guard_period = float(guard_period)
-        self.n2 = model.nv - 3
+        self.n_base = 3
+        self.form = cfg.form
+        self.delta = cfg.delta or RobustnessBound()
+        self.g = cfg.gains or DongXuGains()
+        self.sampling_margin = float(cfg.sampling_margin)
+        self.step_guard = bool(cfg.step_guard)
+        self.n2 = model.nv - self.n_base
         self.m = model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
         self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
         self.bodies = inertial_bodies(model)
         self.a0 = parameter_vector(model, self.bodies)
-        nv = model.nv
-        if form == "paper":
-            if rho_bodies is not None:
-                raise ModelError("rho_bodies needs form='split' (the paper's form has one ρ)")
-            if np.ndim(c1) or np.ndim(c2):
-                raise ModelError("per-coordinate c1, c2 need form='split' (the paper's χ1 "
-                                 "bounds ‖F + D‖ with two scalars)")
-            self.rho = float(rho)
-            self.c1, self.c2 = float(np.asarray(c1)), float(np.asarray(c2))
-            self._groups: list[tuple[NDArray[np.intp], float]] = (
-                [(np.arange(self.a0.size), self.rho)] if self.rho > 0 else [])
-        else:
-            self._groups = self._body_groups(rho, rho_bodies)
-            self.rho = float(sum(r for _, r in self._groups))
-            self.c1 = np.broadcast_to(np.asarray(c1, float), (nv,)).copy()
-            self.c2 = np.broadcast_to(np.asarray(c2, float), (nv,)).copy()
-        if self.rho < 0 or np.any(np.asarray(self.c1) < 0) or np.any(np.asarray(self.c2) < 0):
-            raise ModelError(f"need ρ, c1, c2 ≥ 0; got rho={rho}, c1={c1}, c2={c2}")
+        self.terms = cfg.terms or self._build_terms(cfg)
+        self.rho = self.terms.rho
+        self.c1, self.c2 = self.terms.disturbance.c1, self.terms.disturbance.c2
+        self.guard = make_guard(cfg.guard, self.dt, self.sampling_margin, cfg.guard_period,
+                                self.Kp)
         self._ws = model.workspace()
         self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
-        self._Kp_matrix = np.diag(self.Kp)
-        self._eye = np.eye(self.m)
         self._B = model.input_matrix(model.neutral())
         self._Sb, self._Sbd = np.zeros((3, 2)), np.zeros((3, 2))
         self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
-        self._Om, self._Omd = _block_omega(self.chain, model.neutral(), np.zeros(self.m), self.n2)
-        # the split form's groups as arrays: body position (among self.bodies) and ρ_k
-        self._group_body = np.array([cols[0] // 10 for cols, _ in self._groups], dtype=np.intp)
-        self._group_rho = np.array([r for _, r in self._groups], dtype=float)
-        self._groups_are_bodies = bool(np.array_equal(self._group_body,
-                                                      np.arange(len(self.bodies))))
-        self._deltas = np.zeros(0)  # the split form's δ per term at the last evaluation
-        self._has_chi = bool(np.any(np.asarray(self.c1) > 0) or np.any(np.asarray(self.c2) > 0))
-        self._zero_m, self._no_axes = np.zeros(self.m), np.zeros(0, dtype=np.intp)
+        self._Om, self._Omd = np.zeros((model.nv, self.m)), np.zeros((model.nv, self.m))
+        ChainedBasis(self.chain, model.nv).fill(model.neutral(), np.zeros(self.m), self._Om,
+                                                self._Omd)
         self.reset()
 
+    @property
+    def guard_period(self) -> float:
+        """[s] the sampling guard's hold (see :class:`DongXuConfig`)."""
+        return self.guard.period
+
+    @guard_period.setter
+    def guard_period(self, value: float) -> None:
+        if not (value >= 0 and math.isfinite(value)):
+            raise ModelError(f"guard_period must be ≥ 0 s, got {value}")
+        self.guard.period = float(value)
+
+    @staticmethod
+    def _check_options(model: Robot, cfg: DongXuConfig) -> None:
+        """The options' types and ranges against ``model`` (before anything is built)."""
+        as_instance("chain", cfg.chain, (ChainedForm, type(None)),
+                    "a ChainedForm (ThetaChain(), XChain()) or None")
+        as_nonnegative("rho", cfg.rho)
+        as_gains("c1", cfg.c1, model.nv), as_gains("c2", cfg.c2, model.nv)
+        as_instance("delta", cfg.delta, (RobustnessBound, type(None)),
+                    "a RobustnessBound or None")
+        as_instance("gains", cfg.gains, (DongXuGains, type(None)), "a DongXuGains or None")
+        if cfg.gains is not None:
+            as_gains("gains.K_II", cfg.gains.K_II, model.nv - 3)
+            as_gains("gains.Kp", cfg.gains.Kp, model.n_reduced)
+        as_nonnegative("sampling_margin", cfg.sampling_margin)
+        as_instance("rho_bodies", cfg.rho_bodies, (Mapping, type(None)),
+                    "a dict {link name: ρ_k ≥ 0} or None")
+        for link, r in (cfg.rho_bodies or {}).items():
+            as_nonnegative(f"rho_bodies[{link!r}]", r)
+        as_instance("step_guard", cfg.step_guard, (bool, np.bool_), "True or False")
+        as_instance("terms", cfg.terms, (RobustTerms, type(None)), "a RobustTerms or None")
+        if cfg.form not in ("paper", "split"):
+            raise ModelError(f"form must be 'paper' or 'split', got {cfg.form!r}")
+        if cfg.guard not in ("generalized", "errata"):
+            raise ModelError(f"guard must be 'generalized' or 'errata', got {cfg.guard!r}")
+        if not (cfg.guard_period >= 0 and math.isfinite(cfg.guard_period)):
+            raise ModelError(f"guard_period must be ≥ 0 s, got {cfg.guard_period}")
+        if cfg.terms is not None and (cfg.rho or cfg.rho_bodies is not None or np.any(
+                np.asarray(cfg.c1)) or np.any(np.asarray(cfg.c2)) or cfg.form != "paper"):
+            raise ModelError("give either terms= or form/rho/rho_bodies/c1/c2, not both")
+
+    def _build_terms(self, cfg: DongXuConfig) -> RobustTerms:
+        """The robust terms of ``form``: "paper", one parameter group over all of a and the
+        χ1-term, sharing δ; "split", one group per uncertain body and one χ-term per axis."""
+        p, nv, m = self.a0.size, self.model.nv, self.m
+        if cfg.form == "paper":
+            if cfg.rho_bodies is not None:
+                raise ModelError("rho_bodies needs form='split' (the paper's form has one ρ)")
+            if np.ndim(cfg.c1) or np.ndim(cfg.c2):
+                raise ModelError("per-coordinate c1, c2 need form='split' (the paper's χ1 "
+                                 "bounds ‖F + D‖ with two scalars)")
+            groups = [ParameterGroup("all", 0, p, float(cfg.rho))] if cfg.rho > 0 else []
+            return RobustTerms(ParameterTerms(groups, p),
+                               NormDisturbanceTerm(float(np.asarray(cfg.c1)),
+                                                   float(np.asarray(cfg.c2)), self.n_base),
+                               m, shared_delta=True)
+        c1 = np.broadcast_to(np.asarray(cfg.c1, float), (nv,)).copy()
+        c2 = np.broadcast_to(np.asarray(cfg.c2, float), (nv,)).copy()
+        return RobustTerms(ParameterTerms(self._body_groups(cfg.rho, cfg.rho_bodies), p),
+                           AxisDisturbanceTerms(c1, c2, m), m, shared_delta=False)
+
     def _body_groups(self, rho: float, rho_bodies: Mapping[str, float] | None
-                     ) -> list[tuple[NDArray[np.intp], float]]:
-        """[(columns of Y for one body, ρ_k)] from ``{link name: ρ_k}`` (split form)."""
+                     ) -> list[ParameterGroup]:
+        """One :class:`ParameterGroup` per body from ``{link name: ρ_k}`` (split form)."""
         if rho > 0:
             raise ModelError("form='split' takes its bounds per body: pass rho_bodies="
                              "{link name: ρ_k} (ρ_k ≥ ‖a_k − a0_k‖), not rho")
@@ -347,15 +368,14 @@ class DongXuRobust:
         for name, r in rho_bodies.items():
             if name not in carried:
                 raise UnknownNameError("link", name, list(carried))
-            if not r >= 0:
-                raise ModelError(f"rho_bodies[{name!r}] must be ≥ 0, got {r}")
             j = carried[name]
             if j not in self.bodies:
                 raise ModelError(f"link {name!r} carries no mass (its body has no inertial "
                                  f"parameters to be uncertain about)")
             # links merged into one body: ‖Δa_body‖ ≤ Σ ‖Δa_link‖
             per_joint[j] = per_joint.get(j, 0.0) + float(r)
-        return [(np.arange(10 * k, 10 * k + 10), per_joint[j])
+        names = {j: n for n, j in reversed(list(carried.items()))}
+        return [ParameterGroup(names[j], 10 * k, 10 * k + 10, per_joint[j])
                 for k, j in enumerate(self.bodies) if per_joint.get(j, 0.0) > 0]
 
     def parameter_bound_ratio(self, a: FloatArray) -> float:
@@ -363,21 +383,12 @@ class DongXuRobust:
         paper's ‖a − a0‖/ρ, or max_k ‖a_k − a0_k‖/ρ_k in the split form (∞ if a body without a
         ρ_k differs from a0). ≤ 1: the hypothesis of the proof holds."""
         da = np.asarray(a, float) - self.a0
-        covered = np.zeros(da.size, bool)
-        worst = 0.0
-        for cols, r in self._groups:
-            covered[cols] = True
-            worst = max(worst, float(np.linalg.norm(da[cols])) / r)
-        if np.any(np.abs(da[~covered]) > 1e-12 * max(1.0, float(np.abs(self.a0).max()))):
-            return math.inf
-        return worst
+        return self.terms.parameters.bound_ratio(da, float(np.abs(self.a0).max()))
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         self.p = 0.0
-        # the held guard: (time of its evaluation, δ per term, δ_c, trace(Σ G), min diag M2)
-        self._held: tuple[float, FloatArray, float, float, float] | None = None
-        self._t_now: float | None = None  # set by evaluate(): may the held guard be used
+        self.guard.reset()
         self._log: dict[str, Any] = {}
 
     def initial_state(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
@@ -386,19 +397,12 @@ class DongXuRobust:
         return np.zeros(1)
 
     # ------------------------------------------------------------------ the law
-    def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray,
-                 sampled: bool = False) -> tuple[FloatArray, FloatArray]:
-        """τ (n_inputs,) and ṗ (1,) at (t, q, ν) with internal state xc = [p].
-
-        ``sampled``: the result will be held over the control period (digital mode). δ is
-        kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
-        """
-        g, chain, model = self.g, self.chain, self.model
-        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
-                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
-            raise ControllerError("non-finite state given to the controller (the integration "
-                                  "diverged: step too large for the gains?)")
-        p = float(xc[0])
+    def _chain_block(self, t: float, q: FloatArray, nu: FloatArray, p: float
+                     ) -> tuple[Any, ...]:
+        """The s = 3 chain's tracking part at (t, q, ν) with internal state p: (reference
+        sample, e (3,), η, η̇, Λ, u (m,), ṗ, Ω_I, Ω̇_I, and the chain's share of 2V,
+        p² + μ1 e1² + e2² + e3²/k1 + e_IIᵀ e_II)."""
+        g, chain = self.g, self.chain
         qI, nuI = q[:3], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
@@ -430,246 +434,65 @@ class DongXuRobust:
         np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
         Lam[0], Lam[1], Lam[2:] = g.mu1 * e1 + e2 * z3, e3 / g.k1, eII
         u[0], u[1], u[2:] = u1, u2, nu[2:]
+        v2 = p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
+        return ref, e, eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2
+
+    def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray,
+                 sampled: bool = False) -> tuple[FloatArray, FloatArray]:
+        """τ (n_inputs,) and ṗ (1,) at (t, q, ν) with internal state xc = [p].
+
+        ``sampled``: the result will be held over the control period (digital mode). δ is
+        kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
+        """
+        model, terms = self.model, self.terms
+        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
+                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
+            raise ControllerError("non-finite state given to the controller (the integration "
+                                  "diverged: step too large for the gains?)")
+        p = float(xc[0])
+        ref, e, eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2 = self._chain_block(t, q, nu, p)
         Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
         Om[:3, :2] = OmI
         Omd[:3, :2] = OmdI
         qdot = Om @ u
         xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
-        if self.rho > 0:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+        if terms.needs_regressor:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
             Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
-            nominal = Y2 @ self.a0
+            rhs = Y2 @ self.a0
         else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
             Y2 = self._no_columns
-            nominal = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
-        model.base_model.fill_input_matrix(qI, self._B)  # arm block constant
+            rhs = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
+        model.base_model.fill_input_matrix(q[:3], self._B)  # arm block constant
         B2 = Om.T @ self._B
         ut = u - eta
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
-        guarded = sampled or self.step_guard
-        terms = self._paper_terms if self.form == "paper" else self._split_terms
-        self._t_now = t if self.guard_period > 0 else None
-        try:
-            rhs, delta, delta_c, chi1 = terms(Y2, ut, Om, qdot, M2, delta, guarded, nominal)
-        finally:
-            self._t_now = None
+        terms.bind(Y2, Om, qdot)
+        deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
+                                            t if self.guard.period > 0 else None)
+        terms.subtract_from(rhs, ut, deltas)  # Y2 a0 − the robust terms
         rhs -= self.Kp * ut
         rhs -= Lam
         _, _, tau, info = _dgesv(B2, rhs)
         if info != 0:
-            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {chain.name})")
-        V = 0.5 * (p * p + g.mu1 * e1 ** 2 + e2 ** 2 + e3 ** 2 / g.k1 + eII @ eII
-                   + ut @ M2 @ ut)
-        # e, ũ, η, η̇ and q̇ are this step's own arrays: logged without copies
+            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {self.chain.name})")
+        V = 0.5 * (v2 + ut @ M2 @ ut)
+        # e, ũ, η, η̇, q̇ and the read-only reference arrays are this step's own: no copies
         self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
                      "eta_dot": eta_dot,
-                     "delta": delta, "delta_c": delta_c, "chi1": chi1, "q_ref": ref.q.copy(),
-                     "qdot": qdot,
-                     "qdot_ref": np.concatenate((self._qdot_base(rq, rnu), rnu[2:]))}
+                     "delta": float(deltas.max()) if deltas.size else delta,
+                     "delta_c": delta_c, "chi1": terms.disturbance.chi_norm(),
+                     "q_ref": ref.q, "qdot": qdot, "qdot_ref": self._qdot_ref(ref.q, ref.nu)}
         return np.asarray(tau), np.array([pdot])
 
-    def _qdot_base(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """q̇_I = f(q_I) ν_I = S_b ν_I (3,), S_b filled by the base model into scratch."""
-        self.model.base_model.fill_null_space(q[:3], nu[:2], self._Sb, self._Sbd)
-        return np.asarray(self._Sb.dot(nu[:2]))
-
-    def _lam(self, G: FloatArray, M2: FloatArray) -> float:
-        """λ of the held loop: λmax(G, M2) (generalised) or λmax(G)/λmin(M2) (ERRATA)."""
-        if self.guard == "errata":
-            return float(np.linalg.eigvalsh(G)[-1]) / float(np.linalg.eigvalsh(M2)[0])
-        return float(_generalized_eig(G, M2)[0][-1])
-
-    def _held_guard(self, n_terms: int, gain_trace: float, M2: FloatArray
-                    ) -> tuple[FloatArray, float] | None:
-        """The held guard (δ per term, δ_c) if evaluate() allows it at this time and nothing
-        moved past the 5 % triggers since its evaluation (see ``guard_period``), else None."""
-        t, held = self._t_now, self._held
-        if t is None or held is None:
-            return None
-        t0, g, dc, tr0, m0 = held
-        if (0.0 <= t - t0 < self.guard_period and g.size == n_terms
-                and gain_trace <= 1.05 * tr0 and float(np.diag(M2).min()) >= 0.95 * m0):
-            return g, dc
-        return None
-
-    def _hold_guard(self, g: FloatArray, delta_c: float, gain_trace: float,
-                    M2: FloatArray) -> None:
-        if self._t_now is not None:
-            self._held = (self._t_now, g, delta_c, gain_trace, float(np.diag(M2).min()))
-
-    def _gain_scales(self, A: FloatArray, M2: FloatArray, guarded: bool
-                     ) -> tuple[float, float | None]:
-        """(x_c, x_g), x ≥ 0 with λmax(Kp + x A, M2) = 2/T (x_c: the held loop's stability
-        limit) and = 2/(T·margin) (x_g: the guard; None unless ``guarded`` and margin > 0).
-        A ⪰ 0 is the robust terms' held gain per unit 1/δ.
-
-        In closed form, one generalised eigenproblem per limit L: λmax(Kp + x A, M2) ≤ L ⟺
-        Kp + x A ⪯ L M2 ⟺ x A ⪯ N = L M2 − Kp, and for N ≻ 0 that holds iff
-        x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, M2) at L exactly (∞ when
-        A = 0). N not positive definite means λmax(Kp, M2) ≥ L: Kp alone reaches the limit,
-        x = 0; for the guard that is a ``ControllerError``."""
-        x_c = self._gain_scale(A, M2, 2.0 / self.dt)
-        if not (guarded and self.sampling_margin > 0):
-            return x_c, None
-        x_g = self._gain_scale(A, M2, 2.0 / (self.dt * self.sampling_margin))
-        if x_g == 0.0:
-            lam_kp = float(_generalized_eig(self._Kp_matrix, M2)[0][-1])
-            raise ControllerError(
-                f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
-                f"{self.dt * lam_kp / 2:.3g} ≥ 1/sampling_margin = {1 / self.sampling_margin:.3g}"
-                f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()}); "
-                f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
-        return x_c, x_g
-
-    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
-        """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
-        w, _, info = _dsygvd(A, limit * M2 - self._Kp_matrix, jobz="N")
-        if info > self.m:  # dsygvd: the metric's Cholesky factorisation failed
-            return 0.0
-        if info != 0:
-            raise ControllerError(f"the sampling guard's eigenproblem failed (dsygvd info {info})")
-        lam = float(w[-1])
-        return math.inf if lam <= 0 else 1.0 / lam
-
-    def _paper_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool,
-                     nominal: FloatArray | None = None
-                     ) -> tuple[FloatArray, float, float, float]:
-        """Y2 a0 − ρ Y2 w/(‖w‖ + δ) − χ1² ũ/(χ1 ‖ũ‖ + δ), w = Y2ᵀ ũ: one ρ, one δ (the paper)."""
-        chi1 = (_norm2(Om) * (self.c1 + self.c2 * (math.sqrt(qdot[:3].dot(qdot[:3]))
-                                                   + math.sqrt(qdot[3:].dot(qdot[3:]))))
-                if self.c1 or self.c2 else 0.0)
-        # ERRATA: held over T, the robust terms act near ũ = 0 as the gain
-        # (ρ Y2 Y2ᵀ + χ1² I)/δ on ũ through M2⁻¹, on top of Kp; the sampled loop is stable
-        # only while T λmax(Kp + G/δ, M2)/2 < 1, i.e. for δ > δ_c (generalised eigenvalues;
-        # ERRATA's form, ``guard="errata"``, bounds λ by λmax(G)/λmin(M2) and leaves Kp out).
-        # The guard keeps T λmax(Kp + G/δ, M2)/2 at 1/sampling_margin.
-        G = self.rho * (Y2 @ Y2.T) + chi1**2 * self._eye
-        gain_trace = float(np.trace(G))
-        held = self._held_guard(1, gain_trace, M2) if sampled else None
-        if held is not None:
-            delta_c = held[1]
-            delta = max(delta, float(held[0][0]))
-        elif self.guard == "errata":
-            delta_c = self._lam(G, M2) * self.dt / 2.0
-            if sampled:
-                delta = max(delta, self.sampling_margin * delta_c)
-                self._hold_guard(np.array([self.sampling_margin * delta_c]), delta_c,
-                                 gain_trace, M2)
-        elif self.rho > 0 or chi1 > 0:
-            x_c, x_g = self._gain_scales(G, M2, sampled)
-            delta_c = _inv(x_c)
-            if x_g is not None:
-                delta = max(delta, _inv(x_g))
-                self._hold_guard(np.array([_inv(x_g)]), delta_c, gain_trace, M2)
-        else:
-            delta_c = 0.0
-        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
-        if self.rho > 0:
-            w = Y2.T @ ut
-            rhs = rhs - self.rho * (Y2 @ w) / (np.linalg.norm(w) + delta)
-        if chi1 > 0:
-            rhs = rhs - chi1**2 * ut / (chi1 * np.linalg.norm(ut) + delta)
-        return rhs, delta, delta_c, float(chi1)
-
-    def _split_terms(self, Y2: FloatArray, ut: FloatArray, Om: FloatArray, qdot: FloatArray,
-                     M2: FloatArray, delta: float, sampled: bool,
-                     nominal: FloatArray | None = None
-                     ) -> tuple[FloatArray, float, float, float]:
-        """The split form: one ρ-term per uncertain body k and one χ-term per axis i,
-
-            − Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k),  w_k = Y2kᵀ ũ     (‖a_k − a0_k‖ ≤ ρ_k)
-            − Σ_i χ_i² ũ_i/(χ_i |ũ_i| + δ_i) e_i,  χ_i = Σ_j |Ω_ji| (c1_j + c2_j |q̇_j|)
-
-        (|[Ωᵀ(F + D)]_i| ≤ χ_i when |F_j + D_j| ≤ c1_j + c2_j |q̇_j|). Each term adds at most
-        ρ_k δ_k (resp. δ_i) to V̇, as the paper's single term adds ρ δ, so V̇ ≤ … + Σ ρ_k δ_k
-        + Σ δ_i. Each δ is max(δ(t), its own sampling guard): with λ = λmax(G, M2) per term
-        (G_k = ρ_k Y2k Y2kᵀ, G_i = χ_i² e_i e_iᵀ), δ = s λ with one s chosen so that the
-        held loop, Kp plus all terms, sits at T λmax(Kp + Σ G/δ, M2)/2 = 1/``sampling_margin``.
-        A light wrist then no longer throttles the heavy base and shoulder directions.
-        """
-        m, gr = self.m, self._group_rho
-        ng = gr.size
-        if self._has_chi:
-            chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-            axes = np.flatnonzero(chi > 0)
-        else:
-            chi, axes = self._zero_m, self._no_axes
-        # Y2k (ng, m, 10): the columns of each uncertain body; H_k = Y2k Y2kᵀ, G_k = ρ_k H_k
-        if not ng:
-            Yg = np.zeros((0, m, 10))
-        elif self._groups_are_bodies:  # every body uncertain, in order: a view
-            Yg = Y2.reshape(m, ng, 10).transpose(1, 0, 2)
-        else:
-            Yg = Y2.reshape(m, -1, 10)[:, self._group_body, :].transpose(1, 0, 2)
-        # trace(Σ G) = Σ ρ_k ‖Y2k‖_F² + Σ χ_i²: the held guard's trigger
-        gain_trace = float(gr @ (Yg * Yg).sum(axis=(1, 2)) + chi @ chi)
-        held = self._held_guard(ng + axes.size, gain_trace, M2) if sampled else None
-        if held is not None:
-            deltas = np.maximum(delta, held[0])
-            return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
-                deltas.max()) if deltas.size else delta, held[1], float(np.linalg.norm(chi))
-        H = Yg @ Yg.transpose(0, 2, 1)
-        lam_h, inv_diag = self._term_eigs(H, M2)
-        # rank one: λmax(χ_i² e_i e_iᵀ, M2) = χ_i² (M2⁻¹)_ii; ERRATA: χ_i² / λmin(M2)
-        lam_k = np.concatenate((gr * lam_h, chi[axes] ** 2 * inv_diag[axes]))
-        deltas = np.full(lam_k.size, delta)
-        delta_c = 0.0
-        live = lam_k > 0
-        if live.any():
-            # λA = λmax(Σ G_k/λ_k, M2) ∈ [1, number of terms]; δ_k = λ_k λA / budget;
-            # G_k/λ_k = H_k/λmax(H_k, M2), and χ_i² e_i e_iᵀ/λ_i = e_i e_iᵀ/(M2⁻¹)_ii
-            wh = np.divide(1.0, lam_h, out=np.zeros(ng), where=live[:ng])
-            A = (wh @ H.reshape(ng, m * m)).reshape(m, m) if ng else np.zeros((m, m))
-            A[axes, axes] += 1.0 / inv_diag[axes]
-            if self.guard == "errata":
-                scale_c = self._lam(A, M2) * self.dt / 2.0
-                scale = self.sampling_margin * scale_c
-            else:
-                x_c, x_g = self._gain_scales(A, M2, sampled)
-                scale_c = _inv(x_c)
-                scale = 0.0 if x_g is None else _inv(x_g)
-            delta_c = float(scale_c * lam_k.max())
-            if sampled:
-                deltas = np.maximum(delta, scale * lam_k)
-                self._hold_guard(scale * lam_k, delta_c, gain_trace, M2)
-        return self._split_rhs(Y2, ut, Yg, chi, axes, deltas, nominal), float(
-            deltas.max()) if deltas.size else delta, delta_c, float(np.linalg.norm(chi))
-
-    def _split_rhs(self, Y2: FloatArray, ut: FloatArray, Yg: FloatArray, chi: FloatArray,
-                   axes: NDArray[np.intp], deltas: FloatArray, nominal: FloatArray | None
-                   ) -> FloatArray:
-        """Y2 a0 minus the split form's robust terms for the δ per term ``deltas``."""
-        gr = self._group_rho
-        ng = gr.size
-        rhs = Y2 @ self.a0 if nominal is None else nominal.copy()  # Y2 a0
-        if ng:
-            W = ut @ Yg  # (ng, 10): w_k = Y2kᵀ ũ
-            coef = gr / (np.sqrt((W * W).sum(axis=1)) + deltas[:ng])
-            rhs -= coef @ (Yg @ W[:, :, None])[:, :, 0]
-        if axes.size:
-            c, ua = chi[axes], ut[axes]
-            rhs[axes] -= c * c * ua / (c * np.abs(ua) + deltas[ng:])
-        self._deltas = deltas
-        return rhs
-
-    def _term_eigs(self, H: FloatArray, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(λmax(H_k, M2) for each H_k of the stack H (ng, m, m), diag(M2⁻¹) (m,)) from one
-        Cholesky factor M2 = L Lᵀ: λ(H, M2) = λ(L⁻¹ H L⁻ᵀ) and M2⁻¹ = L⁻ᵀ L⁻¹. ERRATA's guard:
-        λmax(H_k)/λmin(M2) and 1/λmin(M2)."""
-        if self.guard == "errata":
-            lmin = float(np.linalg.eigvalsh(M2)[0])
-            top = np.linalg.eigvalsh(H)[:, -1] / lmin if H.shape[0] else np.zeros(0)
-            return np.asarray(top, dtype=float), np.full(self.m, 1.0 / lmin)
-        L, info = _dpotrf(M2, lower=1, clean=1)
-        if info == 0:
-            Li, info = _dtrtri(L, lower=1)
-        if info != 0:
-            raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
-        # one LAPACK dsyevd per term: a batched np.linalg.eigvalsh costs more on a few 5 × 5
-        lam = np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T],
-                       dtype=float)
-        return lam, np.asarray((Li * Li).sum(axis=0), dtype=float)
+    def _qdot_ref(self, q: FloatArray, nu: FloatArray) -> FloatArray:
+        """q̇* = [S_b(q_I*) ν_I*, ν_II*] (nv,), S_b filled by the base model into scratch."""
+        nb = self.n_base
+        self.model.base_model.fill_null_space(q[:nb], nu[:2], self._Sb, self._Sbd)
+        out = np.empty(self.model.nv)
+        out[:nb] = self._Sb.dot(nu[:2])
+        out[nb:] = nu[2:]
+        return out
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ."""

@@ -10,11 +10,17 @@ import pytest
 import mmrbd
 from mmrbd.controllers.chained import CarLikeChain, ThetaChain, XChain
 from mmrbd.controllers.dongxu import (
+    ChainedBasis,
     DongXuGains,
     DongXuRobust,
     RobustnessBound,
-    _block_omega,
     chained_dynamics,
+)
+from mmrbd.controllers.robust_terms import (
+    AxisDisturbanceTerms,
+    ParameterGroup,
+    ParameterTerms,
+    RobustTerms,
 )
 from mmrbd.controllers.references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
 from mmrbd.regressor import inertial_bodies, parameter_vector, slotine_li_regressor
@@ -221,128 +227,299 @@ def test_theta_chain_origin_is_a_translation():
         np.testing.assert_allclose(about_centre.z(ref(t).q[:3])[1:], [1.5, 0.0], atol=1e-12)
 
 
-def _split_controller(robot, plant, c1=0.0, c2=0.0, **kw):
+def _split_controller(robot, plant, c1=0.0, c2=0.0, dt=1e-3, **kw):
     from mmrbd.scenarios.dongxu import _body_link_names
 
     bodies = inertial_bodies(robot)
     da = parameter_vector(plant, bodies) - parameter_vector(robot, bodies)
     rho_bodies = {n: float(np.linalg.norm(da[10 * k:10 * k + 10]))
                   for k, n in enumerate(_body_link_names(robot, bodies))}
-    return DongXuRobust(robot, _ref(), 1e-3, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
+    return DongXuRobust(robot, _ref(), dt, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
                         **kw), rho_bodies
 
 
+_PLANT_MASSES = {"base_link": 1.2, "link1": 0.85, "link2": 1.15, "link3": 1.2}
+
+
+def _controller(robot, form, c1, c2, **kw):
+    """(controller, [(columns, ρ_k)] of its parameter terms, as this test file computes them)."""
+    plant = robot.with_parameters(masses=_PLANT_MASSES)
+    bodies = inertial_bodies(robot)
+    da = parameter_vector(plant, bodies) - parameter_vector(robot, bodies)
+    if form == "paper":
+        rho = float(np.linalg.norm(da))
+        return (DongXuRobust(robot, _ref(), 1e-3, rho=rho, c1=c1, c2=c2, **kw),
+                [(np.arange(da.size), rho)])
+    ctrl, _ = _split_controller(robot, plant, c1=c1, c2=c2, **kw)
+    return ctrl, [(np.arange(10 * k, 10 * k + 10), float(np.linalg.norm(da[10 * k:10 * k + 10])))
+                  for k in range(len(bodies))]
+
+
 def _chained_sample(robot, ctrl, rng):
+    """A random state's Ω (nv, m), q̇ = Ω u, and Y2 = Ωᵀ Y (random ξ, ξ̇), M2 = Ωᵀ M Ω."""
     q, nu = random_state(robot, rng)
-    Om, _ = _block_omega(ctrl.chain, q, nu, ctrl.n2)
-    u = np.concatenate((ctrl.chain.u(q[:3], nu[:2]), nu[2:]))
-    qdot = Om @ u
+    basis = ChainedBasis(ctrl.chain, robot.nv)
+    Om, Omd = np.zeros((robot.nv, ctrl.m)), np.zeros((robot.nv, ctrl.m))
+    basis.fill(q, nu, Om, Omd)
+    qdot = Om @ basis.coordinates(q, nu)
     xi, xid = rng.standard_normal(robot.nv), rng.standard_normal(robot.nv)
     Y2 = Om.T @ slotine_li_regressor(robot, q, qdot, xi, xid)
     M2 = Om.T @ robot.mass_matrix(q) @ Om
     return Om, qdot, Y2, M2
 
 
+def _direct_terms(form, groups, Om, qdot, Y2, c1, c2):
+    """Each live term as (G_k, r_k(ũ, δ), worst case ũ ↦ max ũᵀ(uncertainty), V̇ share δ ↦ ·),
+    written out from the formulas (module docstring of controllers.robust_terms), not from
+    the code: ρ-terms per group, then the χ-terms."""
+    m = Y2.shape[0]
+    out = []
+    for cols, r in groups:
+        Yk = Y2[:, cols]
+        out.append((r * Yk @ Yk.T,
+                    lambda ut, d, Yk=Yk, r=r: r * Yk @ (Yk.T @ ut) / (
+                        np.linalg.norm(Yk.T @ ut) + d),
+                    lambda ut, Yk=Yk, r=r: r * np.linalg.norm(Yk.T @ ut),
+                    lambda d, r=r: r * d))
+    if form == "paper":  # χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] on all axes
+        chi = np.linalg.norm(Om, 2) * (c1 + c2 * (np.linalg.norm(qdot[:3])
+                                                  + np.linalg.norm(qdot[3:])))
+        out.append((chi**2 * np.eye(m),
+                    lambda ut, d: chi**2 * ut / (chi * np.linalg.norm(ut) + d),
+                    lambda ut: chi * np.linalg.norm(ut), lambda d: d))
+        return out, np.array([chi])
+    chi = np.abs(Om).T @ (c1 + c2 * np.abs(qdot))  # χ_i = Σ_j |Ω_ji| (c1_j + c2_j |q̇_j|)
+    for i in range(m):
+        e = np.eye(m)[i]
+        out.append((chi[i] ** 2 * np.outer(e, e),
+                    lambda ut, d, i=i, e=e: chi[i] ** 2 * ut[i] / (chi[i] * abs(ut[i]) + d) * e,
+                    lambda ut, i=i: chi[i] * abs(ut[i]), lambda d: d))
+    return out, chi
+
+
+@pytest.mark.parametrize("form", ["paper", "split"])
+def test_robust_terms_against_their_formulas(dongxu, form):
+    """Each term's contribution r_k, gain G_k, worst case and V̇ share against the formulas;
+    G_k/δ_k is the linearisation of r_k at ũ = 0 (finite differences); a δ per term (split)
+    or one shared δ (the paper)."""
+    c1, c2 = (math.sqrt(6) * 0.8, 0.5) if form == "paper" else (0.8, 0.5)
+    ctrl, groups = _controller(dongxu, form, c1, c2)
+    terms = ctrl.terms
+    rng = np.random.default_rng(40)
+    for _ in range(10):
+        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        terms.bind(Y2, Om, qdot)
+        direct, chi = _direct_terms(form, groups, Om, qdot, Y2, c1, c2)
+        assert terms.live == len(direct) == (2 if form == "paper" else 9)
+        deltas = 10.0 ** rng.uniform(-3, 0, terms.n_deltas)
+        d = np.full(len(direct), deltas[0]) if form == "paper" else deltas
+        ut = rng.standard_normal(5) * 10.0 ** rng.uniform(-2, 0)
+        want = sum(r(ut, dk) for (_, r, _, _), dk in zip(direct, d, strict=True))
+        np.testing.assert_allclose(terms.rhs(ut, deltas), want, rtol=1e-12, atol=1e-12)
+        G = terms.gains()
+        for Gk, (Gd, _, _, _) in zip(G, direct, strict=True):
+            np.testing.assert_allclose(Gk, Gd, rtol=1e-12, atol=1e-12 * np.abs(Gd).max())
+        # r(ε ũ)/ε → Σ G_k/δ_k ũ as ε → 0, at relative error ε ‖Y2ᵀ ũ‖/δ (resp. ε χ ‖ũ‖/δ)
+        eps = 1e-8 * d.min() / (np.linalg.norm(ut) * (np.abs(Y2).max() + chi.max()))
+        lin = sum(Gk / dk for Gk, dk in zip(G, d, strict=True)) @ ut
+        np.testing.assert_allclose(terms.rhs(eps * ut, deltas) / eps, lin, rtol=1e-5,
+                                   atol=1e-5 * np.abs(lin).max())
+        np.testing.assert_allclose(terms.worst_case(ut), [w(ut) for _, _, w, _ in direct],
+                                   rtol=1e-12)
+        np.testing.assert_allclose(terms.vdot_bound(deltas),
+                                   [v(dk) for (_, _, _, v), dk in zip(direct, d, strict=True)],
+                                   rtol=1e-14)
+        np.testing.assert_allclose(terms.disturbance.chi_norm(), np.linalg.norm(chi), rtol=1e-12)
+
+
 @pytest.mark.parametrize("form", ["paper", "split"])
 def test_robust_terms_bound_the_lyapunov_derivative(dongxu, form):
     """The step of the proof: for every a with ‖a_k − a0_k‖ ≤ ρ_k and every disturbance with
-    |F_j + D_j| ≤ c1_j + c2_j |q̇_j|, ũᵀ [Y2 (a − a0) + Ωᵀ (F + D) + robust terms] ≤ the δ
-    budget — (ρ + 1) δ in the paper's form, Σ ρ_k δ_k + Σ δ_i in the split form. The worst
-    a and disturbance are taken in closed form, and, as a check of χ, on the box's vertices."""
-    plant = dongxu.with_parameters(masses={"base_link": 1.2, "link1": 0.85, "link2": 1.15,
-                                           "link3": 1.2})
+    |F_j + D_j| ≤ c1_j + c2_j |q̇_j|, ũᵀ [Y2 (a − a0) + Ωᵀ (F + D)] − ũᵀ Σ r_k ≤ the δ budget
+    — (ρ + 1) δ in the paper's form, Σ ρ_k δ_k + Σ δ_i in the split form. The worst a and
+    disturbance are taken in closed form, and, as a check of χ, on the box's vertices."""
     c1, c2 = 0.8, 0.5
-    if form == "paper":
-        bodies = inertial_bodies(dongxu)
-        rho = float(np.linalg.norm(parameter_vector(plant, bodies)
-                                   - parameter_vector(dongxu, bodies)))
-        ctrl = DongXuRobust(dongxu, _ref(), 1e-3, rho=rho, c1=math.sqrt(6) * c1, c2=c2)
-    else:
-        ctrl, rho_bodies = _split_controller(dongxu, plant, c1=c1, c2=c2)
-        assert len(rho_bodies) == 4 and all(r > 0 for r in rho_bodies.values())
+    ctrl, groups = _controller(dongxu, form, math.sqrt(6) * c1 if form == "paper" else c1, c2)
+    terms = ctrl.terms
     rng = np.random.default_rng(36)
     vertices = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
     exceeded = 0
     for _ in range(40):
         Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        terms.bind(Y2, Om, qdot)
         ut = rng.standard_normal(5) * 10.0 ** rng.uniform(-4, 0)
         delta = 10.0 ** rng.uniform(-2, 0)
+        worst = sum(r * np.linalg.norm(Y2[:, cols].T @ ut) for cols, r in groups)
+        dist = Om.T @ (vertices * (c1 + c2 * np.abs(qdot))).T  # Ωᵀ (F + D) on the vertices
         if form == "paper":
-            rhs, d_used, _, chi1 = ctrl._paper_terms(Y2, ut, Om, qdot, M2, delta, False)
-            worst = ctrl.rho * np.linalg.norm(Y2.T @ ut) + chi1 * np.linalg.norm(ut)
-            budget = (ctrl.rho + 1.0) * d_used
-            dist = Om.T @ (vertices * (c1 + c2 * np.abs(qdot))).T
+            chi1 = (np.linalg.norm(Om, 2) * math.sqrt(6) * c1
+                    + np.linalg.norm(Om, 2) * c2 * (np.linalg.norm(qdot[:3])
+                                                    + np.linalg.norm(qdot[3:])))
+            worst += chi1 * np.linalg.norm(ut)
+            budget = (ctrl.rho + 1.0) * delta
             assert np.linalg.norm(dist, axis=0).max() <= chi1 * (1 + 1e-12)
         else:
-            rhs, _, _, _ = ctrl._split_terms(Y2, ut, Om, qdot, M2, delta, False)
             chi = np.abs(Om).T @ (c1 + c2 * np.abs(qdot))
-            worst = sum(r * np.linalg.norm(Y2[:, cols].T @ ut) for cols, r in ctrl._groups)
             worst += float(chi @ np.abs(ut))
-            budget = float(sum(r for _, r in ctrl._groups) * delta + np.count_nonzero(chi)
-                           * delta)
-            np.testing.assert_allclose(ctrl._deltas, delta)  # unguarded: δ(t) everywhere
-            dist = Om.T @ (vertices * (c1 + c2 * np.abs(qdot))).T
+            budget = sum(r for _, r in groups) * delta + 5 * delta
             assert np.all(np.abs(dist).max(axis=1) <= chi * (1 + 1e-12))
             assert np.all(np.isclose(np.abs(dist).max(axis=1), chi))  # χ_i is attained
-        robust = rhs - Y2 @ ctrl.a0
-        assert worst + ut @ robust <= budget * (1 + 1e-9)
+        deltas = np.full(terms.n_deltas, delta)
+        assert terms.vdot_bound(deltas).sum() == pytest.approx(budget, rel=1e-12)
+        assert worst - ut @ terms.rhs(ut, deltas) <= budget * (1 + 1e-9)
         exceeded += worst > budget  # without the robust terms the bound would not hold
     assert exceeded >= 10
+
+
+def _held_gain(G, d):
+    return sum(Gk / dk for Gk, dk in zip(G, d, strict=True))
 
 
 @pytest.mark.parametrize("form", ["paper", "split"])
 def test_sampling_guard_holds_the_held_loop_at_the_margin(dongxu, form):
     """Sampled: δ (each δ_k = s λ_k in the split form, one s) puts the held loop, Kp plus the
-    robust terms' gain G/δ, at T λmax(Kp + Σ G/δ, M2)/2 = 1/margin; δ_c puts it at 1."""
+    robust terms' gain G/δ, at T λmax(Kp + Σ G/δ, M2)/2 = 1/margin; δ_c puts it at 1
+    (scipy.linalg.eigh, with G_k from the formulas)."""
     from scipy.linalg import eigh
 
-    plant = dongxu.with_parameters(masses={"base_link": 1.2, "link2": 1.15, "link3": 1.2})
-    small = RobustnessBound(1e-6, 1.0, floor=1e-6)
     gains = DongXuGains(Kp=[25.0, 25.0, 25.0, 25.0, 6.0])
-    if form == "split":
-        ctrl, _ = _split_controller(dongxu, plant, c1=0.8, c2=0.5, delta=small, gains=gains)
-    else:
-        bodies = inertial_bodies(dongxu)
-        rho = float(np.linalg.norm(parameter_vector(plant, bodies)
-                                   - parameter_vector(dongxu, bodies)))
-        ctrl = DongXuRobust(dongxu, _ref(), 1e-3, rho=rho, c1=2.0, c2=0.5, delta=small,
-                            gains=gains)
-    Kp = np.diag(ctrl.Kp)
+    c1, c2 = (2.0, 0.5) if form == "paper" else (0.8, 0.5)
+    ctrl, groups = _controller(dongxu, form, c1, c2, gains=gains,
+                               delta=RobustnessBound(1e-6, 1.0, floor=1e-6))
+    Kp = np.diag([25.0, 25.0, 25.0, 25.0, 6.0])
     rng = np.random.default_rng(37)
     for _ in range(5):
         Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
-        ut = rng.standard_normal(5)
+        ctrl.terms.bind(Y2, Om, qdot)
+        deltas, delta_c = ctrl.guard.deltas(ctrl.terms, M2, 1e-6, True, None)
+        G = [Gk for Gk, _, _, _ in _direct_terms(form, groups, Om, qdot, Y2, c1, c2)[0]]
         if form == "split":
-            _, _, delta_c, _ = ctrl._split_terms(Y2, ut, Om, qdot, M2, 1e-6, True)
-            chi = np.abs(Om).T @ (0.8 + 0.5 * np.abs(qdot))
-            Gs = [r * Y2[:, cols] @ Y2[:, cols].T for cols, r in ctrl._groups]
-            Gs += [np.diag(np.where(np.arange(5) == i, chi[i] ** 2, 0.0)) for i in range(5)]
-            held = sum(G / d for G, d in zip(Gs, ctrl._deltas, strict=True))
-            lam_k = np.array([eigh(G, M2, eigvals_only=True)[-1] for G in Gs])
-            np.testing.assert_allclose(ctrl._deltas / lam_k, ctrl._deltas[0] / lam_k[0])
-            assert ctrl._deltas.min() > 1e-6  # every term guarded, none left at δ(t)
-            at_limit = sum(G / (d * delta_c / ctrl._deltas.max())
-                           for G, d in zip(Gs, ctrl._deltas, strict=True))
+            lam_k = np.array([eigh(Gk, M2, eigvals_only=True)[-1] for Gk in G])
+            np.testing.assert_allclose(deltas / lam_k, deltas[0] / lam_k[0])
+            assert deltas.min() > 1e-6  # every term guarded, none left at δ(t)
+            held, at_limit = _held_gain(G, deltas), _held_gain(G, deltas * delta_c / deltas.max())
         else:
-            _, delta, delta_c, chi1 = ctrl._paper_terms(Y2, ut, Om, qdot, M2, 1e-6, True)
-            G = ctrl.rho * Y2 @ Y2.T + chi1**2 * np.eye(5)
-            held, at_limit = G / delta, G / delta_c
-            assert delta > delta_c > 1e-6
+            assert deltas.size == 1 and deltas[0] > delta_c > 1e-6
+            held, at_limit = sum(G) / deltas[0], sum(G) / delta_c
         lam = eigh(Kp + held, M2, eigvals_only=True)[-1]
         assert ctrl.dt * lam / 2 == pytest.approx(1.0 / ctrl.sampling_margin, rel=1e-5)
         lam_c = eigh(Kp + at_limit, M2, eigvals_only=True)[-1]
         assert ctrl.dt * lam_c / 2 == pytest.approx(1.0, rel=1e-5)
+        # unguarded: δ(t) as given, δ_c the same
+        free, dc = ctrl.guard.deltas(ctrl.terms, M2, 1e-6, False, None)
+        np.testing.assert_array_equal(free, 1e-6)
+        assert dc == pytest.approx(delta_c, rel=1e-12)
+
+
+def test_errata_guard_is_errata_bound(dongxu):
+    """guard="errata": δ_c = λmax(G)/λmin(M2) T/2 (G = ρ Y2 Y2ᵀ + χ1² I), δ = margin δ_c
+    (numpy eigvalsh of the formulas); split: δ_k ∝ λmax(G_k) (the same normalisation)."""
+    for form in ("paper", "split"):
+        c1, c2 = (2.0, 0.5) if form == "paper" else (0.8, 0.5)
+        ctrl, groups = _controller(dongxu, form, c1, c2, guard="errata", sampling_margin=2.0)
+        rng = np.random.default_rng(42)
+        for _ in range(3):
+            Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+            ctrl.terms.bind(Y2, Om, qdot)
+            deltas, delta_c = ctrl.guard.deltas(ctrl.terms, M2, 1e-9, True, None)
+            G = [Gk for Gk, _, _, _ in _direct_terms(form, groups, Om, qdot, Y2, c1, c2)[0]]
+            lmin = np.linalg.eigvalsh(M2)[0]
+            if form == "paper":
+                want = np.linalg.eigvalsh(sum(G))[-1] / lmin * 1e-3 / 2
+                assert delta_c == pytest.approx(want, rel=1e-12)
+                np.testing.assert_allclose(deltas, [2.0 * want], rtol=1e-12)
+            else:
+                lam_k = np.array([np.linalg.eigvalsh(Gk)[-1] for Gk in G]) / lmin
+                np.testing.assert_allclose(deltas / lam_k, deltas[0] / lam_k[0], rtol=1e-10)
+                A = _held_gain(G, lam_k)  # Σ G_k/λ_k: s_c = λmax(A)/λmin(M2) T/2
+                s_c = np.linalg.eigvalsh(A)[-1] / lmin * 1e-3 / 2
+                np.testing.assert_allclose(deltas, 2.0 * s_c * lam_k, rtol=1e-10)
+                assert delta_c == pytest.approx(s_c * lam_k.max(), rel=1e-10)
+
+
+def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
+    """The held result is returned within guard_period while trace(ΣG) and min diag M2 stay
+    within 5 %; past the period, a 10 % larger trace or a 10 % lighter M2 it is the fresh
+    evaluation of a new guard."""
+    from mmrbd.controllers.sampling_guard import make_guard
+
+    ctrl, _ = _controller(dongxu, "split", 0.8, 0.5)
+    guard, terms = ctrl.guard, ctrl.terms
+    rng = np.random.default_rng(43)
+    Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+
+    def fresh(Y, M):
+        terms.bind(Y, Om, qdot)
+        return make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.01,
+                          ctrl.Kp).deltas(terms, M, 1e-9, True, None)[0]
+
+    terms.bind(Y2, Om, qdot)
+    first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
+    np.testing.assert_array_equal(first, fresh(Y2, M2))
+    terms.bind(1.01 * Y2, Om, qdot)  # trace + 2 %, M2 + 3 %: held
+    np.testing.assert_array_equal(guard.deltas(terms, 1.03 * M2, 1e-9, True, 0.005)[0], first)
+    assert not np.allclose(fresh(1.01 * Y2, 1.03 * M2), first, rtol=1e-3)
+    for t, Y, M in ((0.0101, Y2, 1.03 * M2), (0.005, 1.05 * Y2, M2), (0.005, Y2, 0.9 * M2)):
+        guard.reset()
+        terms.bind(Y2, Om, qdot)
+        guard.deltas(terms, M2, 1e-9, True, 0.0)
+        terms.bind(Y, Om, qdot)
+        got, _ = guard.deltas(terms, M, 1e-9, True, t)
+        np.testing.assert_allclose(got, fresh(Y, M), rtol=1e-14)
+        assert not np.allclose(got, first, rtol=1e-3)
+
+
+def test_split_form_with_one_group_equals_the_paper_form(dongxu):
+    """One parameter group over all of a, no χ-terms, a δ of its own: the split form's
+    per-term guard (δ = s λ, s from A = G/λ) and terms give the paper's law (one δ, the
+    guard on G) to round-off, over a sampled run where the guard sets δ."""
+    plant = dongxu.with_parameters(masses=_PLANT_MASSES)
+    bodies = inertial_bodies(dongxu)
+    rho = float(np.linalg.norm(parameter_vector(plant, bodies) - parameter_vector(dongxu,
+                                                                                  bodies)))
+    p, ref = 10 * len(bodies), _ref()
+    one = RobustTerms(ParameterTerms([ParameterGroup("all", 0, p, rho)], p),
+                      AxisDisturbanceTerms(np.zeros(6), np.zeros(6), 5), 5, shared_delta=False)
+    kw = dict(delta=RobustnessBound(1.0, 0.5, floor=5e-4), guard_period=0.0)
+    runs = [mmrbd.simulate(plant, DongXuRobust(dongxu, ref, 1e-3, **k, **kw), ref(0.0).q
+                           + np.array([-0.2, 0.2, 0.15, 0.2, 0.1, -0.1]), ref(0.0).nu, 0.5,
+                           1e-3, control_period=1e-3)
+            for k in ({"rho": rho}, {"terms": one})]
+    assert np.all(runs[0].delta[-100:] > 5e-3)  # the guard, not δ(t), sets δ
+    for key in ("tau", "delta", "delta_c"):
+        np.testing.assert_allclose(getattr(runs[1], key), getattr(runs[0], key), rtol=1e-9,
+                                   atol=1e-12)
 
 
 def test_sampling_guard_refuses_a_kp_too_stiff_for_the_rate(dongxu):
     """Kp alone past the margin (the Dong–Xu wrist at 200 Hz): a ControllerError, not chatter."""
     plant = dongxu.with_parameters(masses={"link2": 1.15})
-    ctrl, _ = _split_controller(dongxu, plant, gains=DongXuGains(Kp=25.0))
-    ctrl.dt = 5e-3
+    ctrl, _ = _split_controller(dongxu, plant, gains=DongXuGains(Kp=25.0), dt=5e-3)
     ref = _ref()
     with pytest.raises(mmrbd.ControllerError, match=r"t = 0 s: Kp is too stiff for the period "
                                                     r"T = 0.005 s"):
         mmrbd.simulate(plant, ctrl, ref(0.0).q, ref(0.0).nu, 0.1, 1e-3, control_period=5e-3)
+
+
+def test_options_and_config(dongxu):
+    """A DongXuConfig and the same keywords build the same law; unknown options and terms
+    given twice are refused."""
+    from mmrbd.controllers.dongxu import DongXuConfig
+
+    ref, q, nu = _ref(), _ref()(0.3).q + 0.05, np.full(5, 0.1)
+    cfg = DongXuConfig(form="split", rho_bodies={"link2": 0.5}, c1=0.3, c2=0.2)
+    a = DongXuRobust(dongxu, ref, 1e-3, cfg)
+    b = DongXuRobust(dongxu, ref, 1e-3, form="split", rho_bodies={"link2": 0.5}, c1=0.3, c2=0.2)
+    c = DongXuRobust(dongxu, ref, 1e-3, cfg, rho_bodies={"link2": 1.0})  # keyword overrides
+    xc = np.zeros(1)
+    ta, tb, tc = (x.evaluate(0.3, q, nu, xc, sampled=True)[0] for x in (a, b, c))
+    np.testing.assert_array_equal(ta, tb)
+    assert not np.allclose(ta, tc)
+    assert c.rho == 1.0 and a.terms.parameters.groups[0].name == "link2"
+    with pytest.raises(mmrbd.ConfigurationError, match=r"unknown option\(s\) \['kp'\].*'rho'"):
+        DongXuRobust(dongxu, ref, 1e-3, kp=3.0)
+    with pytest.raises(mmrbd.ModelError, match="either terms="):
+        DongXuRobust(dongxu, ref, 1e-3, terms=a.terms, rho=1.0)
 
 
 def test_split_form_input_errors(dongxu):

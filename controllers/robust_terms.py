@@ -1,0 +1,331 @@
+"""The robust terms of the Dong–Xu law as objects (Dong–Xu (13), ERRATA; the split form is
+mmrbd's, see :mod:`controllers.dongxu`).
+
+A robust term r_k(ũ; δ_k) is subtracted from the law's right-hand side, with u-coordinate
+error ũ (m,) [m/s | rad/s]. Each term offers
+
+* ``rhs``: its contribution r_k (m,) [N | N m, in u coordinates],
+* ``gains``: its linearisation near ũ = 0, r_k ≈ (G_k/δ_k) ũ, G_k (m, m) ⪰ 0 [N² …], which the
+  sampling guard (:mod:`controllers.sampling_guard`) holds against M2,
+* ``vdot_bound``: its share of V̇'s δ budget — for every uncertainty inside the term's bound,
+  ũᵀ (uncertainty) − ũᵀ r_k ≤ ρ_k δ_k (parameter term) or δ_k (disturbance term),
+* ``worst_case``: the uncertainty's largest ũᵀ (uncertainty) inside that bound,
+  ρ_k ‖Y2kᵀ ũ‖ or χ_k ‖ũ_k‖.
+
+Terms of one shape are evaluated together by one family object, vectorised over the family's
+terms (a few 5 × 10 blocks: one numpy call per family, not one per term):
+
+* :class:`ParameterTerms`: − ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, one term per group of
+  Slotine–Li parameters with ‖a_k − a0_k‖ ≤ ρ_k. The paper's form is one group over all
+  parameters (ρ bounds ‖a − a0‖), the split form one group per uncertain body.
+* :class:`NormDisturbanceTerm`: the paper's − χ1² ũ/(χ1 ‖ũ‖ + δ),
+  χ1 = ‖Ω‖ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] ≥ ‖Ωᵀ (F + D)‖ for ‖F + D‖ ≤ c1 + c2 ‖q̇‖.
+* :class:`AxisDisturbanceTerms`: the split form's one term per axis i,
+  − χ_i² ũ_i/(χ_i |ũ_i| + δ_i) e_i, χ_i = Σ_j |Ω_ji| (c1_j + c2_j |q̇_j|) ≥ |[Ωᵀ (F + D)]_i|
+  for |F_j + D_j| ≤ c1_j + c2_j |q̇_j|. Only the live axes (χ_i > 0) are terms.
+
+:class:`RobustTerms` composes the families with a δ per term (split form) or one δ shared by
+all terms (the paper's law). Call ``bind`` once per step (it reads the step's Y2, Ω, q̇), then
+the other methods; a family keeps only this step's views.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mmrbd._checks import FloatArray
+from mmrbd.errors import ModelError
+
+__all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "ParameterTerms",
+           "RobustTerms"]
+
+
+@dataclass(frozen=True)
+class ParameterGroup:
+    """One parameter term: ``name``, the columns [start, stop) of the regressor Y it covers and
+    its bound ρ ≥ ‖a[start:stop] − a0[start:stop]‖."""
+
+    name: str
+    start: int
+    stop: int
+    rho: float
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.start < self.stop) or not (self.rho >= 0 and math.isfinite(self.rho)):
+            raise ModelError(f"ParameterGroup needs 0 ≤ start < stop and a finite ρ ≥ 0, got "
+                             f"{self}")
+
+
+class ParameterTerms:
+    """ρ-terms over groups of regressor columns (see the module docstring), m = rows of Y2.
+
+    The groups are disjoint; either one group over all p columns (the paper) or groups of 10
+    columns, one per body (the split form)."""
+
+    def __init__(self, groups: Sequence[ParameterGroup], n_columns: int) -> None:
+        groups = [g for g in groups if g.rho > 0]
+        starts = [g.start for g in groups]
+        if len(set(starts)) < len(starts) or any(g.stop > n_columns for g in groups):
+            raise ModelError(f"parameter groups must be disjoint and within the {n_columns} "
+                             f"columns of Y; got {groups}")
+        self.groups = tuple(groups)
+        self.rho = np.array([g.rho for g in groups], dtype=float)
+        self.n = len(groups)
+        self._p = n_columns
+        self._whole = self.n == 1 and (groups[0].start, groups[0].stop) == (0, n_columns)
+        widths = {g.stop - g.start for g in groups}
+        self._width = widths.pop() if len(widths) == 1 and not self._whole else 0
+        if self.n and not self._whole and (self._width != 10 or any(
+                g.start % 10 for g in groups)):
+            raise ModelError("parameter groups are either all columns or one body's 10 each")
+        self._block = np.array([g.start // 10 for g in groups], dtype=np.intp)
+        self._all_blocks = bool(np.array_equal(self._block, np.arange(n_columns // 10)))
+        self._Yg = np.zeros((0, 0, 10))
+
+    def bind(self, Y2: FloatArray) -> None:
+        """This step's Y2 (m, p): Y2k (n, m, w) as a view of it where possible."""
+        if not self.n:
+            self._Yg = np.zeros((0, Y2.shape[0], 10))
+        elif self._whole:
+            self._Yg = Y2[None]
+        elif self._all_blocks:  # every body a group, in order: a view
+            self._Yg = Y2.reshape(Y2.shape[0], self.n, 10).transpose(1, 0, 2)
+        else:
+            self._Yg = Y2.reshape(Y2.shape[0], -1, 10)[:, self._block, :].transpose(1, 0, 2)
+
+    @property
+    def live(self) -> int:
+        return self.n
+
+    def trace(self) -> float:
+        """trace(Σ_k G_k) = Σ_k ρ_k ‖Y2k‖_F² (the held guard's trigger)."""
+        Yg = self._Yg
+        return float(self.rho @ (Yg * Yg).sum(axis=(1, 2)))
+
+    def shapes(self) -> FloatArray:
+        """H_k = Y2k Y2kᵀ (n, m, m), so that G_k = ρ_k H_k."""
+        Yg = self._Yg
+        return np.asarray(Yg @ Yg.transpose(0, 2, 1))
+
+    def gains(self) -> FloatArray:
+        """G_k = ρ_k Y2k Y2kᵀ (n, m, m)."""
+        return self.rho[:, None, None] * self.shapes()
+
+    def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        """Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, for δ per term ``deltas`` (n,)."""
+        Yg = self._Yg
+        W = ut @ Yg  # (n, w): w_k = Y2kᵀ ũ
+        coef = self.rho / (np.sqrt((W * W).sum(axis=1)) + deltas)
+        return np.asarray(coef @ (Yg @ W[:, :, None])[:, :, 0])
+
+    def worst_case(self, ut: FloatArray) -> FloatArray:
+        """ρ_k ‖Y2kᵀ ũ‖ (n,): the largest ũᵀ Y2k (a_k − a0_k) over ‖a_k − a0_k‖ ≤ ρ_k."""
+        W = ut @ self._Yg
+        return np.asarray(self.rho * np.sqrt((W * W).sum(axis=1)))
+
+    def vdot_bound(self, deltas: FloatArray) -> FloatArray:
+        """ρ_k δ_k (n,): each term's share of V̇'s δ budget."""
+        return np.asarray(self.rho * deltas)
+
+    def bound_ratio(self, da: FloatArray, scale: float) -> float:
+        """max_k ‖da_k‖/ρ_k for the parameter error ``da`` (p,); ∞ if a column outside every
+        group differs by more than 1e-12 × ``scale``."""
+        covered = np.zeros(da.size, bool)
+        worst = 0.0
+        for g in self.groups:
+            covered[g.start:g.stop] = True
+            worst = max(worst, float(np.linalg.norm(da[g.start:g.stop])) / g.rho)
+        if np.any(np.abs(da[~covered]) > 1e-12 * max(1.0, scale)):
+            return math.inf
+        return worst
+
+
+class _DisturbanceTerms:
+    """χ-terms − χ_k² ũ_k/(χ_k ‖ũ_k‖ + δ_k) on axis sets ũ_k (see the subclasses), with
+    c1, c2 ≥ 0 the friction/disturbance bound's constant and viscous parts."""
+
+    def __init__(self, c1: float | FloatArray, c2: float | FloatArray) -> None:
+        self.c1, self.c2 = c1, c2
+        self.active = bool(np.any(np.asarray(c1) > 0) or np.any(np.asarray(c2) > 0))
+
+
+class NormDisturbanceTerm(_DisturbanceTerms):
+    """The paper's one χ1-term over all axes: − χ1² ũ/(χ1 ‖ũ‖ + δ),
+    χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] with scalars c1, c2 (‖F + D‖ ≤ c1 + c2 ‖q̇‖)."""
+
+    def __init__(self, c1: float, c2: float, n_base: int = 3) -> None:
+        super().__init__(float(c1), float(c2))
+        self._nb = n_base
+        self.chi = 0.0
+
+    def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
+        """This step's χ1 from Ω (nv, m) and q̇ (nv,)."""
+        nb, c1, c2 = self._nb, self.c1, self.c2
+        assert isinstance(c1, float) and isinstance(c2, float)
+        self.chi = (_norm2(Om, nb) * (c1 + c2 * (math.sqrt(qdot[:nb].dot(qdot[:nb]))
+                                                 + math.sqrt(qdot[nb:].dot(qdot[nb:]))))
+                    if self.active else 0.0)
+
+    @property
+    def live(self) -> int:
+        return 1 if self.chi > 0 else 0
+
+    def chi_norm(self) -> float:
+        return float(self.chi)
+
+    def trace(self, m: int) -> float:
+        return m * self.chi ** 2
+
+    def gains(self, m: int) -> FloatArray:
+        """G = χ1² I (live, m, m)."""
+        return np.full((self.live, 1, 1), self.chi ** 2) * np.eye(m)
+
+    def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        chi = self.chi
+        if chi <= 0:
+            return np.zeros(ut.size)
+        return np.asarray(chi**2 * ut / (chi * np.linalg.norm(ut) + float(deltas[0])))
+
+    def worst_case(self, ut: FloatArray) -> FloatArray:
+        return np.full(self.live, self.chi * float(np.linalg.norm(ut)))
+
+    def vdot_bound(self, deltas: FloatArray) -> FloatArray:
+        return np.asarray(deltas, dtype=float).copy()
+
+
+class AxisDisturbanceTerms(_DisturbanceTerms):
+    """The split form's χ-term per axis i, χ_i = Σ_j |Ω_ji| (c1_j + c2_j |q̇_j|), c1, c2 (nv,)
+    with |F_j + D_j| ≤ c1_j + c2_j |q̇_j| [N | N m, N s/m | N m s]; the terms are the live axes
+    (χ_i > 0), in order."""
+
+    def __init__(self, c1: FloatArray, c2: FloatArray, m: int) -> None:
+        super().__init__(np.asarray(c1, float), np.asarray(c2, float))
+        self.chi = np.zeros(m)
+        self.axes: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self._zero, self._none = self.chi, self.axes
+
+    def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
+        """This step's χ (m,) and live axes from Ω (nv, m) and q̇ (nv,)."""
+        if self.active:
+            self.chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
+            self.axes = np.flatnonzero(self.chi > 0)
+        else:
+            self.chi, self.axes = self._zero, self._none
+
+    @property
+    def live(self) -> int:
+        return int(self.axes.size)
+
+    def chi_norm(self) -> float:
+        return float(np.linalg.norm(self.chi))
+
+    def trace(self, m: int) -> float:
+        return float(self.chi @ self.chi)
+
+    def gains(self, m: int) -> FloatArray:
+        """G_i = χ_i² e_i e_iᵀ (live, m, m)."""
+        G = np.zeros((self.live, m, m))
+        G[np.arange(self.live), self.axes, self.axes] = self.chi[self.axes] ** 2
+        return G
+
+    def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        out = np.zeros(ut.size)
+        axes = self.axes
+        if axes.size:
+            c, ua = self.chi[axes], ut[axes]
+            out[axes] = c * c * ua / (c * np.abs(ua) + deltas)
+        return out
+
+    def worst_case(self, ut: FloatArray) -> FloatArray:
+        return np.asarray(self.chi[self.axes] * np.abs(ut[self.axes]))
+
+    def vdot_bound(self, deltas: FloatArray) -> FloatArray:
+        return np.asarray(deltas, dtype=float).copy()
+
+
+def _norm2(Om: FloatArray, nb: int) -> float:
+    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (nb, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
+    eigenvalue in closed form)."""
+    OmI = Om[:nb, :2]
+    (a, b), (_, d) = (OmI.T @ OmI).tolist()
+    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
+
+
+Disturbance = NormDisturbanceTerm | AxisDisturbanceTerms
+
+
+class RobustTerms:
+    """The law's robust terms: a :class:`ParameterTerms` family and a disturbance family, with
+    one δ per term, or (``shared_delta``, the paper's law) one δ for all of them.
+
+    The terms are numbered parameters first, then live disturbance axes; ``deltas`` arrays
+    (one entry per term, or one entry when shared) follow that order."""
+
+    def __init__(self, parameters: ParameterTerms, disturbance: Disturbance, m: int,
+                 shared_delta: bool) -> None:
+        self.parameters, self.disturbance = parameters, disturbance
+        self.m, self.shared_delta = m, bool(shared_delta)
+        self.rho = float(parameters.rho.sum())
+        self.needs_regressor = parameters.n > 0
+
+    def bind(self, Y2: FloatArray, Om: FloatArray, qdot: FloatArray) -> None:
+        """Read this step's Y2 (m, p), Ω (nv, m), q̇ (nv,)."""
+        self.parameters.bind(Y2)
+        self.disturbance.bind(Om, qdot)
+
+    @property
+    def live(self) -> int:
+        """Number of live terms (parameter groups + live disturbance terms)."""
+        return self.parameters.live + self.disturbance.live
+
+    @property
+    def n_deltas(self) -> int:
+        """Entries of a ``deltas`` array: 1 if shared (and any term live), else ``live``."""
+        return min(1, self.live) if self.shared_delta else self.live
+
+    def trace(self) -> float:
+        """trace(Σ G) over all terms."""
+        return self.parameters.trace() + self.disturbance.trace(self.m)
+
+    def gains(self) -> FloatArray:
+        """G per live term (live, m, m), parameters first."""
+        return np.concatenate((self.parameters.gains(), self.disturbance.gains(self.m)))
+
+    def per_term(self, deltas: FloatArray) -> FloatArray:
+        """δ for each live term (live,) from a ``deltas`` array."""
+        return np.full(self.live, float(deltas[0])) if self.shared_delta and self.live else \
+            np.asarray(deltas, dtype=float)
+
+    def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        """Σ of all terms' contributions r_k (m,) for ``deltas``."""
+        d = self.per_term(deltas)
+        n = self.parameters.n
+        out = self.parameters.rhs(ut, d[:n]) if n else np.zeros(self.m)
+        if self.disturbance.live:
+            out = out + self.disturbance.rhs(ut, d[n:])
+        return out
+
+    def subtract_from(self, rhs: FloatArray, ut: FloatArray, deltas: FloatArray) -> None:
+        """rhs −= each family's contribution, in place (the law's order of operations)."""
+        d = self.per_term(deltas)
+        n = self.parameters.n
+        if n:
+            rhs -= self.parameters.rhs(ut, d[:n])
+        if self.disturbance.live:
+            rhs -= self.disturbance.rhs(ut, d[n:])
+
+    def worst_case(self, ut: FloatArray) -> FloatArray:
+        """The uncertainty's largest ũᵀ (uncertainty) per live term, inside its bound."""
+        return np.concatenate((self.parameters.worst_case(ut), self.disturbance.worst_case(ut)))
+
+    def vdot_bound(self, deltas: FloatArray) -> FloatArray:
+        """Each live term's share of V̇'s δ budget: ρ_k δ_k, δ_i (the paper: ρ δ and δ)."""
+        d = self.per_term(deltas)
+        n = self.parameters.n
+        return np.concatenate((self.parameters.vdot_bound(d[:n]),
+                               self.disturbance.vdot_bound(d[n:])))
