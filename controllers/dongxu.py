@@ -289,6 +289,7 @@ class DongXuRobust:
         self._Sb, self._Sbd = np.zeros((3, 2)), np.zeros((3, 2))
         self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
+        self._no_deltas = np.zeros(0)
         self._Om, self._Omd = np.zeros((model.nv, self.m)), np.zeros((model.nv, self.m))
         ChainedBasis(self.chain, model.nv).fill(model.neutral(), np.zeros(self.m), self._Om,
                                                 self._Omd)
@@ -467,10 +468,13 @@ class DongXuRobust:
         ut = u - eta
         M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
-        terms.bind(Y2, Om, qdot)
-        deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
-                                            t if self.guard.period > 0 else None)
-        terms.subtract_from(rhs, ut, deltas)  # Y2 a0 − the robust terms
+        if terms.empty:  # certainty equivalence: no terms, no guard
+            deltas, delta_c = self._no_deltas, 0.0
+        else:
+            terms.bind(Y2, Om, qdot)
+            deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
+                                                t if self.guard.period > 0 else None)
+            terms.subtract_from(rhs, ut, deltas)  # Y2 a0 − the robust terms
         rhs -= self.Kp * ut
         rhs -= Lam
         _, _, tau, info = _dgesv(B2, rhs)

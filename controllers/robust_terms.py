@@ -222,7 +222,7 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
         return int(self.axes.size)
 
     def chi_norm(self) -> float:
-        return float(np.linalg.norm(self.chi))
+        return float(np.linalg.norm(self.chi)) if self.active else 0.0
 
     def trace(self, m: int) -> float:
         return float(self.chi @ self.chi)
@@ -272,6 +272,8 @@ class RobustTerms:
         self.m, self.shared_delta = m, bool(shared_delta)
         self.rho = float(parameters.rho.sum())
         self.needs_regressor = parameters.n > 0
+        #: no term can ever be live (ρ = 0 and c1 = c2 = 0: the certainty-equivalence law)
+        self.empty = parameters.n == 0 and not disturbance.active
 
     def bind(self, Y2: FloatArray, Om: FloatArray, qdot: FloatArray) -> None:
         """Read this step's Y2 (m, p), Ω (nv, m), q̇ (nv,)."""
@@ -298,8 +300,10 @@ class RobustTerms:
 
     def per_term(self, deltas: FloatArray) -> FloatArray:
         """δ for each live term (live,) from a ``deltas`` array."""
-        return np.full(self.live, float(deltas[0])) if self.shared_delta and self.live else \
-            np.asarray(deltas, dtype=float)
+        if self.shared_delta:
+            live = self.live
+            return np.full(live, float(deltas[0])) if live else np.zeros(0)
+        return deltas
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
         """Σ of all terms' contributions r_k (m,) for ``deltas``."""

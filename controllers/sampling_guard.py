@@ -41,7 +41,7 @@ from scipy.linalg.lapack import dtrtri as _dtrtri
 from mmrbd._checks import FloatArray
 from mmrbd.errors import ControllerError, ModelError
 
-from .robust_terms import RobustTerms
+from .robust_terms import AxisDisturbanceTerms, RobustTerms
 
 __all__ = ["ErrataGuard", "GeneralizedGuard", "SamplingGuard", "make_guard"]
 
@@ -98,19 +98,20 @@ class _Guard:
         n = terms.n_deltas
         if not n:
             return np.zeros(0), 0.0
-        trace = terms.trace()
-        mdiag = float(np.diag(M2).min()) if guarded and t is not None else 0.0
+        now = t if guarded else None  # the held result may be used and kept
+        trace = terms.trace() if now is not None else 0.0
+        mdiag = float(M2.diagonal().min()) if now is not None else 0.0
         held = self._held
-        if guarded and t is not None and held is not None:
-            t0, g, dc, tr0, m0 = held
-            if (0.0 <= t - t0 < self.period and g.size == n and trace <= 1.05 * tr0
+        if now is not None and held is not None:
+            t0, g0, dc, tr0, m0 = held
+            if (0.0 <= now - t0 < self.period and g0.size == n and trace <= 1.05 * tr0
                     and mdiag >= 0.95 * m0):
-                return np.maximum(delta, g), dc
+                return np.maximum(delta, g0), dc
         g, delta_c = (self._shared if terms.shared_delta else self._per_term)(terms, M2, guarded)
         if g is None:
             return np.full(n, delta), delta_c
-        if t is not None:
-            self._held = (t, g, delta_c, trace, mdiag)
+        if now is not None:
+            self._held = (now, g, delta_c, trace, mdiag)
         return np.maximum(delta, g), delta_c
 
     def _shared(self, terms: RobustTerms, M2: FloatArray, guarded: bool
@@ -132,7 +133,8 @@ class _Guard:
             return None, 0.0
         wh = np.divide(1.0, lam_h, out=np.zeros(P.n), where=lam_h > 0)
         A = (wh @ H.reshape(P.n, m * m)).reshape(m, m) if P.n else np.zeros((m, m))
-        A += A_d
+        if lam_d.size:
+            A += A_d
         s_c, s_g = self.scales(A, M2, guarded)
         delta_c = float(s_c * lam_k.max())
         return (None if s_g is None else s_g * lam_k), delta_c
@@ -154,8 +156,6 @@ class _Metric:
     def disturbance(self, terms: RobustTerms) -> tuple[FloatArray, FloatArray]:
         """(λ_k of the live disturbance terms, Σ G_k/λ_k (m, m)) from the rank-one and identity
         closed forms λ(χ_i² e_i e_iᵀ) = χ_i² λ(e_i e_iᵀ), λ(χ1² I) = χ1² λ(I)."""
-        from .robust_terms import AxisDisturbanceTerms
-
         D, m = terms.disturbance, self.inv_diag.size
         A = np.zeros((m, m))
         if not D.live:

@@ -16,13 +16,13 @@ from mmrbd.controllers.dongxu import (
     RobustnessBound,
     chained_dynamics,
 )
+from mmrbd.controllers.references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
 from mmrbd.controllers.robust_terms import (
     AxisDisturbanceTerms,
     ParameterGroup,
     ParameterTerms,
     RobustTerms,
 )
-from mmrbd.controllers.references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
 from mmrbd.regressor import inertial_bodies, parameter_vector, slotine_li_regressor
 
 from .conftest import random_state
@@ -307,7 +307,7 @@ def test_robust_terms_against_their_formulas(dongxu, form):
     terms = ctrl.terms
     rng = np.random.default_rng(40)
     for _ in range(10):
-        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        Om, qdot, Y2, _ = _chained_sample(dongxu, ctrl, rng)
         terms.bind(Y2, Om, qdot)
         direct, chi = _direct_terms(form, groups, Om, qdot, Y2, c1, c2)
         assert terms.live == len(direct) == (2 if form == "paper" else 9)
@@ -345,7 +345,7 @@ def test_robust_terms_bound_the_lyapunov_derivative(dongxu, form):
     vertices = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
     exceeded = 0
     for _ in range(40):
-        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        Om, qdot, Y2, _ = _chained_sample(dongxu, ctrl, rng)
         terms.bind(Y2, Om, qdot)
         ut = rng.standard_normal(5) * 10.0 ** rng.uniform(-4, 0)
         delta = 10.0 ** rng.uniform(-2, 0)
