@@ -19,6 +19,7 @@ from mmrbd.controllers.dongxu import (
 from mmrbd.controllers.references import CirclePath, RefSample, SinusoidJoints, UnicycleReference
 from mmrbd.controllers.robust_terms import (
     AxisDisturbanceTerms,
+    NormDisturbanceTerm,
     ParameterGroup,
     ParameterTerms,
     RobustTerms,
@@ -242,17 +243,25 @@ _PLANT_MASSES = {"base_link": 1.2, "link1": 0.85, "link2": 1.15, "link3": 1.2}
 
 
 def _controller(robot, form, c1, c2, **kw):
-    """(controller, [(columns, ρ_k)] of its parameter terms, as this test file computes them)."""
+    """(controller, [(columns, ρ_k)] of its parameter terms, as this test file computes them).
+    "mixed": the split form's parameter terms with the paper's χ1-term, a δ per term."""
     plant = robot.with_parameters(masses=_PLANT_MASSES)
     bodies = inertial_bodies(robot)
     da = parameter_vector(plant, bodies) - parameter_vector(robot, bodies)
+    per_body = [(np.arange(10 * k, 10 * k + 10), float(np.linalg.norm(da[10 * k:10 * k + 10])))
+                for k in range(len(bodies))]
+    if form == "mixed":
+        p = da.size
+        terms = RobustTerms(ParameterTerms([ParameterGroup(str(k), c[0], c[-1] + 1, r)
+                                            for k, (c, r) in enumerate(per_body)], p),
+                            NormDisturbanceTerm(c1, c2), 5, shared_delta=False)
+        return DongXuRobust(robot, _ref(), 1e-3, terms=terms, **kw), per_body
     if form == "paper":
         rho = float(np.linalg.norm(da))
         return (DongXuRobust(robot, _ref(), 1e-3, rho=rho, c1=c1, c2=c2, **kw),
                 [(np.arange(da.size), rho)])
     ctrl, _ = _split_controller(robot, plant, c1=c1, c2=c2, **kw)
-    return ctrl, [(np.arange(10 * k, 10 * k + 10), float(np.linalg.norm(da[10 * k:10 * k + 10])))
-                  for k in range(len(bodies))]
+    return ctrl, per_body
 
 
 def _chained_sample(robot, ctrl, rng):
@@ -281,7 +290,7 @@ def _direct_terms(form, groups, Om, qdot, Y2, c1, c2):
                         np.linalg.norm(Yk.T @ ut) + d),
                     lambda ut, Yk=Yk, r=r: r * np.linalg.norm(Yk.T @ ut),
                     lambda d, r=r: r * d))
-    if form == "paper":  # χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] on all axes
+    if form in ("paper", "mixed"):  # χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] on all axes
         chi = np.linalg.norm(Om, 2) * (c1 + c2 * (np.linalg.norm(qdot[:3])
                                                   + np.linalg.norm(qdot[3:])))
         out.append((chi**2 * np.eye(m),
@@ -375,7 +384,7 @@ def _held_gain(G, d):
     return sum(Gk / dk for Gk, dk in zip(G, d, strict=True))
 
 
-@pytest.mark.parametrize("form", ["paper", "split"])
+@pytest.mark.parametrize("form", ["paper", "split", "mixed"])
 def test_sampling_guard_holds_the_held_loop_at_the_margin(dongxu, form):
     """Sampled: δ (each δ_k = s λ_k in the split form, one s) puts the held loop, Kp plus the
     robust terms' gain G/δ, at T λmax(Kp + Σ G/δ, M2)/2 = 1/margin; δ_c puts it at 1
@@ -383,7 +392,7 @@ def test_sampling_guard_holds_the_held_loop_at_the_margin(dongxu, form):
     from scipy.linalg import eigh
 
     gains = DongXuGains(Kp=[25.0, 25.0, 25.0, 25.0, 6.0])
-    c1, c2 = (2.0, 0.5) if form == "paper" else (0.8, 0.5)
+    c1, c2 = (0.8, 0.5) if form == "split" else (2.0, 0.5)
     ctrl, groups = _controller(dongxu, form, c1, c2, gains=gains,
                                delta=RobustnessBound(1e-6, 1.0, floor=1e-6))
     Kp = np.diag([25.0, 25.0, 25.0, 25.0, 6.0])
@@ -393,7 +402,7 @@ def test_sampling_guard_holds_the_held_loop_at_the_margin(dongxu, form):
         ctrl.terms.bind(Y2, Om, qdot)
         deltas, delta_c = ctrl.guard.deltas(ctrl.terms, M2, 1e-6, True, None)
         G = [Gk for Gk, _, _, _ in _direct_terms(form, groups, Om, qdot, Y2, c1, c2)[0]]
-        if form == "split":
+        if form != "paper":
             lam_k = np.array([eigh(Gk, M2, eigvals_only=True)[-1] for Gk in G])
             np.testing.assert_allclose(deltas / lam_k, deltas[0] / lam_k[0])
             assert deltas.min() > 1e-6  # every term guarded, none left at δ(t)
