@@ -487,7 +487,7 @@ class DongXuRobust:
                      "delta": float(deltas.max()) if deltas.size else delta,
                      "delta_c": delta_c, "chi1": terms.disturbance.chi_norm(),
                      "q_ref": ref.q, "qdot": qdot, "qdot_ref": self._qdot_ref(ref.q, ref.nu)}
-        return np.asarray(tau), np.array([pdot])
+        return tau, np.array([pdot])
 
     def _qdot_ref(self, q: FloatArray, nu: FloatArray) -> FloatArray:
         """q̇* = [S_b(q_I*) ν_I*, ν_II*] (nv,), S_b filled by the base model into scratch."""

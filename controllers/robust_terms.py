@@ -234,8 +234,10 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
         return G
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        axes, chi = self.axes, self.chi
+        if axes.size == ut.size:  # every axis live (c1 > 0): the same numbers without indexing
+            return np.asarray(chi * chi * ut / (chi * np.abs(ut) + deltas))
         out = np.zeros(ut.size)
-        axes = self.axes
         if axes.size:
             c, ua = self.chi[axes], ut[axes]
             out[axes] = c * c * ua / (c * np.abs(ua) + deltas)
