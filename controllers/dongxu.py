@@ -29,6 +29,13 @@ paper's single δ) no longer throttles the base and shoulder terms.
 With ``rho = 0`` and ``c1 = c2 = 0`` the law is the certainty-equivalence computed torque
 τ = B2⁻¹ [M2 η̇ + C2 η + G2 − Kp ũ − Λ] on the nominal model (the baseline of the scenarios).
 
+The pieces: the robust terms are objects (:mod:`controllers.robust_terms`: a parameter family,
+one group over all of a in the paper's form or one per body in the split form, and a
+disturbance family, the paper's χ1-term or one χ-term per axis), composed by
+:class:`~controllers.robust_terms.RobustTerms` with one shared δ (paper) or a δ per term
+(split); the sampling guard is a strategy (:mod:`controllers.sampling_guard`). ``form=``
+builds the terms; ``terms=`` takes them as they are.
+
 Two ways to run it: digital (``__call__``: sampled, the internal state p advanced by Euler over
 the control period) and continuous (``initial_state`` / ``evaluate``, integrated with the plant by
 ``mmrbd.simulate(..., continuous=True)``, as the paper's analysis assumes).
