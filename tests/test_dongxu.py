@@ -685,3 +685,25 @@ def test_computed_torque_against_its_formula(dongxu):
         red = dongxu.reduced(q, nu)
         want = np.linalg.solve(red.B, red.M @ nud + red.C @ nu + red.G)
         np.testing.assert_allclose(ctrl(t, q, nu), want, rtol=1e-10, atol=1e-10)
+
+
+def test_lyapunov_bound_along_a_run():
+    """Dong–Xu's V̇ ≤ −μ2 p² − (μ3/k1) e3² − e_IIᵀ K_II e_II − ũᵀ Kp ũ + (ρ + 1) δ along a
+    continuous run of the paper's form on the friction scenario (plant masses and friction
+    inside ρ, c1, c2): V's finite difference over each 1 ms step against the bound's mean."""
+    from mmrbd.faults import simulate_with_faults
+    from mmrbd.scenarios import scenario
+
+    setup = scenario("dongxu-friction").build(duration=2.0, form="paper", continuous=True)
+    c = setup.controller
+    res = simulate_with_faults(setup, progress=False)
+    assert setup.meta["param_error_norm"] * 1.1 == pytest.approx(c.rho)
+    V, t = np.asarray(res.logs["V"]), res.t
+    p, e, ut = (np.asarray(res.logs[k]) for k in ("p", "e_chain", "u_tilde"))
+    eII = res.q[:, 3:] - np.asarray(res.logs["q_ref"])[:, 3:]
+    g = c.g
+    bound = (-g.mu2 * p**2 - g.mu3 / g.k1 * e[:, 2] ** 2 - (c.K_II * eII**2).sum(axis=1)
+             - (c.Kp * ut**2).sum(axis=1) + (c.rho + 1.0) * np.asarray(res.logs["delta"]))
+    vdot = np.diff(V) / np.diff(t)
+    assert np.all(vdot <= 0.5 * (bound[:-1] + bound[1:]))
+    assert V[-1] < 0.1 * V[0]
