@@ -690,12 +690,15 @@ def test_computed_torque_against_its_formula(dongxu):
 def test_lyapunov_bound_along_a_run():
     """Dong–Xu's V̇ ≤ −μ2 p² − (μ3/k1) e3² − e_IIᵀ K_II e_II − ũᵀ Kp ũ + (ρ + 1) δ along a
     continuous run of the paper's form on the friction scenario (plant masses and friction
-    inside ρ, c1, c2): V's finite difference over each 1 ms step against the bound's mean."""
+    inside ρ, c1, c2): V's finite difference over each 1 ms step against the bound's mean.
+    Unguarded (δ(t) = e^{−t/2} as printed, the RK4 step small enough for it), so the budget
+    (ρ + 1) δ is tight enough that the run breaks the bound without the robust terms."""
     from mmrbd.faults import simulate_with_faults
     from mmrbd.scenarios import scenario
 
     setup = scenario("dongxu-friction").build(duration=2.0, form="paper", continuous=True)
     c = setup.controller
+    c.step_guard = False
     res = simulate_with_faults(setup, progress=False)
     assert setup.meta["param_error_norm"] * 1.1 == pytest.approx(c.rho)
     V, t = np.asarray(res.logs["V"]), res.t
