@@ -229,12 +229,13 @@ def test_theta_chain_origin_is_a_translation():
 
 
 def _split_controller(robot, plant, c1=0.0, c2=0.0, dt=1e-3, **kw):
-    from mmrbd.scenarios.dongxu import _body_link_names
+    from mmrbd.regressor import link_bodies
 
     bodies = inertial_bodies(robot)
     da = parameter_vector(plant, bodies) - parameter_vector(robot, bodies)
-    rho_bodies = {n: float(np.linalg.norm(da[10 * k:10 * k + 10]))
-                  for k, n in enumerate(_body_link_names(robot, bodies))}
+    carried = link_bodies(robot)  # the first link carried by each body names it
+    names = [next(n for n, j in carried.items() if j == b) for b in bodies]
+    rho_bodies = {n: float(np.linalg.norm(da[10 * k:10 * k + 10])) for k, n in enumerate(names)}
     return DongXuRobust(robot, _ref(), dt, form="split", rho_bodies=rho_bodies, c1=c1, c2=c2,
                         **kw), rho_bodies
 
