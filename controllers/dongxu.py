@@ -267,7 +267,7 @@ class DongXuRobust:
         call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
         self.model = model
         self.reference = reference
-        self.dt = float(dt)
+        dt = float(dt)
         self.chain = cfg.chain or ThetaChain()
         if self.chain.n_base != 3:
             raise ModelError(f"DongXuRobust is built for the differential drive's s = 3 chain "
@@ -277,7 +277,6 @@ class DongXuRobust:
         self.form = cfg.form
         self.delta = cfg.delta or RobustnessBound()
         self.g = cfg.gains or DongXuGains()
-        self.sampling_margin = float(cfg.sampling_margin)
         self.step_guard = bool(cfg.step_guard)
         self.n2 = model.nv - self.n_base
         self.m = model.n_reduced
@@ -288,7 +287,7 @@ class DongXuRobust:
         self.terms = cfg.terms or self._build_terms(cfg)
         self.rho = self.terms.rho
         self.c1, self.c2 = self.terms.disturbance.c1, self.terms.disturbance.c2
-        self.guard = make_guard(cfg.guard, self.dt, self.sampling_margin, cfg.guard_period,
+        self.guard = make_guard(cfg.guard, dt, float(cfg.sampling_margin), cfg.guard_period,
                                 self.Kp)
         self._ws = model.workspace()
         self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
@@ -301,6 +300,20 @@ class DongXuRobust:
         ChainedBasis(self.chain, model.nv).fill(model.neutral(), np.zeros(self.m), self._Om,
                                                 self._Omd)
         self.reset()
+
+    @property
+    def dt(self) -> float:
+        """[s] the control period (digital) or integration step (continuous), the guard's T."""
+        return self.guard.dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        self.guard.dt = as_positive("dt", value)
+
+    @property
+    def sampling_margin(self) -> float:
+        """The guard's margin (see :class:`DongXuConfig`)."""
+        return self.guard.margin
 
     @property
     def guard_period(self) -> float:

@@ -530,6 +530,10 @@ def test_options_and_config(dongxu):
         DongXuRobust(dongxu, ref, 1e-3, kp=3.0)
     with pytest.raises(mmrbd.ModelError, match="either terms="):
         DongXuRobust(dongxu, ref, 1e-3, terms=a.terms, rho=1.0)
+    a.dt = 2e-3  # the period is the guard's T too
+    assert a.guard.dt == 2e-3 and a.dt == 2e-3
+    with pytest.raises(mmrbd.ConfigurationError, match="dt must be finite and > 0"):
+        a.dt = 0.0
 
 
 def test_split_form_input_errors(dongxu):
