@@ -58,8 +58,17 @@ def test_dongxu_accepts_the_car_like_chain_and_refuses_mismatches(car):
         DongXuRobust(car, _ref(), 1e-3, chain=other, gains=DongXuGains(k=(2.0, 16.0)))
     with pytest.raises(mmrbd.ModelError, match="needs s − 2 = 2 gains"):
         DongXuRobust(car, _ref(), 1e-3)  # DongXuGains' default is the s = 3 chain's (k1,)
-    with pytest.raises(mmrbd.ModelError, match="form='split'"):
-        DongXuRobust(car, _ref(), 1e-3, gains=DongXuGains(k=(2.0, 16.0)), c1=0.5)
+    # the paper's χ1 on the car-like base: ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)], q̇_I (4,)
+    paper = DongXuRobust(car, _ref(), 1e-3, gains=DongXuGains(k=(2.0, 16.0)), c1=0.5, c2=0.2)
+    q, nu = _ref()(0.0).q + 0.01, np.full(car.n_reduced, 0.1)
+    paper(0.0, q, nu)
+    log = paper.log()
+    Om = np.zeros((car.nv, car.n_reduced))
+    Om[:4, :2], Om[4:, 2:] = CarLikeChain(BASE).omega(q[:4]), np.eye(car.nv - 4)
+    qdot = Om @ np.concatenate((CarLikeChain(BASE).u(q[:4], nu[:2]), nu[2:]))
+    chi1 = np.linalg.norm(Om, 2) * (0.5 + 0.2 * (np.linalg.norm(qdot[:4])
+                                                  + np.linalg.norm(qdot[4:])))
+    assert log["chi1"] == pytest.approx(chi1, rel=1e-12)
     with pytest.raises(mmrbd.ConfigurationError, match="k_2"):
         DongXuGains(k=(2.0, 0.0))
 
