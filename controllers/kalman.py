@@ -6,13 +6,27 @@ Recursion (Rigatos (49)-(50)):
     measurement update:  K = P⁻ Cᵀ (C P⁻ Cᵀ + R)⁻¹,  x̂ = x̂⁻ + K (z − C x̂⁻),  P = (I − K C) P⁻
     time update:         P⁻ ← A P Aᵀ + Q,  x̂⁻ ← A x̂ + B u
 (the covariance update is written in Joseph form for numerical symmetry).
+
+Decoupled channels (the fast path, chosen automatically): when the states split into k
+channels of equal size n_c that A, Q and P do not couple, each measured by its own row of C
+with R diagonal (the derivative-free Kalman filter's five (y, ẏ, d, ḋ) chains), the
+covariance is kept as k blocks (k, n_c, n_c) and updated as one batch. Each channel has a
+scalar innovation variance s = c P cᵀ + r, so K = P cᵀ / s and the Joseph form expands to
+
+    P ← P − K (P cᵀ)ᵀ − (P cᵀ) Kᵀ + s K Kᵀ = P + (Mᵀ + M),  M = K (½ s K − P cᵀ)ᵀ
+
+(the correction Mᵀ + M exactly symmetric). The same filter as the dense recursion, to
+round-off (tested against it).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.linalg import expm
 from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.sparse.csgraph import connected_components
 
 from mmrbd._checks import FloatArray, as_array, as_matrix
 from mmrbd.errors import ControllerError
@@ -40,14 +54,77 @@ def discretize_noise(A: FloatArray, Qc: FloatArray, dt: float) -> FloatArray:
     return np.asarray(0.5 * (Qd + Qd.T))
 
 
+@dataclass(frozen=True)
+class _Channels:
+    """k decoupled channels: ``states`` (k, n_c) their state indices (ascending), channel i
+    measured by row i of C; the blocks of A (and Aᵀ), Q, the rows c (as (k, n_c, 1)
+    and (k, 1, n_c)) and r (k, 1, 1); ``k_rows``, ``k_cols`` scatter the blocks' gains into
+    the (n, m) K."""
+
+    states: np.ndarray
+    A: FloatArray
+    At: FloatArray
+    Q: FloatArray
+    c_col: FloatArray
+    c_row: FloatArray
+    r: FloatArray
+    k_rows: np.ndarray
+    k_cols: np.ndarray
+
+    @classmethod
+    def find(cls, A: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
+             ) -> _Channels | None:
+        """The channels of (A, C, Q, R), or None when the model does not split into channels
+        of equal size with one measurement each and R diagonal."""
+        m = C.shape[0]
+        if m == 0 or np.any(R - np.diag(np.diag(R))):
+            return None
+        # undirected graph of the states: A, Q or a shared measurement row couples two
+        coupled = (A != 0) | (Q != 0) | (C != 0).T.dot(C != 0)
+        k, label = connected_components(coupled, directed=False)
+        comp = [np.unique(label[np.flatnonzero(C[i])]) for i in range(m)]
+        if k != m or any(c.size != 1 for c in comp) or len({int(c[0]) for c in comp}) != m:
+            return None  # a channel without (or with two) measurements, or a row across two
+        states = [np.flatnonzero(label == int(c[0])) for c in comp]  # channel i ↔ row i
+        if len({s.size for s in states}) != 1:
+            return None
+        ix = np.array(states)
+        blk = (ix[:, :, None], ix[:, None, :])
+        rows = np.arange(m)
+        c = C[rows[:, None], ix]  # (k, n_c)
+        return cls(states=ix, A=A[blk], At=A[blk].transpose(0, 2, 1).copy(),
+                   Q=Q[blk], c_col=c[:, :, None].copy(), c_row=c[:, None, :].copy(),
+                   r=R[rows, rows][:, None, None].copy(), k_rows=ix.ravel(),
+                   k_cols=np.repeat(rows, ix.shape[1]))
+
+    def blocks(self, P: FloatArray) -> FloatArray | None:
+        """P's diagonal blocks (k, n_c, n_c), or None if P couples two channels."""
+        ix = self.states
+        Pb = P[ix[:, :, None], ix[:, None, :]]
+        off = np.array(P, dtype=float, copy=True)
+        off[ix[:, :, None], ix[:, None, :]] = 0.0
+        return None if np.any(off) else Pb
+
+    def full(self, Pb: FloatArray, n: int) -> FloatArray:
+        """The (n, n) matrix with diagonal blocks Pb."""
+        P = np.zeros((n, n))
+        ix = self.states
+        P[ix[:, :, None], ix[:, None, :]] = Pb
+        return P
+
+
 class LinearKalmanFilter:
     """Kalman filter on (A, B, C, Q, R); ``x``, ``P`` hold the current (posterior or prior)
     estimate. Call :meth:`correct` with each measurement, then :meth:`predict` with the input
-    applied over the next period."""
+    applied over the next period.
+
+    ``channels=True`` (default) runs decoupled channels as one batch when the model has them
+    (module docstring); setting a ``P`` that couples them falls back to the dense recursion.
+    """
 
     def __init__(self, A: FloatArray, B: FloatArray, C: FloatArray, Q: FloatArray,
                  R: FloatArray, x0: FloatArray | None = None,
-                 P0: FloatArray | None = None) -> None:
+                 P0: FloatArray | None = None, channels: bool = True) -> None:
         n = as_matrix("A", A).shape[0]
         self.A = as_array("A", A, (n, n))
         self.B = as_matrix("B", B, n)
@@ -56,12 +133,36 @@ class LinearKalmanFilter:
         self.Q = as_array("Q", Q, (n, n))
         self.R = as_array("R", R, (k, k))
         self.x = np.zeros(n) if x0 is None else as_array("x0", x0, (n,)).copy()
+        self._ch = _Channels.find(self.A, self.C, self.Q, self.R) if channels else None
+        self._Pb: FloatArray | None = None
         self.P = np.eye(n) if P0 is None else as_array("P0", P0, (n, n)).copy()
         self.K = np.zeros((n, k))
         self._I = np.eye(n)
 
+    @property
+    def P(self) -> FloatArray:
+        """The covariance (n, n) (assembled from the channels' blocks on the fast path)."""
+        if self._Pb is not None:
+            assert self._ch is not None
+            return self._ch.full(self._Pb, self.A.shape[0])
+        return self._P
+
+    @P.setter
+    def P(self, P: FloatArray) -> None:
+        self._Pb = None if self._ch is None else self._ch.blocks(P)
+        if self._Pb is None:
+            self._ch = None  # P couples the channels: the dense recursion from now on
+        self._P = P
+
+    @property
+    def channels(self) -> int:
+        """How many decoupled channels the filter runs as a batch (0: the dense recursion)."""
+        return 0 if self._ch is None else int(self._ch.states.shape[0])
+
     def correct(self, z: FloatArray) -> FloatArray:
         """Measurement update with z (k,); returns the posterior x̂."""
+        if self._Pb is not None:
+            return self._correct_channels(np.asarray(z, float))
         C, P = self.C, self.P
         CP = C @ P
         S = CP @ C.T + self.R
@@ -76,8 +177,30 @@ class LinearKalmanFilter:
         self.K = K
         return self.x
 
+    def _correct_channels(self, z: FloatArray) -> FloatArray:
+        """:meth:`correct` on the channels' blocks (module docstring)."""
+        ch, P = self._ch, self._Pb
+        assert ch is not None and P is not None
+        Pc = P @ ch.c_col  # (k, n_c, 1): P cᵀ per channel
+        s = ch.c_row @ Pc + ch.r  # (k, 1, 1): c P cᵀ + r
+        if np.count_nonzero(s) < s.size:
+            raise ControllerError("Kalman innovation covariance C P Cᵀ + R is singular "
+                                  f"(channel variances {s.ravel().tolist()})")
+        Kb = Pc / s
+        K = np.zeros(self.K.shape)
+        K[ch.k_rows, ch.k_cols] = Kb.ravel()
+        self.x = self.x + K.dot(z - self.C.dot(self.x))
+        M = Kb * (Kb * (0.5 * s) - Pc).transpose(0, 2, 1)  # K (½ s K − P cᵀ)ᵀ
+        self._Pb = P + (M.transpose(0, 2, 1) + M)
+        self.K = K
+        return self.x
+
     def predict(self, u: FloatArray) -> FloatArray:
         """Time update with the input u applied over the next period; returns the prior x̂⁻."""
         self.x = self.A @ self.x + self.B @ np.asarray(u, float)
-        self.P = self.A @ self.P @ self.A.T + self.Q
+        if self._Pb is not None:
+            assert self._ch is not None
+            self._Pb = self._ch.A @ self._Pb @ self._ch.At + self._ch.Q
+        else:
+            self.P = self.A @ self.P @ self.A.T + self.Q
         return self.x

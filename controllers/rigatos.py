@@ -254,16 +254,15 @@ class RigatosFlatController:
             P0 = np.diag(np.r_[np.tile([self.meas_std.max() ** 2, 1.0], 5), np.full(10, 10.0)])
             self.kf.x, self.kf.P = x0, P0
             self._started = True
-        xh = self.kf.correct(z)
+        xh = self.kf.correct(z)  # a new array each step, never written to: the log keeps views
         y_hat, yd_hat, d_hat = xh[0:10:2], xh[1:10:2], xh[10:20:2]
         ref = self.reference(t)
         v = ref.ydd - self.k1 * (yd_hat - ref.yd) - self.k2 * (y_hat - ref.y)
         if self.compensate:
-            v = v - d_hat
+            v -= d_hat
         u = self.model.inputs(y_hat, yd_hat, v)
         self.kf.predict(v)
-        self._log = {"d_hat": d_hat.copy(), "v": v.copy(), "y_hat": y_hat.copy(),
-                     "yd_hat": yd_hat.copy()}
+        self._log = {"d_hat": d_hat, "v": v, "y_hat": y_hat, "yd_hat": yd_hat}
         return np.asarray(u)
 
     def log(self) -> dict[str, FloatArray]:

@@ -1,0 +1,130 @@
+"""LinearKalmanFilter: the decoupled-channel fast path against the textbook recursion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mmrbd.controllers.kalman import LinearKalmanFilter, discretize
+from mmrbd.errors import ControllerError
+
+
+def _textbook(A, B, C, Q, R, x, P, zs, us):
+    """The plain recursion written out (dense, inv, Joseph form): (x, P, K) after each
+    correct and after each predict."""
+    out = []
+    for z, u in zip(zs, us):
+        K = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        x = x + K @ (z - C @ x)
+        IKC = np.eye(len(x)) - K @ C
+        P = IKC @ P @ IKC.T + K @ R @ K.T
+        out.append((x, P, K))
+        x = A @ x + B @ u
+        P = A @ P @ A.T + Q
+        out.append((x, P, K))
+    return out
+
+
+def _channel_model(rng, k=4, nc=3, shuffle=True):
+    """k chains of nc states (a double-integrator-like chain per channel, different noise
+    per channel), each measured by one row (a random row within its channel), the states of
+    the channels interleaved by a random permutation."""
+    Ac = np.diag(np.ones(nc - 1), 1)
+    Ad, Bd = discretize(Ac, np.eye(nc)[:, [nc - 1]], 0.01)
+    n = k * nc
+    perm = rng.permutation(n) if shuffle else np.arange(n)
+    A, B, C, Q = np.zeros((n, n)), np.zeros((n, k)), np.zeros((k, n)), np.zeros((n, n))
+    for i in range(k):
+        ix = perm[i * nc:(i + 1) * nc]
+        A[np.ix_(ix, ix)] = Ad
+        B[ix, i] = Bd[:, 0]
+        C[i, ix] = rng.normal(size=nc)
+        L = rng.normal(size=(nc, nc))
+        Q[np.ix_(ix, ix)] = 1e-3 * (L @ L.T + np.eye(nc))
+    R = np.diag(rng.uniform(0.01, 0.1, k))
+    P0 = np.zeros((n, n))
+    for i in range(k):
+        ix = perm[i * nc:(i + 1) * nc]
+        L = rng.normal(size=(nc, nc))
+        P0[np.ix_(ix, ix)] = L @ L.T + np.eye(nc)
+    return A, B, C, Q, R, P0
+
+
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_channel_path_equals_the_textbook_recursion(shuffle):
+    rng = np.random.default_rng(3)
+    A, B, C, Q, R, P0 = _channel_model(rng, shuffle=shuffle)
+    n, k = A.shape[0], C.shape[0]
+    x0 = rng.normal(size=n)
+    zs, us = rng.normal(size=(60, k)), rng.normal(size=(60, k))
+    fast = LinearKalmanFilter(A, B, C, Q, R, x0=x0, P0=P0)
+    dense = LinearKalmanFilter(A, B, C, Q, R, x0=x0, P0=P0, channels=False)
+    assert fast.channels == k and dense.channels == 0
+    for (x, P, K), z, u, i in zip(_textbook(A, B, C, Q, R, x0, P0, zs, us),
+                                   np.repeat(zs, 2, axis=0), np.repeat(us, 2, axis=0),
+                                   range(120)):
+        for f in (fast, dense):
+            f.correct(z) if i % 2 == 0 else f.predict(u)
+            scale = np.abs(P).max()
+            np.testing.assert_allclose(f.x, x, rtol=0, atol=1e-12 * np.abs(x).max())
+            np.testing.assert_allclose(f.P, P, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(f.K, K, rtol=0, atol=1e-12 * np.abs(K).max())
+
+
+def test_rigatos_filter_runs_five_channels_like_the_dense_one():
+    from mmrbd.controllers.rigatos import extended_model
+
+    A, B, C = extended_model()
+    Ad, Bd = discretize(A, B[:, :5], 1e-3)
+    Q, R = np.diag(np.linspace(1e-6, 1e-2, 20)), np.diag(np.full(5, 2.5e-7))
+    fast = LinearKalmanFilter(Ad, Bd, C, Q, R)
+    dense = LinearKalmanFilter(Ad, Bd, C, Q, R, channels=False)
+    assert fast.channels == 5
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        z, u = rng.normal(size=5), rng.normal(size=5)
+        for f in (fast, dense):
+            f.correct(z)
+            f.predict(u)
+    # round-off only: 300 steps with gains up to ~1e3 amplify it to ~1e-12 relative
+    for a, b in ((fast.x, dense.x), (fast.P, dense.P), (fast.K, dense.K)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max())
+
+
+def test_coupled_models_and_covariances_use_the_dense_recursion():
+    rng = np.random.default_rng(1)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    n = A.shape[0]
+    coupled_A = A.copy()
+    coupled_A[0, n - 1] = 1e-3  # couples the channels of states 0 and n − 1 (shuffled: two)
+    assert LinearKalmanFilter(coupled_A, B, C, Q, R, P0=P0).channels == 0
+    coupled_Q = Q.copy()
+    coupled_Q[0, n - 1] = coupled_Q[n - 1, 0] = 1e-5  # correlated process noise
+    assert LinearKalmanFilter(A, B, C, coupled_Q, R, P0=P0).channels == 0
+    R2 = R.copy()
+    R2[0, 1] = R2[1, 0] = 1e-4
+    assert LinearKalmanFilter(A, B, C, Q, R2, P0=P0).channels == 0
+    C2 = np.vstack([C, C[0]])  # two rows measuring one channel
+    assert LinearKalmanFilter(A, B, C2, Q, np.eye(C2.shape[0]), P0=P0).channels == 0
+    # a covariance that couples two channels: the filter goes dense and stays correct
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0)
+    assert f.channels == 4
+    P1 = P0 + 1e-3 * np.ones((n, n))
+    f.P = P1
+    assert f.channels == 0
+    z, u = rng.normal(size=4), rng.normal(size=4)
+    x, P, _ = _textbook(A, B, C, Q, R, f.x, P1, [z], [u])[-1]
+    f.correct(z)
+    f.predict(u)
+    np.testing.assert_allclose(f.x, x, atol=1e-12)
+    np.testing.assert_allclose(f.P, P, atol=1e-12)
+
+
+def test_singular_innovation_is_a_controller_error():
+    rng = np.random.default_rng(2)
+    A, B, C, Q, _, _ = _channel_model(rng)
+    n = A.shape[0]
+    f = LinearKalmanFilter(A, B, C, Q, np.zeros((4, 4)), P0=np.zeros((n, n)))
+    assert f.channels == 4
+    with pytest.raises(ControllerError, match="singular"):
+        f.correct(np.zeros(4))
