@@ -92,6 +92,10 @@ class ComputedTorque:
         self._ev = ProjectedDynamics(model)
         self._square = Bbar.shape[0] == Bbar.shape[1]
         self._kp_base, self._kd_base = self.kp[:2].tolist(), self.kd[:2].tolist()
+        # the arm's gains and where the arm sits in q and in q* (its last n_arm entries)
+        n_arm = model.n_reduced - 2
+        self._arm = (self.kp[2:].copy(), self.kd[2:].copy(), slice(model.nq - n_arm, None),
+                     slice(nq_ref - n_arm, None))
         self._last: dict[str, FloatArray] = {}
 
     def reset(self) -> None:
@@ -114,28 +118,33 @@ class ComputedTorque:
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         q, nu = self.model.check_q(q), self.model.check_nu(nu)
         ref = self.reference(t)
-        kp, kd = self.kp, self.kd
-        a = np.empty(self.model.n_reduced)
         if self._dd:
-            px, py, pdx, pdy, tnx, tny, c, s = self._lookahead(q, nu)
-            psx, psy, pdsx, pdsy, pddx, pddy, _, _ = self._lookahead(ref.q, ref.nu, ref.nudot)
-            (kpx, kpy), (kdx, kdy) = self._kp_base, self._kd_base
-            # p̈_L,d − Ṫ ν_I, then [v̇, ω̇]_d = T⁻¹ (·) with T⁻¹ = [[cθ, sθ], [−sθ/L, cθ/L]]
-            r0 = pddx + kdx * (pdsx - pdx) + kpx * (psx - px) - tnx
-            r1 = pddy + kdy * (pdsy - pdy) + kpy * (psy - py) - tny
-            a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
-            # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
-            # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
-            n_arm = a.size - 2
-            e_arm = ref.q[ref.q.size - n_arm:] - q[q.size - n_arm:]
-            a[2:] = ref.nudot[2:] + kd[2:] * (ref.nu[2:] - nu[2:]) + kp[2:] * e_arm
+            a = self._desired_dd(q, nu, ref)
         else:  # holonomic: ν = q̇
-            a[:] = ref.nudot + kd * (ref.nu - nu) + kp * (ref.q - q)
-        w = self._ev.inverse(q, nu, a)
-        Bbar = self._ev.S.T.dot(self._ev.B)  # S, B filled at q by inverse()
+            a = ref.nudot + self.kd * (ref.nu - nu) + self.kp * (ref.q - q)
+        ev = self._ev
+        w = ev.inverse(q, nu, a)
+        Bbar = ev.S.T.dot(ev.B)  # S, B filled at q by inverse()
         tau = _dgesv(Bbar, w)[2] if self._square else np.linalg.lstsq(Bbar, w, rcond=None)[0]
         self._last = {"nudot_des": a, "q_ref": ref.q}
         return np.asarray(tau)
+
+    def _desired_dd(self, q: FloatArray, nu: FloatArray, ref: RefSample) -> FloatArray:
+        """ν̇_d (m,) on a differential drive: the look-ahead point's law through T⁻¹, the arm's
+        joint by joint."""
+        px, py, pdx, pdy, tnx, tny, c, s = self._lookahead(q, nu)
+        psx, psy, pdsx, pdsy, pddx, pddy, _, _ = self._lookahead(ref.q, ref.nu, ref.nudot)
+        (kpx, kpy), (kdx, kdy) = self._kp_base, self._kd_base
+        # p̈_L,d − Ṫ ν_I, then [v̇, ω̇]_d = T⁻¹ (·) with T⁻¹ = [[cθ, sθ], [−sθ/L, cθ/L]]
+        r0 = pddx + kdx * (pdsx - pdx) + kpx * (psx - px) - tnx
+        r1 = pddy + kdy * (pdsy - pdy) + kpy * (psy - py) - tny
+        # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
+        # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
+        kp, kd, q_arm, ref_arm = self._arm
+        a = np.empty(nu.size)
+        a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
+        a[2:] = ref.nudot[2:] + kd * (ref.nu[2:] - nu[2:]) + kp * (ref.q[ref_arm] - q[q_arm])
+        return a
 
     def log(self) -> dict[str, FloatArray]:
         return dict(self._last)
