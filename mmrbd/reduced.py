@@ -204,6 +204,24 @@ class ProjectedDynamics:
         return ReducedDynamics(M=TtM.dot(T), C=TtM.dot(Td) + Tt.dot(C).dot(T),
                                G=Tt.dot(G), B=Tt.dot(self.B), S=T.copy(), Sdot=Td.copy())
 
+    def mass_bias(self, q: FloatArray, nu: FloatArray
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(M̄ (m, m), C̄ w + Ḡ (m,), B̄ (m, n_inputs)) at (q, ν), new arrays: one CRBA and one
+        RNEA, without forming C̄ (a law that needs only the velocity product, e.g. a computed
+        torque on some rows). With RNEA(q, q̇, q̈) = M q̈ + C q̇ + G and T w = S ν = q̇:
+
+            C̄ w + Ḡ = Tᵀ [RNEA(q, q̇, Ṫ w) + K (q − q_rest)]   (no damper, as in :meth:`terms`)
+        """
+        w = self._fill(q, nu)
+        v = self.S.dot(nu)
+        h = pin.rnea(self.model, self.data, q, v, self.Td.dot(w))
+        if self.passive:
+            zero = np.zeros_like(v)
+            h -= self.robot.passive_forces(q, zero, add_to=zero.copy())
+        T = self.T
+        Tt = T.T
+        return Tt.dot(pin.crba(self.model, self.data, q)).dot(T), Tt.dot(h), Tt.dot(self.B)
+
     def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:
         """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,): one RNEA."""
         w = self._fill(q, nu)

@@ -251,3 +251,28 @@ def test_the_robots_own_evaluator_is_used(robots):
     mmrbd.reduced_inverse_dynamics(mech, q, nu, nu)
     mmrbd.constraint_force(mech, q, nu, tau)
     assert mech.calls == 3
+
+
+@pytest.mark.parametrize("name", ["dongxu", "gpi"])
+@pytest.mark.parametrize("scaled", [False, True])
+def test_mass_bias_is_the_terms_without_the_coriolis_matrix(robots, name, scaled):
+    """ProjectedDynamics.mass_bias (one CRBA, one RNEA) against the full terms' M̄, C̄ w + Ḡ,
+    B̄ (to round-off) and against the full model's accessors: Tᵀ (M Ṫ w + n(q, q̇) + K (q −
+    rest)), n = C q̇ + G (springs in, damper out, as in terms())."""
+    robot, joint = robots[name]
+    basis = _Scaled(robot) if scaled else None
+    ev = ProjectedDynamics(robot, basis)
+    for q, nu, _, _ in _samples(robot, 23):
+        M, h, B = ev.mass_bias(q, nu)
+        rd = ev.terms(q, nu)
+        w = nu if basis is None else basis.coordinates(q, nu)
+        np.testing.assert_allclose(M, rd.M, rtol=0, atol=1e-13 * np.abs(rd.M).max())
+        np.testing.assert_allclose(B, rd.B, rtol=0, atol=1e-14)
+        want = rd.C @ w + rd.G
+        np.testing.assert_allclose(h, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
+        T, Td = rd.S, rd.Sdot
+        qd = T @ w
+        spring = _passive(robot, joint, q, 0 * qd)
+        oracle = T.T @ (robot.mass_matrix(q) @ Td @ w + robot.nonlinear_effects(q, qd) + spring)
+        np.testing.assert_allclose(h, oracle, rtol=0, atol=1e-9 * max(1.0, np.abs(oracle).max()))
+        assert np.abs(T.T @ _passive(robot, joint, q, qd) - T.T @ spring).max() > 1e-3
