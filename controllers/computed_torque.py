@@ -92,9 +92,10 @@ class ComputedTorque:
         self._ev = ProjectedDynamics(model)
         self._square = Bbar.shape[0] == Bbar.shape[1]
         self._kp_base, self._kd_base = self.kp[:2].tolist(), self.kd[:2].tolist()
-        # the arm's gains and where the arm sits in q and in q* (its last n_arm entries)
+        # the arm's kp, every channel's kd (the base's entries of a are overwritten), and where
+        # the arm sits in q and in q* (their last n_arm entries)
         n_arm = model.n_reduced - 2
-        self._arm = (self.kp[2:].copy(), self.kd[2:].copy(), slice(model.nq - n_arm, None),
+        self._arm = (self.kp[2:].copy(), self.kd.copy(), slice(model.nq - n_arm, None),
                      slice(nq_ref - n_arm, None))
         self._last: dict[str, FloatArray] = {}
 
@@ -141,9 +142,9 @@ class ComputedTorque:
         # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
         # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
         kp, kd, q_arm, ref_arm = self._arm
-        a = np.empty(nu.size)
+        a = ref.nudot + kd * (ref.nu - nu)  # the arm's entries; the base's two overwritten
+        a[2:] += kp * (ref.q[ref_arm] - q[q_arm])
         a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
-        a[2:] = ref.nudot[2:] + kd * (ref.nu[2:] - nu[2:]) + kp * (ref.q[ref_arm] - q[q_arm])
         return a
 
     def log(self) -> dict[str, FloatArray]:
