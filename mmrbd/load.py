@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 
 from .bases import BaseModel, DifferentialDrive
-from .compose import build_pinocchio, compose, package_search_dirs, recognise_base
-from .errors import UnknownNameError
+from .compose import WHEEL_MODES, build_pinocchio, compose, package_search_dirs, recognise_base
+from .contact import ContactDrive, ContactParameters, static_normal_loads
+from .errors import ModelError, UnknownNameError
 from .robot import PassiveJoint, Robot
 from .urdf_io import UrdfSource, read_urdf
 
@@ -38,6 +39,7 @@ def load_robot(
     xacro_args: Mapping[str, Any] | None = None,
     wheels: str = "locked",
     mimic: bool = False,
+    contact: ContactParameters | Mapping[str, float] | None = None,
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
@@ -71,7 +73,13 @@ def load_robot(
             q = [x, y, θ, φ_right, φ_left, arm…] named by their URDF joints, ν = [v, ω, arm…]
             unchanged, the rolling constraints added and the wheel torques acting on the wheel
             coordinates, so their spin inertia enters M; see
-            :class:`mmrbd.DifferentialDriveWheels`).
+            :class:`mmrbd.DifferentialDriveWheels`), or ``"contact"`` (slipping wheels: the
+            same q, but no constraint, ν = q̇ = [ẋ, ẏ, θ̇, φ̇_right, φ̇_left, arm…], the ground
+            acting through regularised Coulomb friction at each wheel's contact point; see
+            :mod:`mmrbd.contact`).
+        contact: with ``wheels="contact"``, the friction parameters: a
+            :class:`mmrbd.contact.ContactParameters` or a dict of its fields (``mu``,
+            ``epsilon``, ``drive_load``, ``implicit_horizon``); default μ = 1, ε = 0.01 m/s.
         mimic: enforce URDF ``<mimic>`` tags: each follower stays a coordinate of q but leaves ν
             and the inputs (q̇_f = multiplier × q̇_leader through S; q_f = multiplier × q_leader
             + offset holds when the initial q satisfies it: :meth:`mmrbd.Robot.with_mimic`).
@@ -90,16 +98,19 @@ def load_robot(
             midpoint differs from the URDF's wheels (see :func:`warn_if_base_disagrees`).
     """
     lock = _check_arguments(lock, passive, mount, name, params, geometry)
+    contact_params = _contact_parameters(wheels, contact)
     dirs = package_search_dirs(package_dirs)
     whole, base_src, arm_src = _read_sources((urdf, base, arm), xacro_args, dirs)
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=lock,
-        wheels=wheels, mimic=mimic,
+        wheels="coordinates" if contact_params is not None else wheels, mimic=mimic,
     )
     if isinstance(base_model, DifferentialDrive):
         warn_if_base_disagrees(base_model, whole if whole is not None else base_src)
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
+    if contact_params is not None:
+        composed.base_model = _contact_drive(model, composed.base_model, contact_params)
     return Robot(
         model=model,
         base_model=composed.base_model,
@@ -110,6 +121,42 @@ def load_robot(
         params=dict(params or {}),
         name=name or composed.robot.name,
     )
+
+
+def _contact_parameters(wheels: Any, contact: Any) -> ContactParameters | None:
+    """The checked ``contact=`` for ``wheels="contact"`` (None for the other modes)."""
+    from dataclasses import fields
+
+    valid = (*WHEEL_MODES, "contact")
+    if not isinstance(wheels, str) or wheels not in valid:
+        raise ModelError(f"wheels must be one of {list(valid)}, got {wheels!r}")
+    if wheels != "contact":
+        if contact is not None:
+            raise ModelError(f"contact= goes with wheels='contact', not wheels={wheels!r}")
+        return None
+    if contact is None or isinstance(contact, ContactParameters):
+        return contact or ContactParameters()
+    names = [f.name for f in fields(ContactParameters)]
+    if not isinstance(contact, Mapping) or any(k not in names for k in contact):
+        raise ModelError(f"contact must be a ContactParameters or a dict with keys {names}, "
+                         f"received {contact!r}")
+    return ContactParameters(**contact)
+
+
+def _contact_drive(model: Any, dd: BaseModel, params: ContactParameters) -> ContactDrive:
+    """The :class:`ContactDrive` for the wheels="coordinates" composition's drive ``dd``: the
+    static normal loads from the total mass and the centre of mass at the neutral q (where
+    the base frame at O is the world frame)."""
+    import pinocchio as pin
+
+    from .bases import DifferentialDriveWheels
+
+    assert isinstance(dd, DifferentialDriveWheels)
+    data = model.createData()
+    com = pin.centerOfMass(model, data, pin.neutral(model))
+    mass = float(data.mass[0])
+    loads = static_normal_loads(mass, float(com[1]), dd.half_track, params)
+    return ContactDrive.from_wheels(dd, loads, params)
 
 
 def _read_sources(

@@ -174,13 +174,20 @@ class ProjectedDynamics:
         return v, gen
 
     def acceleration(self, q: FloatArray, v: FloatArray, gen: FloatArray,
-                     t: float | None = None) -> FloatArray:
+                     t: float | None = None, extra_mass: FloatArray | None = None
+                     ) -> FloatArray:
         """ẇ (m,) for the applied force ``gen`` from :meth:`applied` (plus any hooks), at the
-        (q, ν) of the last :meth:`applied`. ``t`` only labels a SimulationError."""
+        (q, ν) of the last :meth:`applied`. ``t`` only labels a SimulationError.
+        ``extra_mass`` (k, k) is added to the leading block of TᵀMT (the linearly implicit
+        contact term of :mod:`mmrbd.contact`)."""
         T = self.T
         gen -= pin.rnea(self.model, self.data, q, v, self.Td.dot(self.w))
         Tt = T.T
-        _, wd, info = _dposv(Tt.dot(pin.crba(self.model, self.data, q)).dot(T), Tt.dot(gen))
+        Mbar = Tt.dot(pin.crba(self.model, self.data, q)).dot(T)
+        if extra_mass is not None:
+            k = extra_mass.shape[0]
+            Mbar[:k, :k] += extra_mass
+        _, wd, info = _dposv(Mbar, Tt.dot(gen))
         if info != 0:
             raise SimulationError(
                 f"reduced mass matrix TᵀMT is not positive definite (LAPACK dposv info {info})",

@@ -190,6 +190,8 @@ class PlantRHS:
         self.continuous = law is not None and law.continuous
         self.tau = np.zeros(robot.n_inputs)
         self.forces = [self._checking(k, name, fn) for k, (name, fn) in enumerate(forces)]
+        #: the ground's friction on slipping wheels (wheels="contact", mmrbd.contact)
+        self.ground = getattr(robot.base_model, "ground_forces", None)
 
     def _checking(self, k: int, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def first(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
@@ -210,7 +212,8 @@ class PlantRHS:
         v, gen = ev.applied(q, nu, self.tau)
         for hook in self.forces:
             gen += hook(t, q, v)
-        nud = ev.acceleration(q, v, gen, t)
+        extra = None if self.ground is None else self.ground(q, v, gen)
+        nud = ev.acceleration(q, v, gen, t, extra)
         return np.concatenate((v, nud) if xcd is None else (v, nud, xcd))
 
 
