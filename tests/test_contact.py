@@ -1,0 +1,195 @@
+"""``load_robot(..., wheels="contact")``: slipping wheels with regularised Coulomb friction.
+
+Independent oracles: the slip velocities against the velocity of each wheel's material point
+at its contact point from Pinocchio's frame velocities; the rolling plant of
+``wheels="coordinates"`` (the high-friction limit, on the same inputs); the energy balance
+E(T) − E(0) = ∫ Σ F·s dt of an unforced sliding run; the slip integral against the wheel
+centres' displacement from Pinocchio's forward kinematics on a low-μ turn; plain RK4 at a
+step 40× smaller (the integrator); the static normal loads against the masses in the URDF.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import mmrbd
+from mmrbd.contact import ContactParameters, contact_report, contact_state, with_friction
+from mmrbd.errors import ConfigurationError, ModelError
+from mmrbd.paper_robots import urdf_path
+
+BASE = dict(base=urdf_path("dongxu_base.urdf"), geometry=False)
+ARM = dict(BASE, arm=urdf_path("dongxu_arm.urdf"), mount="arm_mount")
+R, B_HALF = 0.1, 0.25  # the Dong–Xu base's wheel radius and half track [m] (its URDF)
+_cache: dict[tuple[str, str], mmrbd.Robot] = {}
+
+
+def _load(which: str, wheels: str) -> mmrbd.Robot:
+    key = (which, wheels)
+    if key not in _cache:
+        _cache[key] = mmrbd.load_robot(**(ARM if which == "arm" else BASE), wheels=wheels)
+    return _cache[key]
+
+
+def test_normal_loads_are_the_weight_from_the_urdf() -> None:
+    # 30 kg chassis + two 1 kg wheels (URDF), arm 2 + 2.5 + 1.5 kg; symmetric: equal halves
+    g = 9.81
+    assert _load("base", "contact").base_model.normal_loads == pytest.approx((16 * g, 16 * g))
+    assert _load("arm", "contact").base_model.normal_loads == pytest.approx((19 * g, 19 * g))
+    half = mmrbd.load_robot(**BASE, wheels="contact", contact={"drive_load": 0.5})
+    assert sum(half.base_model.normal_loads) == pytest.approx(16 * g)
+
+
+def test_layout_is_free_base_plus_wheel_coordinates() -> None:
+    robot, rolling = _load("arm", "contact"), _load("arm", "coordinates")
+    assert robot.velocity_names == rolling.velocity_names
+    assert robot.input_names == rolling.input_names
+    assert robot.n_reduced == robot.nv and robot.constraint_jacobian(robot.neutral()).shape[0] == 0
+    np.testing.assert_array_equal(robot.null_space(robot.neutral()), np.eye(robot.nv))
+    # the same bodies: M is the rolling plant's unconstrained M
+    q = np.random.default_rng(0).normal(size=robot.nq)
+    np.testing.assert_allclose(robot.mass_matrix(q), rolling.mass_matrix(q), atol=1e-12)
+
+
+def test_slip_is_the_contact_point_velocity_from_pinocchio() -> None:
+    robot = _load("arm", "contact")
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q, v = rng.normal(size=robot.nq), rng.normal(size=robot.nv)
+        pin.forwardKinematics(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        th = q[2]
+        t, n = np.array([math.cos(th), math.sin(th), 0]), np.array([-math.sin(th), math.cos(th), 0])
+        state = contact_state(robot, q, v)
+        for i, link in enumerate(("wheel_right_link", "wheel_left_link")):
+            vel = pin.getFrameVelocity(model, data, model.getFrameId(link),
+                                       pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            contact = vel.linear + np.cross(vel.angular, [0.0, 0.0, -R])
+            assert state["slip_longitudinal"][i] == pytest.approx(contact @ t, abs=1e-12)
+            assert state["slip_lateral"][i] == pytest.approx(contact @ n, abs=1e-12)
+
+
+def _drive_and_hold_arm(t: float, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Wheel torques open loop (a turning, accelerating run), the arm on a PD about a pose
+    (the same law on both plants; PD on the arm keeps its motion non-chaotic)."""
+    ref = np.array([0.5 * math.sin(t), -0.5, 0.8])
+    arm = 100.0 * (ref - q[-3:]) - 20.0 * nu[-3:]
+    return np.concatenate(([2.0 + math.sin(t), 1.0 - 0.5 * math.cos(2 * t)], arm))
+
+
+def test_high_friction_converges_to_the_rolling_plant() -> None:
+    rolling, robot = _load("arm", "coordinates"), _load("arm", "contact")
+    q0 = rolling.neutral()
+    q0[-3:] = [0.0, -0.5, 0.8]
+    ref = mmrbd.simulate(rolling, _drive_and_hold_arm, q0, np.zeros(rolling.n_reduced), 2.0)
+    errs = []
+    for mu in (1.0, 10.0, 100.0):
+        res = mmrbd.simulate(with_friction(robot, mu=mu), _drive_and_hold_arm, q0,
+                             np.zeros(robot.n_reduced), 2.0)
+        errs.append(float(np.max(np.abs(res.q[:, :3] - ref.q[:, :3]))))
+    # slip ≈ ε F/(μ N): the pose error falls ∝ 1/μ
+    assert errs[0] > 8 * errs[1] > 64 * errs[2]
+    assert errs[2] < 5e-5 and errs[0] > 1e-4
+
+
+def test_unforced_sliding_dissipates_exactly_the_friction_work() -> None:
+    robot = with_friction(_load("base", "contact"), mu=0.3)
+    nu0 = np.array([0.5, 1.0, 1.5, 20.0, -10.0])  # sliding sideways, wheels spinning
+    res = mmrbd.simulate(robot, lambda t, q, nu: np.zeros(2), robot.neutral(), nu0, 1.0)
+    energy = np.array([robot.energy(q, nu) for q, nu in zip(res.q, res.nu)])
+    assert np.all(np.diff(energy) <= 1e-5)  # non-increasing, to the integration error
+    rep = contact_report(robot, res)
+    power = (rep["force_longitudinal"] * rep["slip_longitudinal"]
+             + rep["force_lateral"] * rep["slip_lateral"]).sum(axis=1)
+    work = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(res.t)))
+    assert energy[0] - energy[-1] > 5.0  # until the wheels roll (then E stays)
+    assert energy[-1] - energy[0] == pytest.approx(work, rel=2e-3)
+
+
+def _tight_turn(t: float, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    return np.array([6.0, -4.0]) if t < 1.5 else np.array([6.0, 6.0])
+
+
+def test_low_friction_turn_slips_and_the_slip_matches_the_trajectory() -> None:
+    robot = with_friction(_load("base", "contact"), mu=0.1)
+    res = mmrbd.simulate(robot, _tight_turn, robot.neutral(), np.zeros(5), 3.0)
+    rep = contact_report(robot, res)
+    model, data = robot.model, robot.model.createData()
+    for i, link in enumerate(("wheel_right_link", "wheel_left_link")):
+        fid = model.getFrameId(link)
+        centres = []
+        for q in res.q:
+            pin.framesForwardKinematics(model, data, q)
+            centres.append(data.oMf[fid].translation[:2].copy())
+        dp = np.diff(np.array(centres), axis=0)
+        th = 0.5 * (res.q[1:, 2] + res.q[:-1, 2])
+        t_dir, n_dir = np.c_[np.cos(th), np.sin(th)], np.c_[-np.sin(th), np.cos(th)]
+        lateral = float(np.sum(dp * n_dir))  # ∫ ṗ·n dt from the trajectory
+        rolled = R * (res.q[-1, 3 + i] - res.q[0, 3 + i])
+        longitudinal = float(np.sum(dp * t_dir)) - rolled
+        dt = np.diff(res.t)
+        s_lat, s_long = rep["slip_lateral"][:, i], rep["slip_longitudinal"][:, i]
+        assert abs(lateral) > 0.05  # visible: more than 5 cm sideways
+        assert float(np.sum(0.5 * (s_lat[1:] + s_lat[:-1]) * dt)) == pytest.approx(
+            lateral, rel=1e-3, abs=1e-5)
+        assert float(np.sum(0.5 * (s_long[1:] + s_long[:-1]) * dt)) == pytest.approx(
+            longitudinal, rel=1e-3, abs=1e-5)
+    # friction saturated somewhere: |F| reaches ≈ μ N
+    f = np.hypot(rep["force_longitudinal"], rep["force_lateral"])
+    assert f.max() > 0.95 * 0.1 * robot.base_model.normal_loads[0]
+
+
+def _run(robot: mmrbd.Robot, h_c: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pose (x, y, θ) and longitudinal slips at every 1 ms of a 0.5 s tight turn."""
+    every = round(1e-3 / dt)
+    res = mmrbd.simulate(with_friction(robot, implicit_horizon=h_c), _tight_turn,
+                         robot.neutral(), np.zeros(5), 0.5, dt=dt, control_period=1e-3,
+                         record_every=every)
+    return res.q[:, :3], contact_report(robot, res)["slip_longitudinal"]
+
+
+def test_implicit_1khz_matches_fine_plain_rk4_when_rolling() -> None:
+    # μ = 1: the wheels grip (slip ≈ 7 mm/s), the slip mode is stiff (≈ 4·10⁴ s⁻¹)
+    robot = with_friction(_load("base", "contact"), mu=1.0)
+    q_ref, s_ref = _run(robot, 0.0, 5e-5)  # plain RK4, 20 steps per ms: stable and exact
+    q_imp, s_imp = _run(robot, 1e-3, 1e-3)
+    q_plain, s_plain = _run(robot, 0.0, 1e-3)
+    err_imp = np.max(np.abs(s_imp[100:] - s_ref[100:]))
+    assert np.max(np.abs(q_imp - q_ref)) < 1e-4
+    assert err_imp < 0.02 * np.max(np.abs(s_ref[100:]))
+    assert np.max(np.abs(s_plain[100:] - s_ref[100:])) > 100 * err_imp  # plain 1 ms chatters
+
+
+def test_implicit_is_first_order_in_h_c_when_sliding() -> None:
+    # μ = 0.2: 6 N m exceeds the grip μ N R ≈ 3.1 N m, the right wheel spins up
+    robot = with_friction(_load("base", "contact"), mu=0.2)
+    q_ref, _ = _run(robot, 0.0, 5e-5)
+    e1 = np.max(np.abs(_run(robot, 1e-3, 1e-3)[0] - q_ref))
+    e2 = np.max(np.abs(_run(robot, 5e-4, 5e-4)[0] - q_ref))
+    assert e1 < 5e-3 and 1.6 < e1 / e2 < 2.4
+
+
+def test_bad_input() -> None:
+    with pytest.raises(ModelError, match="'locked', 'coordinates', 'contact'"):
+        mmrbd.load_robot(**BASE, wheels="slippy")
+    with pytest.raises(ConfigurationError, match="mu must be finite and > 0"):
+        mmrbd.load_robot(**BASE, wheels="contact", contact={"mu": 0.0})
+    with pytest.raises(ConfigurationError, match="epsilon must be finite and > 0"):
+        ContactParameters(epsilon=-1e-3)
+    with pytest.raises(ConfigurationError, match="drive_load"):
+        ContactParameters(drive_load=1.5)
+    with pytest.raises(ModelError, match="keys"):
+        mmrbd.load_robot(**BASE, wheels="contact", contact={"friction": 1.0})
+    with pytest.raises(ModelError, match="goes with wheels='contact'"):
+        mmrbd.load_robot(**BASE, contact={"mu": 0.5})
+    with pytest.raises(ModelError, match="differential drive"):
+        mmrbd.load_robot(base=urdf_path("rigatos_base.urdf"), base_model=mmrbd.Holonomic(),
+                         geometry=False, wheels="contact")
+    with pytest.raises(ModelError, match="wheels='contact'"):
+        contact_state(_load("base", "coordinates"), np.zeros(5), np.zeros(2))
+    with pytest.raises(ConfigurationError, match="valid"):
+        with_friction(_load("base", "contact"), drive_load=0.5)
