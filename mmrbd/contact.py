@@ -76,8 +76,8 @@ from ._checks import FloatArray, as_positive
 from .bases import BaseModel, DifferentialDriveWheels
 from .errors import ConfigurationError, ModelError
 
-__all__ = ["ContactDrive", "ContactParameters", "contact_report", "contact_state",
-           "with_friction"]
+__all__ = ["ContactDrive", "ContactParameters", "contact_drive", "contact_report", "contact_state",
+           "rolling_state", "static_normal_loads", "with_friction"]
 
 GRAVITY = 9.81
 
@@ -123,7 +123,7 @@ class ContactDrive(BaseModel):
     """Differential drive with slipping wheels: free planar pose, wheel angles as coordinates,
     regularised Coulomb friction at the two contact points (module docstring).
 
-    Built by ``load_robot(..., wheels="contact")``; :func:`with_friction` changes μ, ε.
+    Built by ``load_robot(..., wheels="contact")``; :func:`with_friction` changes μ, ε, ….
 
     Args:
         wheel_radius: R [m]. half_track: b [m]. axle_midpoint: O in the root link's frame [m].
@@ -159,13 +159,6 @@ class ContactDrive(BaseModel):
         s(self, "coordinate_names", ("x", "y", "theta", *self.wheel_names))
         s(self, "reduced_names", ("xdot", "ydot", "thetadot",
                                   *(f"{n}_rate" for n in self.wheel_names)))
-
-    @classmethod
-    def from_wheels(cls, dd: DifferentialDriveWheels, normal_loads: tuple[float, float],
-                    params: ContactParameters) -> ContactDrive:
-        """The contact drive with ``dd``'s geometry (the wheels="coordinates" model)."""
-        return cls(dd.wheel_radius, dd.half_track, normal_loads, params, dd.axle_midpoint,
-                   dd.wheel_names, dd.wheel_signs)
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -249,6 +242,17 @@ def contact_state(robot: Any, q: Any, nu: Any) -> dict[str, FloatArray]:
             "force_longitudinal": force[:, 0], "force_lateral": force[:, 1]}
 
 
+def rolling_state(robot: Any, q: Any, nu: Any) -> tuple[FloatArray, FloatArray]:
+    """(q, ν) of a wheels="contact" robot in the locked-wheel layout of the ideal model:
+    q = [x, y, θ, arm…] (the wheel angles dropped), ν = [v, ω, arm…] with v = ẋ cθ + ẏ sθ the
+    velocity of O along the heading and ω = θ̇ (the lateral slip ẏ cθ − ẋ sθ is not in it)."""
+    _drive(robot)
+    q, nu = robot.check_q(q), robot.check_nu(nu)
+    c, s = math.cos(q[2]), math.sin(q[2])
+    return (np.concatenate((q[:3], q[5:])),
+            np.concatenate(([nu[0] * c + nu[1] * s, nu[2]], nu[5:])))
+
+
 def contact_report(robot: Any, result: Any) -> dict[str, FloatArray]:
     """:func:`contact_state` along a simulation result: the same four keys, each (N, 2)
     (rows the result's samples, columns the wheels (right, left))."""
@@ -258,19 +262,33 @@ def contact_report(robot: Any, result: Any) -> dict[str, FloatArray]:
 
 def with_friction(robot: Any, **changes: Any) -> Any:
     """A copy of a wheels="contact" robot with :class:`ContactParameters` fields changed
-    (``mu``, ``epsilon``, ``implicit_horizon``; ``drive_load`` needs a reload: it sets the
-    normal loads)."""
+    (``mu``, ``epsilon``, ``drive_load``, ``implicit_horizon``); the normal loads are
+    recomputed from the robot's masses (so also after :meth:`mmrbd.Robot.with_parameters`)."""
+    from dataclasses import fields
+
     from .robot import Robot
 
     base = _drive(robot)
-    valid = ("mu", "epsilon", "implicit_horizon")
+    valid = [f.name for f in fields(ContactParameters)]
     bad = [k for k in changes if k not in valid]
     if bad:
-        raise ConfigurationError(f"with_friction: unknown parameter {bad[0]!r}; valid: {valid}"
-                                 " (drive_load: reload with load_robot(..., contact=...))")
-    new = replace(base, params=replace(base.params, **changes))
+        raise ConfigurationError(f"with_friction: unknown parameter {bad[0]!r}; valid: {valid}")
+    new = contact_drive(robot.model, base, replace(base.params, **changes))
     return Robot(robot.model, new, robot.composed, robot.visual_model, robot.collision_model,
                  robot.passive, robot.params, robot.name)
+
+
+def contact_drive(model: Any, dd: Any, params: ContactParameters) -> ContactDrive:
+    """The :class:`ContactDrive` with the geometry of ``dd`` (a DifferentialDriveWheels or a
+    ContactDrive) and the static normal loads of the Pinocchio ``model``: its total mass and
+    its centre of mass at the neutral q (where the base frame at O is the world frame)."""
+    import pinocchio as pin
+
+    data = model.createData()
+    com = pin.centerOfMass(model, data, pin.neutral(model))
+    loads = static_normal_loads(float(data.mass[0]), float(com[1]), dd.half_track, params)
+    return ContactDrive(dd.wheel_radius, dd.half_track, loads, params, dd.axle_midpoint,
+                        dd.wheel_names, dd.wheel_signs)
 
 
 def static_normal_loads(total_mass: float, y_com: float, half_track: float,

@@ -12,7 +12,7 @@ import numpy as np
 
 from .bases import BaseModel, DifferentialDrive
 from .compose import WHEEL_MODES, build_pinocchio, compose, package_search_dirs, recognise_base
-from .contact import ContactDrive, ContactParameters, static_normal_loads
+from .contact import ContactParameters, contact_drive
 from .errors import ModelError, UnknownNameError
 from .robot import PassiveJoint, Robot
 from .urdf_io import UrdfSource, read_urdf
@@ -110,7 +110,7 @@ def load_robot(
         warn_if_base_disagrees(base_model, whole if whole is not None else base_src)
     model, visual, collision, _ = build_pinocchio(composed, geometry=geometry)
     if contact_params is not None:
-        composed.base_model = _contact_drive(model, composed.base_model, contact_params)
+        composed.base_model = contact_drive(model, composed.base_model, contact_params)
     return Robot(
         model=model,
         base_model=composed.base_model,
@@ -141,22 +141,6 @@ def _contact_parameters(wheels: Any, contact: Any) -> ContactParameters | None:
         raise ModelError(f"contact must be a ContactParameters or a dict with keys {names}, "
                          f"received {contact!r}")
     return ContactParameters(**contact)
-
-
-def _contact_drive(model: Any, dd: BaseModel, params: ContactParameters) -> ContactDrive:
-    """The :class:`ContactDrive` for the wheels="coordinates" composition's drive ``dd``: the
-    static normal loads from the total mass and the centre of mass at the neutral q (where
-    the base frame at O is the world frame)."""
-    import pinocchio as pin
-
-    from .bases import DifferentialDriveWheels
-
-    assert isinstance(dd, DifferentialDriveWheels)
-    data = model.createData()
-    com = pin.centerOfMass(model, data, pin.neutral(model))
-    mass = float(data.mass[0])
-    loads = static_normal_loads(mass, float(com[1]), dd.half_track, params)
-    return ContactDrive.from_wheels(dd, loads, params)
 
 
 def _read_sources(

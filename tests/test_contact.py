@@ -110,37 +110,30 @@ def test_unforced_sliding_dissipates_exactly_the_friction_work() -> None:
     assert energy[-1] - energy[0] == pytest.approx(work, rel=2e-3)
 
 
-def _tight_turn(t: float, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    return np.array([6.0, -4.0]) if t < 1.5 else np.array([6.0, 6.0])
-
-
 def test_low_friction_turn_slips_and_the_slip_matches_the_trajectory() -> None:
-    robot = with_friction(_load("base", "contact"), mu=0.1)
-    res = mmrbd.simulate(robot, _tight_turn, robot.neutral(), np.zeros(5), 3.0)
-    rep = contact_report(robot, res)
-    model, data = robot.model, robot.model.createData()
-    for i, link in enumerate(("wheel_right_link", "wheel_left_link")):
-        fid = model.getFrameId(link)
-        centres = []
-        for q in res.q:
-            pin.framesForwardKinematics(model, data, q)
-            centres.append(data.oMf[fid].translation[:2].copy())
-        dp = np.diff(np.array(centres), axis=0)
-        th = 0.5 * (res.q[1:, 2] + res.q[:-1, 2])
-        t_dir, n_dir = np.c_[np.cos(th), np.sin(th)], np.c_[-np.sin(th), np.cos(th)]
-        lateral = float(np.sum(dp * n_dir))  # ∫ ṗ·n dt from the trajectory
-        rolled = R * (res.q[-1, 3 + i] - res.q[0, 3 + i])
-        longitudinal = float(np.sum(dp * t_dir)) - rolled
-        dt = np.diff(res.t)
-        s_lat, s_long = rep["slip_lateral"][:, i], rep["slip_longitudinal"][:, i]
-        assert abs(lateral) > 0.05  # visible: more than 5 cm sideways
-        assert float(np.sum(0.5 * (s_lat[1:] + s_lat[:-1]) * dt)) == pytest.approx(
-            lateral, rel=1e-3, abs=1e-5)
-        assert float(np.sum(0.5 * (s_long[1:] + s_long[:-1]) * dt)) == pytest.approx(
-            longitudinal, rel=1e-3, abs=1e-5)
-    # friction saturated somewhere: |F| reaches ≈ μ N
-    f = np.hypot(rep["force_longitudinal"], rep["force_lateral"])
-    assert f.max() > 0.95 * 0.1 * robot.base_model.normal_loads[0]
+    from mmrbd.scenarios import run_scenario
+
+    res = run_scenario("slip-turn", mu=0.1)
+    check = res.meta["slip_check"]
+    for i in range(2):
+        # the slip integrals (trapezoid) against the wheel centres' displacement from FK
+        assert abs(check["lateral_displacement"][i]) > 0.5  # visible: half a metre sideways
+        assert check["lateral_slip_integral"][i] == pytest.approx(
+            check["lateral_displacement"][i], rel=1e-3)
+        assert abs(check["longitudinal_displacement"][i]) > 0.1
+        assert check["longitudinal_slip_integral"][i] == pytest.approx(
+            check["longitudinal_displacement"][i], rel=1e-3)
+    assert np.hypot(*(np.array(res.meta["pose"][:2]) - res.meta["rolling_pose"][:2])) > 0.5
+    f = np.hypot(res.logs["force_longitudinal"], res.logs["force_lateral"])
+    assert f.max() > 0.95 * 0.1 * 16 * 9.81  # friction saturated: |F| reaches ≈ μ N
+    # at μ = 1 the same torques roll: pose within 5 mm of the rolling plant
+    grip = run_scenario("slip-turn", mu=1.0)
+    assert np.hypot(*(np.array(grip.meta["pose"][:2]) - grip.meta["rolling_pose"][:2])) < 5e-3
+
+
+def _tight_turn(t: float, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Torques beyond the grip at low μ (6 N m > μ N R) on the right wheel."""
+    return np.array([6.0, -4.0]) if t < 1.5 else np.array([6.0, 6.0])
 
 
 def _run(robot: mmrbd.Robot, h_c: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -192,4 +185,4 @@ def test_bad_input() -> None:
     with pytest.raises(ModelError, match="wheels='contact'"):
         contact_state(_load("base", "coordinates"), np.zeros(5), np.zeros(2))
     with pytest.raises(ConfigurationError, match="valid"):
-        with_friction(_load("base", "contact"), drive_load=0.5)
+        with_friction(_load("base", "contact"), friction=0.5)

@@ -1,7 +1,7 @@
 """Scenarios: the registry, the paper scenarios (registered on import), scenario files and the
 runner."""
 
-from . import core, dongxu, gpi, mecanum, rigatos  # noqa: F401  (each registers its scenarios)
+from . import contact, core, dongxu, gpi, mecanum, rigatos  # noqa: F401  (each registers its scenarios)
 from .files import load_scenario
 from .registry import Scenario, ScenarioSetup, list_scenarios, register, scenario
 from .runner import build_setup, is_scenario_file, run_scenario
