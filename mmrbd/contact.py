@@ -48,7 +48,9 @@ Dong–Xu base, N ≈ 190 N, μ = 1, ε = 0.01 m/s) the slip mode's rate is ≈ 
 explicit RK4's limit |h λ| < 2.79 at h = 1 ms. The simulator therefore solves each RK4 stage's
 acceleration from the linearly implicit (Rosenbrock–Euler) mass
 
-    (M̄ + h_c H) ν̇ = B̄ τ − C̄ ν − Ḡ + Sᵀ Σ J_iᵀ F_i,    H = Σ_i J_iᵀ K_i J_i   (5, 5), h_c = ``implicit_horizon``
+    (M̄ + h_c H) ν̇ = B̄ τ − C̄ ν − Ḡ + Sᵀ Σ J_iᵀ F_i,    H = Σ_i J_iᵀ K_i J_i   (5, 5)
+
+(h_c = ``implicit_horizon``)
 
 and the force F_i − h_c K_i J̇_i q̇ (:meth:`ContactDrive.ground_forces`): the friction is taken
 at the slip predicted h_c ahead, F(s + h_c ṡ) ≈ F(s) − h_c K (J q̈ + J̇ q̇), linearised (without
@@ -73,11 +75,11 @@ from typing import Any
 import numpy as np
 
 from ._checks import FloatArray, as_positive
-from .bases import BaseModel, DifferentialDriveWheels
+from .bases import BaseModel
 from .errors import ConfigurationError, ModelError
 
-__all__ = ["ContactDrive", "ContactParameters", "contact_drive", "contact_report", "contact_state",
-           "rolling_state", "static_normal_loads", "with_friction"]
+__all__ = ["ContactDrive", "ContactParameters", "contact_base", "contact_drive", "contact_report",
+           "contact_state", "rolling_state", "static_normal_loads", "with_friction"]
 
 GRAVITY = 9.81
 
@@ -221,7 +223,8 @@ class ContactDrive(BaseModel):
         return h * H
 
 
-def _drive(robot: Any) -> ContactDrive:
+def contact_base(robot: Any) -> ContactDrive:
+    """The :class:`ContactDrive` of a wheels="contact" robot, or a ModelError."""
     base = getattr(robot, "base_model", None)
     if not isinstance(base, ContactDrive):
         raise ModelError(f"this needs a robot loaded with wheels='contact' (a ContactDrive "
@@ -235,7 +238,7 @@ def contact_state(robot: Any, q: Any, nu: Any) -> dict[str, FloatArray]:
     Returns ``{"slip_longitudinal", "slip_lateral"}`` [m/s] and ``{"force_longitudinal",
     "force_lateral"}`` [N], each (2,) in the order (right, left) = ``robot.input_names[:2]``.
     """
-    base = _drive(robot)
+    base = contact_base(robot)
     q, nu = robot.check_q(q), robot.check_nu(nu)
     _, slip, force = base.contact(q, nu)
     return {"slip_longitudinal": slip[:, 0], "slip_lateral": slip[:, 1],
@@ -246,7 +249,7 @@ def rolling_state(robot: Any, q: Any, nu: Any) -> tuple[FloatArray, FloatArray]:
     """(q, ν) of a wheels="contact" robot in the locked-wheel layout of the ideal model:
     q = [x, y, θ, arm…] (the wheel angles dropped), ν = [v, ω, arm…] with v = ẋ cθ + ẏ sθ the
     velocity of O along the heading and ω = θ̇ (the lateral slip ẏ cθ − ẋ sθ is not in it)."""
-    _drive(robot)
+    contact_base(robot)
     q, nu = robot.check_q(q), robot.check_nu(nu)
     c, s = math.cos(q[2]), math.sin(q[2])
     return (np.concatenate((q[:3], q[5:])),
@@ -268,7 +271,7 @@ def with_friction(robot: Any, **changes: Any) -> Any:
 
     from .robot import Robot
 
-    base = _drive(robot)
+    base = contact_base(robot)
     valid = [f.name for f in fields(ContactParameters)]
     bad = [k for k in changes if k not in valid]
     if bad:

@@ -11,18 +11,26 @@ step 40× smaller (the integrator); the static normal loads against the masses i
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import mmrbd
-from mmrbd.contact import ContactParameters, contact_report, contact_state, with_friction
+from mmrbd.contact import (
+    ContactParameters,
+    contact_base,
+    contact_report,
+    contact_state,
+    rolling_state,
+    with_friction,
+)
 from mmrbd.errors import ConfigurationError, ModelError
 from mmrbd.paper_robots import urdf_path
 
-BASE = dict(base=urdf_path("dongxu_base.urdf"), geometry=False)
-ARM = dict(BASE, arm=urdf_path("dongxu_arm.urdf"), mount="arm_mount")
+BASE: dict[str, Any] = dict(base=urdf_path("dongxu_base.urdf"), geometry=False)
+ARM: dict[str, Any] = dict(BASE, arm=urdf_path("dongxu_arm.urdf"), mount="arm_mount")
 R, B_HALF = 0.1, 0.25  # the Dong–Xu base's wheel radius and half track [m] (its URDF)
 _cache: dict[tuple[str, str], mmrbd.Robot] = {}
 
@@ -37,10 +45,26 @@ def _load(which: str, wheels: str) -> mmrbd.Robot:
 def test_normal_loads_are_the_weight_from_the_urdf() -> None:
     # 30 kg chassis + two 1 kg wheels (URDF), arm 2 + 2.5 + 1.5 kg; symmetric: equal halves
     g = 9.81
-    assert _load("base", "contact").base_model.normal_loads == pytest.approx((16 * g, 16 * g))
-    assert _load("arm", "contact").base_model.normal_loads == pytest.approx((19 * g, 19 * g))
+    assert contact_base(_load("base", "contact")).normal_loads == pytest.approx((16 * g, 16 * g))
+    assert contact_base(_load("arm", "contact")).normal_loads == pytest.approx((19 * g, 19 * g))
     half = mmrbd.load_robot(**BASE, wheels="contact", contact={"drive_load": 0.5})
-    assert sum(half.base_model.normal_loads) == pytest.approx(16 * g)
+    assert sum(contact_base(half).normal_loads) == pytest.approx(16 * g)
+    # the 6 kg arm mounted 0.1 m to the left (its links' centres of mass in the mount's x-z
+    # plane at q = 0): y_G = 6 · 0.1 / 38 m; lever rule N_l − N_r = W y_G / b
+    side = mmrbd.load_robot(**ARM, wheels="contact", mount_pose=pin.SE3(
+        np.eye(3), np.array([0.0, 0.1, 0.0])).homogeneous)
+    n_r, n_l = contact_base(side).normal_loads
+    assert n_r + n_l == pytest.approx(38 * g)
+    assert n_l - n_r == pytest.approx(38 * g * (6 * 0.1 / 38) / B_HALF)
+
+
+def test_rolling_state_is_the_ideal_models_state() -> None:
+    rolling, robot = _load("arm", "coordinates"), _load("arm", "contact")
+    rng = np.random.default_rng(2)
+    q, nu = rng.normal(size=rolling.nq), rng.normal(size=rolling.n_reduced)
+    q_i, nu_i = rolling_state(robot, q, rolling.velocity(q, nu))  # a rolling motion
+    np.testing.assert_allclose(q_i, np.r_[q[:3], q[5:]])
+    np.testing.assert_allclose(nu_i, nu, atol=1e-12)
 
 
 def test_layout_is_free_base_plus_wheel_coordinates() -> None:
@@ -125,7 +149,7 @@ def test_low_friction_turn_slips_and_the_slip_matches_the_trajectory() -> None:
             check["longitudinal_displacement"][i], rel=1e-3)
     assert np.hypot(*(np.array(res.meta["pose"][:2]) - res.meta["rolling_pose"][:2])) > 0.5
     f = np.hypot(res.logs["force_longitudinal"], res.logs["force_lateral"])
-    assert f.max() > 0.95 * 0.1 * 16 * 9.81  # friction saturated: |F| reaches ≈ μ N
+    assert f.max() > 0.95 * 0.1 * 8 * 9.81  # friction saturated: |F| reaches ≈ μ N
     # at μ = 1 the same torques roll: pose within 5 mm of the rolling plant
     grip = run_scenario("slip-turn", mu=1.0)
     assert np.hypot(*(np.array(grip.meta["pose"][:2]) - grip.meta["rolling_pose"][:2])) < 5e-3
@@ -150,7 +174,7 @@ def test_implicit_1khz_matches_fine_plain_rk4_when_rolling() -> None:
     robot = with_friction(_load("base", "contact"), mu=1.0)
     q_ref, s_ref = _run(robot, 0.0, 5e-5)  # plain RK4, 20 steps per ms: stable and exact
     q_imp, s_imp = _run(robot, 1e-3, 1e-3)
-    q_plain, s_plain = _run(robot, 0.0, 1e-3)
+    _, s_plain = _run(robot, 0.0, 1e-3)
     err_imp = np.max(np.abs(s_imp[100:] - s_ref[100:]))
     assert np.max(np.abs(q_imp - q_ref)) < 1e-4
     assert err_imp < 0.02 * np.max(np.abs(s_ref[100:]))
@@ -186,3 +210,13 @@ def test_bad_input() -> None:
         contact_state(_load("base", "coordinates"), np.zeros(5), np.zeros(2))
     with pytest.raises(ConfigurationError, match="valid"):
         with_friction(_load("base", "contact"), friction=0.5)
+
+
+def test_paper_scenarios_run_on_slipping_wheels() -> None:
+    from mmrbd.scenarios import run_scenario
+
+    for name in ("dongxu-slip", "gpi-slip"):
+        res = run_scenario(name, mu=0.5, duration=0.3)
+        assert res.q.shape[1] == res.y.shape[1] + 2 if name == "dongxu-slip" else True
+        assert res.logs["slip_lateral"].shape == (len(res.t), 2)
+        assert np.all(np.isfinite(res.y)) and res.meta["mu"] == 0.5

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ..contact import contact_report, rolling_state, with_friction
+from ..contact import contact_base, contact_report, rolling_state, with_friction
 from ..load import load_robot
 from ..paper_robots import urdf_path
 from ..result import SimulationResult
@@ -72,8 +72,9 @@ def _on_contact(setup: ScenarioSetup, plant: Robot, extra: dict[str, Any]) -> Sc
     c, s = math.cos(q0[2]), math.sin(q0[2])
     nu_i = np.asarray(setup.nu0, dtype=float)
     v, w = nu_i[0], nu_i[1]
-    b, r = plant.base_model.half_track, plant.base_model.wheel_radius
-    sr, sl = plant.base_model.wheel_signs
+    drive = contact_base(plant)
+    b, r = drive.half_track, drive.wheel_radius
+    sr, sl = drive.wheel_signs
     nu0 = np.concatenate(([v * c, v * s, w, sr * (v + b * w) / r, sl * (v - b * w) / r],
                           nu_i[2:]))  # rolling at the start
 
@@ -90,9 +91,9 @@ def _on_contact(setup: ScenarioSetup, plant: Robot, extra: dict[str, Any]) -> Sc
         res.meta["max_slip_lateral"] = float(np.max(np.abs(rep["slip_lateral"])))
         res.meta["max_slip_longitudinal"] = float(np.max(np.abs(rep["slip_longitudinal"])))
 
-    p = plant.base_model.params
+    p = drive.params
     meta = {**setup.meta, **extra, "mu": p.mu, "epsilon": p.epsilon,
-            "normal_loads": list(plant.base_model.normal_loads),
+            "normal_loads": list(drive.normal_loads),
             "implicit_horizon": p.implicit_horizon}
     return ScenarioSetup(plant, RollingView(setup.controller, plant), q0, nu0, setup.duration,
                          setup.dt, out, setup.y_names, control_period=setup.control_period,
@@ -191,7 +192,7 @@ def slip_check(plant: Robot, res: SimulationResult, rep: dict[str, np.ndarray]
     out: dict[str, list[float]] = {k: [] for k in (
         "lateral_slip_integral", "lateral_displacement", "longitudinal_slip_integral",
         "longitudinal_displacement")}
-    base = plant.base_model
+    base = contact_base(plant)
     for i, name in enumerate(base.wheel_names):
         fid = plant.frame_id(name)  # the wheel joint's frame: at the wheel centre
         centres = []
