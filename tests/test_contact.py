@@ -181,6 +181,7 @@ def test_implicit_1khz_matches_fine_plain_rk4_when_rolling() -> None:
     assert np.max(np.abs(s_plain[100:] - s_ref[100:])) > 100 * err_imp  # plain 1 ms chatters
 
 
+@pytest.mark.slow
 def test_implicit_is_first_order_in_h_c_when_sliding() -> None:
     # μ = 0.2: 6 N m exceeds the grip μ N R ≈ 3.1 N m, the right wheel spins up
     robot = with_friction(_load("base", "contact"), mu=0.2)
