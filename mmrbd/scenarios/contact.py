@@ -39,7 +39,8 @@ from ..result import SimulationResult
 from ..robot import Robot
 from .registry import ScenarioSetup, register, scenario
 
-__all__ = ["RollingView", "gpi_contact_base", "slip_check", "slip_table", "turn_torques"]
+__all__ = ["RollingView", "gpi_contact_base", "slip_check", "slip_row", "slip_table",
+           "turn_torques"]
 
 PAPER = "mmrbd issue #14 (slipping wheels); controllers from the papers"
 #: the GPI wheels' spin inertia about the axle [kg m²] (the paper's wheels are massless)
@@ -206,26 +207,33 @@ def slip_check(plant: Robot, res: SimulationResult, rep: dict[str, np.ndarray]
         out["lateral_displacement"].append(float(np.sum(dp * n_dir)))
         out["longitudinal_slip_integral"].append(
             float(np.sum(0.5 * (s_long[1:] + s_long[:-1]) * dt)))
-        out["longitudinal_displacement"].append(float(np.sum(dp * t_dir)) - rolled)
+        out["longitudinal_displacement"].append(float(np.sum(dp * t_dir) - rolled))
     return out
 
 
 def slip_table(name: str = "dongxu-slip", mus: tuple[float, ...] = (1.0, 0.5, 0.2, 0.1),
-               **overrides: Any) -> list[dict[str, float]]:
+               **overrides: Any) -> list[dict[str, Any]]:
     """Tracking error of scenario ``name`` ("dongxu-slip" or "gpi-slip") for each μ: rows
     ``{"mu", "rms_position", "max_position", "final_position"}`` [m] (the base's (x, y) error
-    against the reference) and ``"max_slip_lateral"`` [m/s]; μ = inf is the ideal scenario on
-    its own (locked-wheel) plant."""
+    against the reference), ``"max_slip_lateral"`` [m/s], and ``"failed"``: None, or the
+    error that stopped the run (a controller refusing a state, a diverging plant) with its
+    time. μ = inf is the ideal scenario on its own (locked-wheel) plant."""
+    return [slip_row(name, mu, **overrides) for mu in mus]
+
+
+def slip_row(name: str, mu: float, **overrides: Any) -> dict[str, Any]:
+    """One row of :func:`slip_table`."""
+    from ..errors import ControllerError, SimulationError
     from .runner import run_scenario
 
-    rows = []
-    for mu in mus:
+    try:
         if math.isinf(mu):
             res = run_scenario(name.removesuffix("-slip"), **overrides)
         else:
             res = run_scenario(name, mu=mu, **overrides)
-        e = np.hypot(res.y[:, 0] - res.y_ref[:, 0], res.y[:, 1] - res.y_ref[:, 1])
-        rows.append({"mu": mu, "rms_position": float(np.sqrt(np.mean(e ** 2))),
-                     "max_position": float(e.max()), "final_position": float(e[-1]),
-                     "max_slip_lateral": float(res.meta.get("max_slip_lateral", 0.0))})
-    return rows
+    except (ControllerError, SimulationError) as exc:
+        return {"mu": mu, "failed": str(exc)[:200]}
+    e = np.hypot(res.y[:, 0] - res.y_ref[:, 0], res.y[:, 1] - res.y_ref[:, 1])
+    return {"mu": mu, "rms_position": float(np.sqrt(np.mean(e ** 2))),
+            "max_position": float(e.max()), "final_position": float(e[-1]),
+            "max_slip_lateral": float(res.meta.get("max_slip_lateral", 0.0)), "failed": None}
