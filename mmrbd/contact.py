@@ -179,48 +179,57 @@ class ContactDrive(BaseModel):
 
     # ------------------------------------------------------------------ contact
     def slip_jacobians(self, qb: FloatArray) -> FloatArray:
-        """(J_r, J_l) stacked, shape (2, 2, 5): s_i = J_i q̇_b (module docstring)."""
+        """(J_r, J_l) stacked, shape (4, 5): rows (long_r, lat_r, long_l, lat_l), s = J q̇_b
+        (module docstring)."""
         c, s = math.cos(qb[2]), math.sin(qb[2])
         r, b = self.wheel_radius, self.half_track
-        J = np.zeros((2, 2, 5))
-        for i, (y, sign) in enumerate(zip((-b, b), self.wheel_signs)):
-            J[i, 0] = (c, s, -y, 0.0, 0.0)
-            J[i, 0, 3 + i] = -r * sign
-            J[i, 1] = (-s, c, 0.0, 0.0, 0.0)
-        return J
+        sr, sl = self.wheel_signs
+        return np.array([[c, s, b, -r * sr, 0.0], [-s, c, 0.0, 0.0, 0.0],
+                         [c, s, -b, 0.0, -r * sl], [-s, c, 0.0, 0.0, 0.0]])
 
     def contact(self, qb: FloatArray, vb: FloatArray) -> tuple[FloatArray, FloatArray,
                                                                 FloatArray]:
-        """(J (2, 2, 5), slips (2, 2) [m/s], forces (2, 2) [N]); rows wheel (right, left),
-        columns (longitudinal, lateral). The one place the friction law is written."""
+        """(J (4, 5), slips (2, 2) [m/s], forces (2, 2) [N]); rows wheel (right, left),
+        columns (longitudinal, lateral). The friction law (the simulator's hook
+        :meth:`ground_forces` writes it in scalars, tested against this)."""
         J = self.slip_jacobians(qb)
-        slip = J @ np.asarray(vb[:5], dtype=float)
+        slip = J.dot(vb[:5]).reshape(2, 2)
         p = self.params
-        rho = np.sqrt(np.einsum("ij,ij->i", slip, slip) + p.epsilon ** 2)
+        rho = np.sqrt((slip * slip).sum(axis=1) + p.epsilon ** 2)
         force = -(p.mu * np.asarray(self.normal_loads) / rho)[:, None] * slip
         return J, slip, force
 
     def ground_forces(self, q: FloatArray, v: FloatArray, gen: FloatArray) -> FloatArray:
-        """Add Σ J_iᵀ F_i into ``gen[:5]`` (in place) and return h_c H (5, 5), the linearly
-        implicit mass term (module docstring). The simulator's hook."""
-        J, slip, force = self.contact(q, v)
+        """Add Σ J_iᵀ (F_i − h_c K_i J̇_i q̇) into ``gen[:5]`` (in place) and return h_c H
+        (5, 5), the linearly implicit mass term (module docstring). The simulator's hook:
+        the formulas of :meth:`contact` in scalars (it is called at every RK4 stage)."""
         p = self.params
-        h = p.implicit_horizon
-        H = np.zeros((5, 5))
-        # J̇_i q̇ (the same for both wheels: J_i depends on θ only): θ̇ (s_lat, −v·t)
-        c, sn = math.cos(q[2]), math.sin(q[2])
-        jdv = v[2] * np.array([-sn * v[0] + c * v[1], -c * v[0] - sn * v[1]])
-        for i in range(2):
-            if h > 0.0:
-                s = slip[i]
-                rho2 = float(s @ s) + p.epsilon ** 2
-                K = (p.mu * self.normal_loads[i] / math.sqrt(rho2)) * (
-                    np.eye(2) - np.outer(s, s) / rho2)
-                H += J[i].T @ K @ J[i]
-                gen[:5] += J[i].T @ (force[i] - h * (K @ jdv))
-            else:
-                gen[:5] += J[i].T @ force[i]
-        return h * H
+        h, eps2 = p.implicit_horizon, p.epsilon * p.epsilon
+        c, s = math.cos(q[2]), math.sin(q[2])
+        r, b = self.wheel_radius, self.half_track
+        vt, lat, w = c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]
+        jl, jn = w * lat, -w * vt  # J̇_i q̇ (the same for both wheels: J_i depends on θ only)
+        K = np.zeros((4, 4))
+        for i, (y, sign) in enumerate(((-b, self.wheel_signs[0]), (b, self.wheel_signs[1]))):
+            sl = vt - y * w - r * sign * v[3 + i]
+            rho2 = sl * sl + lat * lat + eps2
+            a = p.mu * self.normal_loads[i] / math.sqrt(rho2)
+            # K_i = a (I − s sᵀ/ρ²); the force F_i = −a s, minus h K_i J̇_i q̇
+            k11 = a * (1 - sl * sl / rho2)
+            k12 = -a * sl * lat / rho2
+            k22 = a * (1 - lat * lat / rho2)
+            fl = -a * sl - h * (k11 * jl + k12 * jn)
+            fn = -a * lat - h * (k12 * jl + k22 * jn)
+            gen[0] += c * fl - s * fn
+            gen[1] += s * fl + c * fn
+            gen[2] -= y * fl
+            gen[3 + i] -= r * sign * fl
+            K[2 * i, 2 * i], K[2 * i, 2 * i + 1] = k11, k12
+            K[2 * i + 1, 2 * i], K[2 * i + 1, 2 * i + 1] = k12, k22
+        if h == 0.0:
+            return np.zeros((5, 5))
+        J = self.slip_jacobians(q)
+        return h * J.T.dot(K).dot(J)
 
 
 def contact_base(robot: Any) -> ContactDrive:

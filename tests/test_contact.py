@@ -97,6 +97,38 @@ def test_slip_is_the_contact_point_velocity_from_pinocchio() -> None:
             assert state["slip_lateral"][i] == pytest.approx(contact @ n, abs=1e-12)
 
 
+def test_simulator_hook_is_the_friction_law_and_its_finite_difference_jacobian() -> None:
+    robot = _load("base", "contact")
+    drive = contact_base(robot)
+    h = drive.params.implicit_horizon
+    rng = np.random.default_rng(3)
+    for scale in (0.003, 1.0):  # near rolling (stiff) and sliding
+        q, v = rng.normal(size=5), scale * rng.normal(size=5)
+        J, slip, force = drive.contact(q, v)
+        gen = np.zeros(5)
+        H = drive.ground_forces(q, v, gen)
+
+        def f_of(s_vec: np.ndarray, i: int) -> np.ndarray:
+            a = drive.params.mu * drive.normal_loads[i] / math.sqrt(
+                s_vec @ s_vec + drive.params.epsilon ** 2)
+            return -a * s_vec
+
+        # K_i = −∂F_i/∂s_i by central differences of the friction law
+        K = np.zeros((4, 4))
+        for i in range(2):
+            for k in range(2):
+                d = np.zeros(2)
+                d[k] = 1e-7
+                K[2 * i:2 * i + 2, 2 * i + k] = -(f_of(slip[i] + d, i)
+                                                  - f_of(slip[i] - d, i)) / 2e-7
+        np.testing.assert_allclose(force[0], f_of(slip[0], 0))
+        np.testing.assert_allclose(H, h * J.T @ K @ J, rtol=1e-5, atol=1e-6)
+        # J̇ q̇ by central differences of J along θ̇
+        dJ = (drive.slip_jacobians(q + 1e-7 * v) - drive.slip_jacobians(q - 1e-7 * v)) / 2e-7
+        expected = J.T @ (force.ravel() - h * K @ (dJ @ v))
+        np.testing.assert_allclose(gen, expected, rtol=1e-5, atol=1e-6)
+
+
 def _drive_and_hold_arm(t: float, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Wheel torques open loop (a turning, accelerating run), the arm on a PD about a pose
     (the same law on both plants; PD on the arm keeps its motion non-chaotic)."""
