@@ -214,8 +214,9 @@ def slip_check(plant: Robot, res: SimulationResult, rep: dict[str, np.ndarray]
 def slip_table(name: str = "dongxu-slip", mus: tuple[float, ...] = (1.0, 0.5, 0.2, 0.1),
                **overrides: Any) -> list[dict[str, Any]]:
     """Tracking error of scenario ``name`` ("dongxu-slip" or "gpi-slip") for each μ: rows
-    ``{"mu", "rms_position", "max_position", "final_position"}`` [m] (the base's (x, y) error
-    against the reference), ``"max_slip_lateral"`` [m/s], and ``"failed"``: None, or the
+    ``{"mu", "rms_position", "max_position", "final_position", "rms_last_third",
+    "max_last_third"}`` [m] (the base's (x, y) error against the reference, over the run and
+    over its last third), ``"max_slip_lateral"`` [m/s], and ``"failed"``: None, or the
     error that stopped the run (a controller refusing a state, a diverging plant) with its
     time. μ = inf is the ideal scenario on its own (locked-wheel) plant."""
     return [slip_row(name, mu, **overrides) for mu in mus]
@@ -234,6 +235,9 @@ def slip_row(name: str, mu: float, **overrides: Any) -> dict[str, Any]:
     except (ControllerError, SimulationError) as exc:
         return {"mu": mu, "failed": str(exc)[:200]}
     e = np.hypot(res.y[:, 0] - res.y_ref[:, 0], res.y[:, 1] - res.y_ref[:, 1])
+    tail = e[2 * len(e) // 3:]
     return {"mu": mu, "rms_position": float(np.sqrt(np.mean(e ** 2))),
             "max_position": float(e.max()), "final_position": float(e[-1]),
+            "rms_last_third": float(np.sqrt(np.mean(tail ** 2))),
+            "max_last_third": float(tail.max()),
             "max_slip_lateral": float(res.meta.get("max_slip_lateral", 0.0)), "failed": None}
