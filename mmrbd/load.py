@@ -99,6 +99,10 @@ def load_robot(
     """
     lock = _check_arguments(lock, passive, mount, name, params, geometry)
     contact_params = _contact_parameters(wheels, contact)
+    if contact_params is not None and base_model is not None and not isinstance(
+            base_model, DifferentialDrive):
+        raise ModelError(f"wheels='contact' needs a differential drive base, got "
+                         f"{type(base_model).__name__}; use wheels='locked'")
     dirs = package_search_dirs(package_dirs)
     whole, base_src, arm_src = _read_sources((urdf, base, arm), xacro_args, dirs)
     composed = compose(
