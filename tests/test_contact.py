@@ -248,8 +248,8 @@ def test_bad_input() -> None:
 def test_paper_scenarios_run_on_slipping_wheels() -> None:
     from mmrbd.scenarios import run_scenario
 
-    for name in ("dongxu-slip", "gpi-slip"):
+    for name, n_y in (("dongxu-slip", 6), ("gpi-slip", 3)):
         res = run_scenario(name, mu=0.5, duration=0.3)
-        assert res.q.shape[1] == res.y.shape[1] + 2 if name == "dongxu-slip" else True
+        assert res.y.shape == (len(res.t), n_y)  # the ideal scenario's outputs
         assert res.logs["slip_lateral"].shape == (len(res.t), 2)
         assert np.all(np.isfinite(res.y)) and res.meta["mu"] == 0.5
