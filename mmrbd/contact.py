@@ -56,8 +56,9 @@ and the force F_i − h_c K_i J̇_i q̇ (:meth:`ContactDrive.ground_forces`): th
 at the slip predicted h_c ahead, F(s + h_c ṡ) ≈ F(s) − h_c K (J q̈ + J̇ q̇), linearised (without
 the J̇ q̇ term a turning base would keep a lateral slip h_c v ω however large μ). On a linear
 slip mode ν̇ = −λ ν this is ν̇ = −λ ν/(1 + h_c λ):
-RK4 is stable for every λ when h ≤ 2.79 h_c (default h_c = 1 ms: any dt ≤ 2.79 ms), and the
-mode decays per step like an L-stable method. The zero set of the right-hand side is
+RK4 is stable for every λ when h ≤ 2.79 h_c (default h_c = 1 ms: any dt ≤ 2.79 ms; measured:
+stable at 2.5 ms, diverging at 3 ms, μ = 1 … 10⁴), and with h = h_c a stiff mode (h_c λ ≫ 1)
+decays by RK4's factor at z = −1, 0.375, per step. The zero set of the right-hand side is
 unchanged, so the quasi-static slip (the rolling limit) and a saturated sliding contact
 (H ≈ 0 along the slip) are integrated as they are; the price is an O(h_c) error while a contact
 passes between rolling and sliding (first order there). ``implicit_horizon = 0`` is plain RK4.
