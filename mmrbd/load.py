@@ -132,8 +132,10 @@ def _contact_parameters(wheels: Any, contact: Any) -> ContactParameters | None:
     from dataclasses import fields
 
     valid = (*WHEEL_MODES, "contact")
-    if not isinstance(wheels, str) or wheels not in valid:
-        raise ModelError(f"wheels must be one of {list(valid)}, got {wheels!r}")
+    if not isinstance(wheels, str):
+        raise ModelError(f"wheels must be one of {list(valid)} (a string), got {wheels!r}")
+    if wheels not in valid:
+        raise UnknownNameError("wheels mode", wheels, valid)
     if wheels != "contact":
         if contact is not None:
             raise ModelError(f"contact= goes with wheels='contact', not wheels={wheels!r}")

@@ -224,8 +224,11 @@ def test_implicit_is_first_order_in_h_c_when_sliding() -> None:
 
 
 def test_bad_input() -> None:
-    with pytest.raises(ModelError, match="'locked', 'coordinates', 'contact'"):
+    with pytest.raises(mmrbd.UnknownNameError, match="'slippy'; valid wheels modes are: "
+                                                     "contact, coordinates, locked"):
         mmrbd.load_robot(**BASE, wheels="slippy")
+    with pytest.raises(ModelError, match="'locked', 'coordinates', 'contact'"):
+        mmrbd.load_robot(**BASE, wheels=1)
     with pytest.raises(ConfigurationError, match="mu must be finite and > 0"):
         mmrbd.load_robot(**BASE, wheels="contact", contact={"mu": 0.0})
     with pytest.raises(ConfigurationError, match="epsilon must be finite and > 0"):

@@ -495,7 +495,7 @@ def test_mimic_key_enforces_the_urdf_mimic_joints(tmp_path):
 
 @pytest.mark.parametrize(("line", "error", "match"), [
     ('wheels = "free"\n', mmrbd.UnknownNameError,
-     "unknown wheels mode 'free'; valid wheels modes are: coordinates, locked"),
+     "unknown wheels mode 'free'; valid wheels modes are: contact, coordinates, locked"),
     ("wheels = 2\n", mmrbd.ConfigurationError, r"\[robot\] wheels must be a string"),
     ('mimic = "yes"\n', mmrbd.ConfigurationError, r"\[robot\] mimic must be true or false"),
 ])

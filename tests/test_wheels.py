@@ -352,7 +352,7 @@ def test_computed_torque_tracks_like_the_locked_model(erd):
 # ---------------------------------------------------------------- bad input
 def test_bad_wheels_arguments(erd):
     with pytest.raises(mmrbd.UnknownNameError, match=r"unknown wheels mode 'free'; valid wheels "
-                                                     r"modes are: coordinates, locked"):
+                                                     r"modes are: contact, coordinates, locked"):
         mmrbd.load_robot(base=DONGXU_BASE, geometry=False, wheels="free")
     with pytest.raises(mmrbd.ModelError, match="needs a differential drive"):
         mmrbd.load_robot(base=DONGXU_BASE, geometry=False, wheels="coordinates",
