@@ -7,10 +7,12 @@ from .bases import (
     BaseModel,
     CarLike,
     DifferentialDrive,
+    DifferentialDriveCasters,
     DifferentialDriveWheels,
     Holonomic,
     Mecanum,
     OmniWheel,
+    SwivelCaster,
 )
 from .check import CheckReport, CheckResult, check_robot
 from .compose import mecanum_from_urdf
@@ -56,12 +58,14 @@ __all__ = [
     "Controller",
     "ControllerError",
     "DifferentialDrive",
+    "DifferentialDriveCasters",
     "DifferentialDriveWheels",
     "Holonomic",
     "Mecanum",
     "MmrbdError",
     "ModelError",
     "OmniWheel",
+    "SwivelCaster",
     "PassiveJoint",
     "Perturbation",
     "ReducedDynamics",

@@ -15,6 +15,7 @@ base               q_b                    nu_b                inputs            
 =================  =====================  ==================  ====================  ============
 DifferentialDrive  [x, y, θ]  (axle mid)  [v, ω]              [τ_right, τ_left]     1 (no slip)
 DD…Wheels          [x, y, θ, φ_r, φ_l]    [v, ω]              [τ_right, τ_left]     3 (+rolling)
+DD…Casters         [x, y, θ, β_i, ψ_i…]   [v, ω]              [τ_right, τ_left]     1 + 2 n_c
 CarLike            [x, y, θ, φ] (rear)    [v, φ̇]              [τ_drive, τ_steer]    2
 Holonomic          [x, y, θ]              [ẋ, ẏ, θ̇]           [F_X, F_Y, T_Z]       0
 Mecanum            [x, y, θ]              [ẋ, ẏ, θ̇]           wheel torques τ_i     0
@@ -36,10 +37,12 @@ __all__ = [
     "BaseModel",
     "CarLike",
     "DifferentialDrive",
+    "DifferentialDriveCasters",
     "DifferentialDriveWheels",
     "Holonomic",
     "Mecanum",
     "OmniWheel",
+    "SwivelCaster",
     "fill_unicycle",
     "unicycle_null_space",
     "unicycle_null_space_dot",
@@ -493,3 +496,104 @@ class Mecanum(Holonomic):
     def wheel_rates(self, qb: FloatArray, nub: FloatArray) -> FloatArray:
         """Wheel angular rates φ̇ (n_wheels,) [rad/s] for ν_b = q̇_b = [ẋ, ẏ, θ̇]."""
         return self.wheel_rate_matrix(qb) @ np.asarray(nub, dtype=float)[:3]
+
+
+@dataclass(frozen=True)
+class SwivelCaster:
+    """One off-centred swivel caster of a :class:`DifferentialDriveCasters` base (base frame).
+
+    Args:
+        pivot: (c_x, c_y) [m], the swivel axis (vertical) in the base frame, relative to the
+            axle midpoint O (x forward, y left).
+        trail: d > 0 [m], the horizontal distance from the swivel axis to the wheel's contact
+            point; at swivel angle β = 0 the wheel trails behind the pivot, at
+            c − d (cos β, sin β).
+        wheel_radius: r [m], the caster wheel's radius.
+        swivel_name, wheel_name: the URDF joints (swivel about the base's +z, wheel spin).
+        wheel_sign: +1 or −1, the sign of the wheel joint's axis along the swivel frame's +y
+            (so wheel_sign × ψ̇ is the forward rolling rate along (cos β, sin β)).
+    """
+
+    pivot: tuple[float, float]
+    trail: float
+    wheel_radius: float
+    swivel_name: str = "caster_swivel"
+    wheel_name: str = "caster_wheel"
+    wheel_sign: float = 1.0
+
+
+@dataclass(frozen=True)
+class DifferentialDriveCasters(DifferentialDrive):
+    """A :class:`DifferentialDrive` whose swivel casters move (``casters="kinematic"``).
+
+    q_b = [x, y, θ, β_1, ψ_1, β_2, ψ_2, …] (β_i swivel angle about the base's +z, ψ_i the caster
+    wheel's joint angle [rad]), ν_b = [v, ω] as for the locked drive. The casters are passive
+    and kinematic: each rolls without slipping (Campion–Bastin–d'Andréa-Novel 1996, the
+    off-centred orientable wheel). Caster i at pivot c = (c_x, c_y), trail d, radius r, wheel
+    sign s, rolling direction e = (cos β, sin β) and lateral n = (−sin β, cos β) in the base
+    frame; the pivot moves at v_P = (v_x − θ̇ c_y, v_y + θ̇ c_x) (v_x, v_y: O's velocity in the
+    base frame), and the contact point at v_C = v_P − (θ̇ + β̇) d n − r s ψ̇ e = 0:
+
+        lateral:  −sin(θ+β) ẋ + cos(θ+β) ẏ + (c_x cβ + c_y sβ − d) θ̇ − d β̇ = 0
+        rolling:   cos(θ+β) ẋ + sin(θ+β) ẏ + (c_x sβ − c_y cβ) θ̇ − r s ψ̇ = 0
+
+    (β is relative to the base, hence the −d θ̇ that a world-frame steering angle lacks). With
+    the drive's no-slip row, k = 1 + 2 n_casters. Along q̇_b = S_b ν_b (unicycle rows, then)
+
+        β̇ = [−v sβ + ω (c_x cβ + c_y sβ)]/d − ω
+        ψ̇ = s [v cβ + ω (c_x sβ − c_y cβ)]/r
+
+    and Ṡ_b's caster rows are ∂S/∂β · β̇. The inputs are the drive's (:class:`DifferentialDrive`;
+    zero rows on the caster coordinates); the casters' masses and inertias stay on their bodies
+    in the Pinocchio model, so M includes their swivel and spin. Singular never (d > 0); the
+    caster turns fast when the pivot's lateral velocity is large compared to d.
+
+    Args (besides :class:`DifferentialDrive`'s):
+        casters: one or more :class:`SwivelCaster` (recognised from the URDF when loading).
+    """
+
+    casters: tuple[SwivelCaster, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        casters = tuple(self.casters)
+        if not casters or not all(isinstance(c, SwivelCaster) for c in casters):
+            raise ConfigurationError(f"casters must be one or more SwivelCaster, got {casters!r}")
+        for c in casters:
+            as_positive(f"caster {c.swivel_name!r} trail", c.trail)
+            as_positive(f"caster {c.swivel_name!r} wheel_radius", c.wheel_radius)
+            if c.wheel_sign not in (1.0, -1.0):
+                raise ConfigurationError(
+                    f"caster {c.swivel_name!r}: wheel_sign must be +1.0 or -1.0, got "
+                    f"{c.wheel_sign}")
+        object.__setattr__(self, "casters", casters)
+        names = tuple(n for c in casters for n in (c.swivel_name, c.wheel_name))
+        object.__setattr__(self, "coordinate_names", ("x", "y", "theta", *names))
+
+    def constraint_jacobian(self, qb: FloatArray) -> FloatArray:
+        J = np.zeros((1 + 2 * len(self.casters), self.nq))
+        J[0, :3] = super().constraint_jacobian(qb)[0]
+        th = qb[2]
+        for i, c in enumerate(self.casters):
+            k = 3 + 2 * i
+            cx, cy = c.pivot
+            cb, sb = math.cos(qb[k]), math.sin(qb[k])
+            ca, sa = math.cos(th + qb[k]), math.sin(th + qb[k])
+            J[1 + 2 * i, [0, 1, 2, k]] = -sa, ca, cx * cb + cy * sb - c.trail, -c.trail
+            J[2 + 2 * i, [0, 1, 2, k + 1]] = ca, sa, cx * sb - cy * cb, -c.wheel_radius * c.wheel_sign
+        return J
+
+    def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,
+                        Sd: FloatArray) -> None:
+        fill_unicycle(qb, nub, S, Sd)
+        v, w = nub[0], nub[1]
+        for i, c in enumerate(self.casters):
+            k = 3 + 2 * i
+            cx, cy = c.pivot
+            d, g = c.trail, c.wheel_sign / c.wheel_radius
+            cb, sb = math.cos(qb[k]), math.sin(qb[k])
+            S[k, 0], S[k, 1] = -sb / d, (cx * cb + cy * sb) / d - 1.0
+            S[k + 1, 0], S[k + 1, 1] = g * cb, g * (cx * sb - cy * cb)
+            bd = S[k, 0] * v + S[k, 1] * w  # β̇
+            Sd[k, 0], Sd[k, 1] = -cb / d * bd, (cy * cb - cx * sb) / d * bd
+            Sd[k + 1, 0], Sd[k + 1, 1] = -g * sb * bd, g * (cx * cb + cy * sb) * bd

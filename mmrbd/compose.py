@@ -18,6 +18,11 @@ Composition (all at the URDF level, then one Pinocchio build)::
   massless carrier link fixed to the θ link, so Pinocchio puts the wheels right after θ; the
   base model becomes a :class:`~mmrbd.bases.DifferentialDriveWheels` (rolling constraints of
   both wheels). Other continuous joints on the root body (casters) stay locked.
+* With ``casters="kinematic"`` (differential drive, locked drive wheels) each swivel caster (a
+  continuous joint about the base's +z on the root body, carrying one continuous wheel joint)
+  stays two joints: q = [x, y, θ, β_1, ψ_1, …, arm…], the swivel re-attached to a carrier link
+  fixed to the θ link as the wheels are; the base model becomes a
+  :class:`~mmrbd.bases.DifferentialDriveCasters` (each caster wheel rolls without slipping).
 * Other ``continuous`` joints become unbounded revolute joints (one angle coordinate, not
   Pinocchio's (cos, sin) pair), so q and ν index the same joints. URDF ``mimic`` tags are not
   enforced by default: a mimic joint is an independent coordinate (Pinocchio's default). With
@@ -43,14 +48,16 @@ from .bases import (
     BaseModel,
     CarLike,
     DifferentialDrive,
+    DifferentialDriveCasters,
     DifferentialDriveWheels,
     Mecanum,
     OmniWheel,
+    SwivelCaster,
 )
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["BASE_JOINTS", "MECANUM_HINT", "WHEEL_MODES", "ComposedUrdf", "compose",
+__all__ = ["BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES", "ComposedUrdf", "compose",
            "mecanum_from_urdf", "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
@@ -59,6 +66,8 @@ STEERING_JOINT = "mmrbd_base_phi"
 _WORLD = "mmrbd_world"
 #: valid values of ``wheels=``
 WHEEL_MODES = ("locked", "coordinates")
+#: valid values of ``casters=``
+CASTER_MODES = ("locked", "kinematic")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
 #: a URDF whose robot name, wheel joint names or wheel link names contain this (any case) is
 #: recognised as a mecanum base when it has no differential drive (``base_model=None``)
@@ -495,10 +504,13 @@ def compose(
     lock: Sequence[str] = (),
     wheels: str = "locked",
     mimic: bool = False,
+    casters: str = "locked",
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
     if wheels not in WHEEL_MODES:
         raise UnknownNameError("wheels mode", str(wheels), WHEEL_MODES)
+    if casters not in CASTER_MODES:
+        raise UnknownNameError("casters mode", str(casters), CASTER_MODES)
     if (urdf is None) == (base is None):
         raise ModelError("give either urdf= (one combined URDF) or base= (plus optionally arm=)")
     if urdf is not None and arm is not None:
@@ -525,6 +537,15 @@ def compose(
         locked = tuple(n for n in locked if n not in base_model.wheel_names)
         carriers = _attach_wheels_to_carriers(base_robot, base_model)
         base_joints = (*BASE_JOINTS, *base_model.wheel_names)
+    if casters == "kinematic":
+        if wheels != "locked":
+            raise ModelError(f"{main.label}: casters='kinematic' needs wheels='locked' (moving "
+                             "casters with wheel coordinates are not supported)")
+        base_model = _caster_model(base_robot, base_model, main.label)
+        moving = base_model.coordinate_names[3:]
+        locked = tuple(n for n in locked if n not in moving)
+        carriers = _attach_casters_to_carriers(base_robot, base_model)
+        base_joints = (*BASE_JOINTS, *moving)
 
     root = root_link(base_robot)
     links = list(base_robot.links)
@@ -725,6 +746,85 @@ def _attach_wheels_to_carriers(
         joints.append(yourdfpy.Joint(name=f"mmrbd_base_{k}wheel_carrier", type="fixed",
                                      parent="mmrbd_theta_link", child=carrier))
         j = by_name[name]
+        j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
+        j.parent = carrier
+    return links, joints
+
+
+def _caster_model(robot: yourdfpy.Robot, base_model: BaseModel,
+                  label: str) -> DifferentialDriveCasters:
+    """The :class:`DifferentialDriveCasters` for ``casters="kinematic"``: the (recognised or
+    given) differential drive plus each swivel caster found on the root body
+    (:func:`_swivel_caster`); a given ``DifferentialDriveCasters`` is used as it is."""
+    if isinstance(base_model, DifferentialDriveCasters):
+        return base_model
+    if type(base_model) is not DifferentialDrive:
+        raise ModelError(f"{label}: casters='kinematic' needs a differential drive base, got "
+                         f"{type(base_model).__name__}; use casters='locked'")
+    group = _rigid_group(robot, root_link(robot))
+    found = []
+    for j in robot.joints:
+        if j.type != "continuous" or j.parent not in group or j.name in base_model.wheel_names:
+            continue
+        T = group[j.parent] @ _origin(j)
+        if abs(float((T[:3, :3] @ _axis(j))[2])) >= 0.99:  # a vertical axis: a swivel
+            found.append(_swivel_caster(robot, j, T, base_model.axle_midpoint, label))
+    if not found:
+        raise ModelError(f"{label}: casters='kinematic' found no swivel caster (a continuous "
+                         "joint about the base's z axis on the root body); use casters='locked'")
+    return DifferentialDriveCasters(
+        wheel_radius=base_model.wheel_radius, half_track=base_model.half_track,
+        axle_midpoint=base_model.axle_midpoint, wheel_names=base_model.wheel_names,
+        casters=tuple(found))
+
+
+def _swivel_caster(robot: yourdfpy.Robot, swivel: yourdfpy.Joint, T: np.ndarray,
+                   origin: tuple[float, float], label: str) -> SwivelCaster:
+    """The :class:`SwivelCaster` of ``swivel`` (pose T in the root link's frame): its one
+    continuous wheel joint below, axle along the swivel frame's ±y, centre trailing behind the
+    pivot (−x) at β = 0, radius from the wheel link's cylinder or sphere."""
+    where = f"{label}: caster swivel {swivel.name!r}"
+    if float((T[:3, :3] @ _axis(swivel))[2]) < 0:
+        raise ModelError(f"{where} turns about the base's −z; casters='kinematic' needs +z "
+                         "(flip the joint's axis) or casters='locked'")
+    below = _rigid_group(robot, swivel.child)
+    wheels = [w for w in robot.joints if w.type == "continuous" and w.parent in below]
+    if len(wheels) != 1:
+        raise ModelError(f"{where} carries {len(wheels)} continuous joints "
+                         f"({[w.name for w in wheels]}); a caster needs exactly one, its wheel")
+    w = wheels[0]
+    Tw = T @ below[w.parent] @ _origin(w)
+    delta, axle = Tw[:3, 3] - T[:3, 3], Tw[:3, :3] @ _axis(w)
+    if delta[0] >= 0 or abs(delta[1]) > 1e-6 * max(1.0, abs(delta[0])) or abs(axle[1]) < 0.99:
+        raise ModelError(f"{where}: its wheel {w.name!r} is at {delta.round(4)} m from the "
+                         f"pivot with axle {axle.round(3)} (base frame, β = 0); "
+                         "casters='kinematic' needs it trailing behind the pivot (−x, y = 0) "
+                         "with its axle along ±y")
+    radius = _wheel_radius({link.name: link for link in robot.links}[w.child])
+    if radius is None:
+        raise ModelError(f"{where}: its wheel link {w.child!r} has no cylinder or sphere "
+                         "geometry to read the radius from")
+    return SwivelCaster(pivot=(float(T[0, 3] - origin[0]), float(T[1, 3] - origin[1])),
+                        trail=float(-delta[0]), wheel_radius=radius, swivel_name=swivel.name,
+                        wheel_name=w.name, wheel_sign=1.0 if axle[1] > 0 else -1.0)
+
+
+def _attach_casters_to_carriers(
+    robot: yourdfpy.Robot, base: DifferentialDriveCasters
+) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
+    """Re-attach each caster's swivel joint (same pose) to a massless carrier link fixed to the
+    θ link, as :func:`_attach_wheels_to_carriers` does: ``mmrbd_base_caster…`` sorts before
+    ``mmrbd_base_phi``/``mmrbd_base_root``, so q = [x, y, θ, β_1, ψ_1, …]."""
+    group = _rigid_group(robot, root_link(robot))
+    ox, oy = base.axle_midpoint
+    by_name = {j.name: j for j in robot.joints}
+    links, joints = [], []
+    for k, c in enumerate(base.casters):
+        carrier = f"mmrbd_caster_carrier_{k}"
+        links.append(yourdfpy.Link(name=carrier))
+        joints.append(yourdfpy.Joint(name=f"mmrbd_base_caster{k:03d}_carrier", type="fixed",
+                                     parent="mmrbd_theta_link", child=carrier))
+        j = by_name[c.swivel_name]
         j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
         j.parent = carrier
     return links, joints

@@ -38,6 +38,7 @@ def load_robot(
     xacro_args: Mapping[str, Any] | None = None,
     wheels: str = "locked",
     mimic: bool = False,
+    casters: str = "locked",
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
@@ -76,6 +77,9 @@ def load_robot(
             and the inputs (q̇_f = multiplier × q̇_leader through S; q_f = multiplier × q_leader
             + offset holds when the initial q satisfies it: :meth:`mmrbd.Robot.with_mimic`).
             Default False: followers are independent coordinates.
+        casters: ``"locked"`` (default: swivel casters rigid with the base) or ``"kinematic"``
+            (their swivel and wheel angles are coordinates after θ, rolling without slipping;
+            see :class:`mmrbd.DifferentialDriveCasters`).
         xacro_args: ``<xacro:arg>`` values for the xacro files, ``{name: value}`` (the same for
             each file; a file that is not xacro is expanded as xacro when this is given).
 
@@ -95,7 +99,7 @@ def load_robot(
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=lock,
-        wheels=wheels, mimic=mimic,
+        wheels=wheels, mimic=mimic, casters=casters,
     )
     if isinstance(base_model, DifferentialDrive):
         warn_if_base_disagrees(base_model, whole if whole is not None else base_src)
