@@ -1,19 +1,33 @@
 """Swivel casters in a base URDF (a continuous swivel on the root body, a continuous wheel below
-it): both are locked with the drive wheels, so the caster is rigid with the base (not an
-actuated coordinate). Oracles: the same URDF with the caster's joints made ``fixed`` by text
-edit (Pinocchio merges the links the same way), and the total mass read with ElementTree."""
+it).
+
+Default (``casters="locked"``): both are locked with the drive wheels, so the caster is rigid with
+the base (not an actuated coordinate). Oracles: the same URDF with the caster's joints made
+``fixed`` by text edit (Pinocchio merges the links the same way), and the total mass read with
+ElementTree.
+
+``casters="kinematic"`` (:class:`mmrbd.DifferentialDriveCasters`): the swivel and wheel angles are
+coordinates whose rates follow from ν = [v, ω]. Oracles: Pinocchio's velocity of each caster
+wheel's material contact point (radius read from the URDF with ElementTree) is zero under
+q̇ = S ν and its longitudinal/lateral components are the model's J rows; Ṡ against central
+differences of S; energy of an unforced run; the physics of a trailing caster (it turns to trail
+behind the motion: β → 0 driving forward, β → π backwards, and in a steady turn its axle points
+at the instantaneous centre of rotation); the exported animation's keyframes show the swivel."""
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import mmrbd
 
 MY_BASE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "my_base.urdf"
+CASTER_BASE = MY_BASE.with_name("caster_base.urdf")
 CASTER = """  <link name="caster_swivel_link">
     <inertial><origin xyz="-0.03 0 -0.03"/><mass value="0.2"/>
       <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/></inertial>
@@ -69,3 +83,144 @@ def test_a_swivel_caster_is_locked_with_its_wheel(wheels):
     m = _total_mass(xml)
     assert robot.mass_matrix(robot.neutral())[0, 0] == pytest.approx(m, rel=1e-12)
     assert mmrbd.check_robot(robot, samples=2).ok
+
+
+# --------------------------------------------------------------------------------------------
+# casters="kinematic"
+
+
+@pytest.fixture(scope="module")
+def kin() -> mmrbd.Robot:
+    return mmrbd.load_robot(base=CASTER_BASE, geometry=False, casters="kinematic")
+
+
+def _urdf_casters() -> list[tuple[str, str, float]]:
+    """(swivel joint, wheel joint, wheel radius [m]) read from caster_base.urdf with ElementTree."""
+    root = ET.parse(CASTER_BASE).getroot()
+    radius = {link.get("name"): float(link.find("collision/geometry/cylinder").get("radius"))
+              for link in root.iter("link") if link.find("collision/geometry/cylinder") is not None}
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    out = []
+    for side in ("left", "right"):
+        wheel = joints[f"caster_{side}_wheel"]
+        out.append((f"caster_{side}_swivel", wheel.get("name"),
+                    radius[wheel.find("child").get("link")]))
+    return out
+
+
+def _states(robot, n, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield rng.uniform(-3, 3, robot.nq), rng.normal(size=robot.n_reduced)
+
+
+def _contact_jacobian(robot, data, q, wheel, r):
+    """(3, nv) world velocity of the wheel's material contact point, r below its centre:
+    v_centre + ω × (0, 0, −r), from Pinocchio's wheel-joint frame Jacobian."""
+    J = pin.getFrameJacobian(robot.model, data, robot.frame_id(wheel), pin.LOCAL_WORLD_ALIGNED)
+    return J[:3] - pin.skew(np.array([0.0, 0.0, -r])) @ J[3:]
+
+
+def test_kinematic_casters_are_coordinates_with_their_masses(kin):
+    names = [n for c in _urdf_casters() for n in c[:2]]
+    assert kin.velocity_names == ("x", "y", "theta", *names)
+    assert kin.reduced_names == ("v", "omega")
+    assert kin.input_names == ("wheel_right", "wheel_left")
+    assert set(kin.composed.locked_wheels) == {"wheel_right", "wheel_left"}
+    m = kin.model
+    for sw, wh, _ in _urdf_casters():  # fork 0.2 kg, wheel 0.3 kg, on their own bodies
+        assert m.inertias[m.getJointId(sw)].mass == pytest.approx(0.2, abs=1e-12)
+        assert m.inertias[m.getJointId(wh)].mass == pytest.approx(0.3, abs=1e-12)
+    assert kin.mass_matrix(kin.neutral())[0, 0] == pytest.approx(
+        _total_mass(CASTER_BASE.read_text()), rel=1e-12)
+
+
+def test_caster_contact_points_do_not_slip(kin):
+    """Pinocchio oracle: under q̇ = S ν each caster wheel's contact point has zero velocity
+    (longitudinal and lateral), while the casters do swivel and spin; and the model's J rows are
+    that velocity's components along the wheel's rolling direction (the fork's x axis) and
+    lateral (the fork's y axis)."""
+    data = kin.model.createData()
+    casters = _urdf_casters()
+    worst, swivel_rate = 0.0, 0.0
+    for q, nu in _states(kin, 20, 3):
+        qd = kin.velocity(q, nu)
+        pin.computeJointJacobians(kin.model, data, q)
+        pin.updateFramePlacements(kin.model, data)
+        J = kin.constraint_jacobian(q)
+        for i, (sw, wh, r) in enumerate(casters):
+            Jc = _contact_jacobian(kin, data, q, wh, r)
+            R = data.oMf[kin.frame_id(sw)].rotation
+            e, n = R[:, 0], R[:, 1]  # rolling and lateral directions, horizontal
+            assert abs(e[2]) < 1e-12 and abs(n[2]) < 1e-12
+            vc = Jc @ qd
+            worst = max(worst, abs(e @ vc), abs(n @ vc), abs(vc[2]))
+            np.testing.assert_allclose(J[1 + 2 * i], n @ Jc, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(J[2 + 2 * i], e @ Jc, rtol=0, atol=1e-12)
+            swivel_rate = max(swivel_rate, abs(qd[kin.velocity_names.index(sw)]))
+    assert worst < 1e-12
+    assert swivel_rate > 1.0  # the casters do turn in these states
+    np.testing.assert_allclose(kin.constraint_jacobian(q) @ kin.null_space(q), 0, atol=1e-12)
+
+
+def test_caster_null_space_dot_is_the_derivative_of_s(kin):
+    h = 1e-6
+    for q, nu in _states(kin, 10, 4):
+        qd = kin.velocity(q, nu)
+        fd = (kin.null_space(q + h * qd) - kin.null_space(q - h * qd)) / (2 * h)
+        Sd = kin.null_space_dot(q, nu)
+        assert np.abs(Sd[3:]).max() > 0.1  # the caster rows are not trivially zero
+        np.testing.assert_allclose(Sd, fd, rtol=0, atol=1e-7 * max(1.0, np.abs(fd).max()))
+
+
+def test_unforced_run_conserves_energy_and_moves_the_casters(kin):
+    q0 = np.zeros(kin.nq)
+    q0[3], q0[5] = 2.0, -1.0  # casters far from trailing: they swing round
+    res = mmrbd.simulate(kin, lambda t, q, nu: np.zeros(2), q0, [0.4, 1.5], 2.0, dt=1e-3)
+    E = np.array([kin.energy(q, kin.velocity(q, nu)) for q, nu in zip(res.q, res.nu)])
+    assert np.ptp(E) < 1e-8 * E[0]
+    assert np.ptp(res.q[:, 3]) > 1.0 and np.ptp(res.q[:, 4]) > 1.0  # swivel and spin
+    # kinetic energy moved between chassis and casters: v is not constant (the casters have mass)
+    assert np.ptp(res.nu[:, 0]) > 1e-3
+
+
+def _velocity_controller(robot, nu_ref, gain=200.0):
+    """τ = (Sᵀ B)⁻¹ k (ν_ref(t) − ν): a velocity loop on [v, ω]."""
+    def law(t, q, nu):
+        SB = robot.null_space(q).T @ robot.input_matrix(q)
+        return np.linalg.solve(SB, gain * (nu_ref(t) - nu))
+    return law
+
+
+def _wrapped(a):
+    return math.remainder(float(a), 2 * math.pi)
+
+
+@pytest.mark.parametrize("v", [0.4, -0.4])
+def test_casters_turn_to_trail_behind_the_motion(kin, v):
+    """Physical oracle: from far off, a caster swings round to trail behind its pivot: β → 0
+    driving forward, β → π backwards; in a steady turn (v, ω) its wheel's axle points at the
+    instantaneous centre of rotation (0, v/ω) (base frame), the rolling direction ⟂ to it."""
+    q0 = np.zeros(kin.nq)
+    q0[3], q0[5] = 2.5, -2.5
+
+    def nu_ref(t):
+        return np.array([v, 0.0 if t < 1.5 else 1.0])
+    res = mmrbd.simulate(kin, _velocity_controller(kin, nu_ref), q0, [v, 0.0], 4.0, dt=1e-3)
+    straight = res.q[np.searchsorted(res.t, 1.5) - 1]
+    want = 0.0 if v > 0 else math.pi
+    for k in (3, 5):
+        assert abs(_wrapped(straight[k] - want)) < 0.02
+    # steady turn: every caster's contact point moves on a circle about the ICR
+    q, nu = res.q[-1], res.nu[-1]
+    assert nu == pytest.approx([v, 1.0], abs=1e-2)
+    icr = np.array([0.0, nu[0] / nu[1]])
+    for i, (sw, _, _) in enumerate(_urdf_casters()):
+        c = kin.base_model.casters[i]
+        beta = q[3 + 2 * i]
+        e = np.array([math.cos(beta), math.sin(beta)])
+        contact = np.array(c.pivot) - c.trail * e
+        arm = contact - icr
+        assert abs(e @ arm) < 2e-3 * np.linalg.norm(arm), sw  # rolling direction ⟂ radius
+        pivot_vel = nu[1] * np.array([-(c.pivot[1] - icr[1]), c.pivot[0] - icr[0]])
+        assert e @ pivot_vel > 0.5 * np.linalg.norm(pivot_vel)  # the wheel behind the pivot
