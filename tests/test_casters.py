@@ -224,3 +224,37 @@ def test_casters_turn_to_trail_behind_the_motion(kin, v):
         assert abs(e @ arm) < 2e-3 * np.linalg.norm(arm), sw  # rolling direction ⟂ radius
         pivot_vel = nu[1] * np.array([-(c.pivot[1] - icr[1]), c.pivot[0] - icr[0]])
         assert e @ pivot_vel > 0.5 * np.linalg.norm(pivot_vel)  # the wheel behind the pivot
+
+
+def _rot(quat_xyzw):
+    return pin.Quaternion(quat_xyzw[3], *quat_xyzw[:3]).toRotationMatrix()
+
+
+def test_exported_animation_shows_the_casters_moving(tmp_path):
+    """mmrbd.viz.export_html of a run: the keyframes of each caster's fork turn by β relative to
+    the chassis, and its wheel by ψ about the (±y) axle, frame by frame; and β sweeps > 1 rad."""
+    from mmrbd.viz import export_html, frame_indices
+
+    from .test_viz_browser import keyframes, scene_commands
+
+    robot = mmrbd.load_robot(base=CASTER_BASE, casters="kinematic")
+    q0 = np.zeros(robot.nq)
+    q0[3], q0[5] = 2.5, -2.5
+    res = mmrbd.simulate(robot, lambda t, q, nu: np.zeros(2), q0, [0.4, 0.5], 1.0, dt=2e-3)
+    page = export_html(robot, res, tmp_path / "casters.html", fps=10)
+    keys = keyframes(scene_commands(page.read_text()))
+    q = res.q[frame_indices(res, 10, 1000)]
+    node = f"/meshcat/{robot.name}/visuals/"
+    chassis = [_rot(x) for x in keys[node + "base_link_0"][2]]
+    axle_up = pin.rpy.rpyToMatrix(math.pi / 2, 0.0, 0.0)  # the wheel cylinder's visual origin
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        k = robot.velocity_names.index(f"caster_{side}_swivel")
+        fork = [_rot(x) for x in keys[node + f"caster_{side}_fork_0"][2]]
+        wheel = [_rot(x) for x in keys[node + f"caster_{side}_wheel_link_0"][2]]
+        assert len(fork) == len(q) > 5
+        for j in range(len(q)):
+            np.testing.assert_allclose(chassis[j].T @ fork[j], pin.rpy.rpyToMatrix(0, 0, q[j, k]),
+                                       atol=1e-5)
+            spin = pin.rpy.rpyToMatrix(0.0, sign * q[j, k + 1], 0.0)
+            np.testing.assert_allclose(fork[j].T @ wheel[j], spin @ axle_up, atol=1e-5)
+        assert np.ptp(q[:, k]) > 1.0
