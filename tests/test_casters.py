@@ -258,3 +258,39 @@ def test_exported_animation_shows_the_casters_moving(tmp_path):
             spin = pin.rpy.rpyToMatrix(0.0, sign * q[j, k + 1], 0.0)
             np.testing.assert_allclose(fork[j].T @ wheel[j], spin @ axle_up, atol=1e-5)
         assert np.ptp(q[:, k]) > 1.0
+
+
+def _edited(old: str, new: str) -> str:
+    xml = CASTER_BASE.read_text()
+    assert xml.count(old) >= 1
+    return xml.replace(old, new, 1)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"casters": "free"}, mmrbd.UnknownNameError, "kinematic"),
+    ({"casters": "kinematic", "wheels": "coordinates"}, mmrbd.ModelError, "wheels='locked'"),
+    ({"casters": "kinematic", "base_model": mmrbd.Holonomic()}, mmrbd.ModelError,
+     "differential drive"),
+])
+def test_kinematic_casters_bad_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        mmrbd.load_robot(base=CASTER_BASE, geometry=False, **kwargs)
+
+
+@pytest.mark.parametrize(("xml", "match"), [
+    (MY_BASE.read_text(), "found no swivel caster"),
+    (_edited('<origin xyz="-0.04 0 -0.05" rpy="0 0 0"/>', '<origin xyz="0.04 0 -0.05" rpy="0 0 0"/>'),
+     "trailing behind the pivot"),
+    (_edited('<axis xyz="0 0 1"/>', '<axis xyz="0 0 -1"/>'), "−z"),
+    (_edited('<origin xyz="-0.04 0 -0.05" rpy="0 0 0"/><axis xyz="0 1 0"/>',
+             '<origin xyz="-0.04 0 -0.05" rpy="0 0 0"/><axis xyz="1 0 0"/>'), "axle"),
+])
+def test_kinematic_casters_bad_urdf(xml, match):
+    with pytest.raises(mmrbd.ModelError, match=match):
+        mmrbd.load_robot(base=xml, geometry=False, casters="kinematic")
+
+
+def test_default_keeps_the_casters_locked():
+    robot = mmrbd.load_robot(base=CASTER_BASE, geometry=False)
+    assert robot.velocity_names == ("x", "y", "theta")
+    assert type(robot.base_model) is mmrbd.DifferentialDrive
