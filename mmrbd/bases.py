@@ -580,7 +580,8 @@ class DifferentialDriveCasters(DifferentialDrive):
             cb, sb = math.cos(qb[k]), math.sin(qb[k])
             ca, sa = math.cos(th + qb[k]), math.sin(th + qb[k])
             J[1 + 2 * i, [0, 1, 2, k]] = -sa, ca, cx * cb + cy * sb - c.trail, -c.trail
-            J[2 + 2 * i, [0, 1, 2, k + 1]] = ca, sa, cx * sb - cy * cb, -c.wheel_radius * c.wheel_sign
+            J[2 + 2 * i, [0, 1, 2, k + 1]] = (ca, sa, cx * sb - cy * cb,
+                                              -c.wheel_radius * c.wheel_sign)
         return J
 
     def fill_null_space(self, qb: FloatArray, nub: FloatArray, S: FloatArray,

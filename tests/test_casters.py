@@ -279,7 +279,7 @@ def test_kinematic_casters_bad_arguments(kwargs, error, match):
 
 @pytest.mark.parametrize(("xml", "match"), [
     (MY_BASE.read_text(), "found no swivel caster"),
-    (_edited('<origin xyz="-0.04 0 -0.05" rpy="0 0 0"/>', '<origin xyz="0.04 0 -0.05" rpy="0 0 0"/>'),
+    (_edited('<origin xyz="-0.04 0 -0.05"', '<origin xyz="0.04 0 -0.05"'),
      "trailing behind the pivot"),
     (_edited('<axis xyz="0 0 1"/>', '<axis xyz="0 0 -1"/>'), "−z"),
     (_edited('<origin xyz="-0.04 0 -0.05" rpy="0 0 0"/><axis xyz="0 1 0"/>',
