@@ -94,6 +94,15 @@ def kin() -> mmrbd.Robot:
     return mmrbd.load_robot(base=CASTER_BASE, geometry=False, casters="kinematic")
 
 
+@pytest.fixture(scope="module", params=["base", "with_arm"])
+def kin_any(request, kin) -> mmrbd.Robot:
+    """The caster base alone, and with the Dong–Xu arm on its arm_mount (ν = [v, ω, arm…])."""
+    if request.param == "base":
+        return kin
+    return mmrbd.load_robot(base=CASTER_BASE, arm=mmrbd.paper_robots.urdf_path("dongxu_arm.urdf"),
+                            mount="arm_mount", geometry=False, casters="kinematic")
+
+
 def _urdf_casters() -> list[tuple[str, str, float]]:
     """(swivel joint, wheel joint, wheel radius [m]) read from caster_base.urdf with ElementTree."""
     root = ET.parse(CASTER_BASE).getroot()
@@ -121,54 +130,56 @@ def _contact_jacobian(robot, data, q, wheel, r):
     return J[:3] - pin.skew(np.array([0.0, 0.0, -r])) @ J[3:]
 
 
-def test_kinematic_casters_are_coordinates_with_their_masses(kin):
+def test_kinematic_casters_are_coordinates_with_their_masses(kin, kin_any):
     names = [n for c in _urdf_casters() for n in c[:2]]
-    assert kin.velocity_names == ("x", "y", "theta", *names)
-    assert kin.reduced_names == ("v", "omega")
-    assert kin.input_names == ("wheel_right", "wheel_left")
-    assert set(kin.composed.locked_wheels) == {"wheel_right", "wheel_left"}
+    arm = kin_any.velocity_names[7:]
+    assert kin_any.velocity_names == ("x", "y", "theta", *names, *arm)
+    assert kin_any.reduced_names == ("v", "omega", *arm)
+    assert kin_any.input_names == ("wheel_right", "wheel_left", *arm)
+    assert set(kin_any.composed.locked_wheels) == {"wheel_right", "wheel_left"}
     m = kin.model
     for sw, wh, _ in _urdf_casters():  # fork 0.2 kg, wheel 0.3 kg, on their own bodies
         assert m.inertias[m.getJointId(sw)].mass == pytest.approx(0.2, abs=1e-12)
         assert m.inertias[m.getJointId(wh)].mass == pytest.approx(0.3, abs=1e-12)
     assert kin.mass_matrix(kin.neutral())[0, 0] == pytest.approx(
         _total_mass(CASTER_BASE.read_text()), rel=1e-12)
+    assert mmrbd.check_robot(kin_any, samples=2).ok  # KKT, Ṁ − 2C, energy, drive wheels
 
 
-def test_caster_contact_points_do_not_slip(kin):
+def test_caster_contact_points_do_not_slip(kin_any):
     """Pinocchio oracle: under q̇ = S ν each caster wheel's contact point has zero velocity
     (longitudinal and lateral), while the casters do swivel and spin; and the model's J rows are
     that velocity's components along the wheel's rolling direction (the fork's x axis) and
     lateral (the fork's y axis)."""
-    data = kin.model.createData()
+    data = kin_any.model.createData()
     casters = _urdf_casters()
     worst, swivel_rate = 0.0, 0.0
-    for q, nu in _states(kin, 20, 3):
-        qd = kin.velocity(q, nu)
-        pin.computeJointJacobians(kin.model, data, q)
-        pin.updateFramePlacements(kin.model, data)
-        J = kin.constraint_jacobian(q)
+    for q, nu in _states(kin_any, 20, 3):
+        qd = kin_any.velocity(q, nu)
+        pin.computeJointJacobians(kin_any.model, data, q)
+        pin.updateFramePlacements(kin_any.model, data)
+        J = kin_any.constraint_jacobian(q)
         for i, (sw, wh, r) in enumerate(casters):
-            Jc = _contact_jacobian(kin, data, q, wh, r)
-            R = data.oMf[kin.frame_id(sw)].rotation
+            Jc = _contact_jacobian(kin_any, data, q, wh, r)
+            R = data.oMf[kin_any.frame_id(sw)].rotation
             e, n = R[:, 0], R[:, 1]  # rolling and lateral directions, horizontal
             assert abs(e[2]) < 1e-12 and abs(n[2]) < 1e-12
             vc = Jc @ qd
             worst = max(worst, abs(e @ vc), abs(n @ vc), abs(vc[2]))
             np.testing.assert_allclose(J[1 + 2 * i], n @ Jc, rtol=0, atol=1e-12)
             np.testing.assert_allclose(J[2 + 2 * i], e @ Jc, rtol=0, atol=1e-12)
-            swivel_rate = max(swivel_rate, abs(qd[kin.velocity_names.index(sw)]))
+            swivel_rate = max(swivel_rate, abs(qd[kin_any.velocity_names.index(sw)]))
     assert worst < 1e-12
     assert swivel_rate > 1.0  # the casters do turn in these states
-    np.testing.assert_allclose(kin.constraint_jacobian(q) @ kin.null_space(q), 0, atol=1e-12)
+    np.testing.assert_allclose(J @ kin_any.null_space(q), 0, atol=1e-12)
 
 
-def test_caster_null_space_dot_is_the_derivative_of_s(kin):
+def test_caster_null_space_dot_is_the_derivative_of_s(kin_any):
     h = 1e-6
-    for q, nu in _states(kin, 10, 4):
-        qd = kin.velocity(q, nu)
-        fd = (kin.null_space(q + h * qd) - kin.null_space(q - h * qd)) / (2 * h)
-        Sd = kin.null_space_dot(q, nu)
+    for q, nu in _states(kin_any, 10, 4):
+        qd = kin_any.velocity(q, nu)
+        fd = (kin_any.null_space(q + h * qd) - kin_any.null_space(q - h * qd)) / (2 * h)
+        Sd = kin_any.null_space_dot(q, nu)
         assert np.abs(Sd[3:]).max() > 0.1  # the caster rows are not trivially zero
         np.testing.assert_allclose(Sd, fd, rtol=0, atol=1e-7 * max(1.0, np.abs(fd).max()))
 
