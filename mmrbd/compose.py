@@ -537,6 +537,9 @@ def compose(
         locked = tuple(n for n in locked if n not in base_model.wheel_names)
         carriers = _attach_wheels_to_carriers(base_robot, base_model)
         base_joints = (*BASE_JOINTS, *base_model.wheel_names)
+    if isinstance(base_model, DifferentialDriveCasters) and casters != "kinematic":
+        raise ModelError(f"{main.label}: base_model DifferentialDriveCasters needs "
+                         "casters='kinematic'")
     if casters == "kinematic":
         if wheels != "locked":
             raise ModelError(f"{main.label}: casters='kinematic' needs wheels='locked' (moving "
@@ -757,6 +760,11 @@ def _caster_model(robot: yourdfpy.Robot, base_model: BaseModel,
     given) differential drive plus each swivel caster found on the root body
     (:func:`_swivel_caster`); a given ``DifferentialDriveCasters`` is used as it is."""
     if isinstance(base_model, DifferentialDriveCasters):
+        moving = {j.name for j in robot.joints if j.type == "continuous"}
+        for name in base_model.coordinate_names[3:]:
+            if name not in moving:
+                raise UnknownNameError("caster joint (continuous, in the base URDF)", name,
+                                       moving)
         return base_model
     if type(base_model) is not DifferentialDrive:
         raise ModelError(f"{label}: casters='kinematic' needs a differential drive base, got "

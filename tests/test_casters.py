@@ -301,6 +301,25 @@ def test_kinematic_casters_bad_urdf(xml, match):
         mmrbd.load_robot(base=xml, geometry=False, casters="kinematic")
 
 
+def test_an_explicit_caster_model_is_checked_against_the_urdf(kin):
+    model = kin.base_model
+    again = mmrbd.load_robot(base=CASTER_BASE, geometry=False, casters="kinematic",
+                             base_model=model)
+    assert again.velocity_names == kin.velocity_names
+    with pytest.raises(mmrbd.ModelError, match="casters='kinematic'"):
+        mmrbd.load_robot(base=CASTER_BASE, geometry=False, base_model=model)
+    wrong = mmrbd.DifferentialDriveCasters(
+        wheel_radius=0.1, half_track=0.25,
+        casters=(mmrbd.SwivelCaster((-0.2, 0.0), 0.04, 0.05, "caster_swivel", "caster_wheel"),))
+    with pytest.raises(mmrbd.UnknownNameError, match="caster_swivel"):
+        mmrbd.load_robot(base=CASTER_BASE, geometry=False, casters="kinematic", base_model=wrong)
+    leading = mmrbd.SwivelCaster((0.0, 0.0), -0.04, 0.05)  # a negative trail
+    with pytest.raises(mmrbd.ConfigurationError, match="trail"):
+        mmrbd.DifferentialDriveCasters(0.1, 0.25, casters=(leading,))
+    with pytest.raises(mmrbd.ConfigurationError, match="SwivelCaster"):
+        mmrbd.DifferentialDriveCasters(0.1, 0.25)
+
+
 def test_default_keeps_the_casters_locked():
     robot = mmrbd.load_robot(base=CASTER_BASE, geometry=False)
     assert robot.velocity_names == ("x", "y", "theta")
