@@ -189,7 +189,7 @@ def test_unforced_run_conserves_energy_and_moves_the_casters(kin):
     q0[3], q0[5] = 2.0, -1.0  # casters far from trailing: they swing round
     res = mmrbd.simulate(kin, lambda t, q, nu: np.zeros(2), q0, [0.4, 1.5], 2.0, dt=1e-3)
     E = np.array([kin.energy(q, kin.velocity(q, nu)) for q, nu in zip(res.q, res.nu)])
-    assert np.ptp(E) < 1e-8 * E[0]
+    assert np.ptp(E) < 1e-10 * E[0]
     assert np.ptp(res.q[:, 3]) > 1.0 and np.ptp(res.q[:, 4]) > 1.0  # swivel and spin
     # kinetic energy moved between chassis and casters: v is not constant (the casters have mass)
     assert np.ptp(res.nu[:, 0]) > 1e-3
@@ -221,7 +221,7 @@ def test_casters_turn_to_trail_behind_the_motion(kin, v):
     straight = res.q[np.searchsorted(res.t, 1.5) - 1]
     want = 0.0 if v > 0 else math.pi
     for k in (3, 5):
-        assert abs(_wrapped(straight[k] - want)) < 0.02
+        assert abs(_wrapped(straight[k] - want)) < 5e-3
     # steady turn: every caster's contact point moves on a circle about the ICR
     q, nu = res.q[-1], res.nu[-1]
     assert nu == pytest.approx([v, 1.0], abs=1e-2)
@@ -232,7 +232,7 @@ def test_casters_turn_to_trail_behind_the_motion(kin, v):
         e = np.array([math.cos(beta), math.sin(beta)])
         contact = np.array(c.pivot) - c.trail * e
         arm = contact - icr
-        assert abs(e @ arm) < 2e-3 * np.linalg.norm(arm), sw  # rolling direction ⟂ radius
+        assert abs(e @ arm) < 1e-4 * np.linalg.norm(arm), sw  # rolling direction ⟂ radius
         pivot_vel = nu[1] * np.array([-(c.pivot[1] - icr[1]), c.pivot[0] - icr[0]])
         assert e @ pivot_vel > 0.5 * np.linalg.norm(pivot_vel)  # the wheel behind the pivot
 
