@@ -7,10 +7,12 @@ from .bases import (
     BaseModel,
     CarLike,
     DifferentialDrive,
+    DifferentialDriveCasters,
     DifferentialDriveWheels,
     Holonomic,
     Mecanum,
     OmniWheel,
+    SwivelCaster,
 )
 from .check import CheckReport, CheckResult, check_robot
 from .compose import mecanum_from_urdf
@@ -56,6 +58,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "DifferentialDrive",
+    "DifferentialDriveCasters",
     "DifferentialDriveWheels",
     "Holonomic",
     "Mecanum",
@@ -70,6 +73,7 @@ __all__ = [
     "ShapeError",
     "SimulationError",
     "SimulationResult",
+    "SwivelCaster",
     "URDFError",
     "UnknownNameError",
     "Workspace",

@@ -40,6 +40,7 @@ def load_robot(
     wheels: str = "locked",
     mimic: bool = False,
     contact: ContactParameters | Mapping[str, float] | None = None,
+    casters: str = "locked",
 ) -> Robot:
     """Load a mobile manipulator from one combined URDF, or from a base URDF plus an arm URDF.
 
@@ -84,6 +85,9 @@ def load_robot(
             and the inputs (q̇_f = multiplier × q̇_leader through S; q_f = multiplier × q_leader
             + offset holds when the initial q satisfies it: :meth:`mmrbd.Robot.with_mimic`).
             Default False: followers are independent coordinates.
+        casters: ``"locked"`` (default: swivel casters rigid with the base) or ``"kinematic"``
+            (their swivel and wheel angles are coordinates after θ, rolling without slipping;
+            see :class:`mmrbd.DifferentialDriveCasters`).
         xacro_args: ``<xacro:arg>`` values for the xacro files, ``{name: value}`` (the same for
             each file; a file that is not xacro is expanded as xacro when this is given).
 
@@ -109,6 +113,7 @@ def load_robot(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=lock,
         wheels="coordinates" if contact_params is not None else wheels, mimic=mimic,
+        casters=casters,
     )
     if isinstance(base_model, DifferentialDrive):
         warn_if_base_disagrees(base_model, whole if whole is not None else base_src)
