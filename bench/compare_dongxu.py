@@ -11,6 +11,10 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
   and CT at every kp_scale of the sweep;
 * ``adaptive``: Slotine–Li adaptive (:mod:`mmrbd.controllers.adaptive`) over γ, at kp_scale 1,
   with and without the +40 % plant; ``adaptive-kp``: the same at kp_scale 4.
+* ``sliding``: boundary-layer sliding mode (:mod:`mmrbd.controllers.sliding_mode`; switching
+  gain from the same a-priori 20 % / stated-friction bounds as the robust law, φ = 0.01) over
+  kp_scale ∈ ``SLIDING_KP``; ``sliding-outside``: the same on the +40 % plant; ``sliding-phi``:
+  the layer φ ∈ ``PHIS`` at kp_scale 1.
 
 Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
 so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
@@ -24,15 +28,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from mmrbd.compare import DURATION, WINDOW, best, markdown_table, run_case
+from mmrbd.compare import BASELINE_SWEEPS, DURATION, WINDOW, best, markdown_table, run_case
 
-KP_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
-GAMMAS = (0.01, 0.1, 1.0)
+KP_SCALES = BASELINE_SWEEPS["computed-torque"][1]
+GAMMAS = BASELINE_SWEEPS["slotine-li-adaptive"][1]
+# the sliding-mode sweep, most informative first (an interrupted bench keeps those)
+SLIDING_KP = tuple(sorted(BASELINE_SWEEPS["sliding-mode"][1],
+                          key=lambda s: (abs(math.log2(s) - 1.0), s)))
+PHIS = (0.003, 0.03, 0.1)
 SCENARIOS = ("dongxu", "dongxu-friction")
 INPUTS = ("wheel_right", "wheel_left", "joint1", "joint2", "joint3")
 OUTSIDE = 1.4  # plant masses × 1.4: outside the 20 % ball
@@ -45,6 +54,16 @@ def _adaptive(scenario: str) -> Any:
         return adaptive_scenario(f"{scenario}-ct", **kw)
 
     run.__name__ = f"{scenario}-adaptive"
+    return run
+
+
+def _sliding(scenario: str) -> Any:
+    from mmrbd.controllers.sliding_mode import sliding_mode_scenario
+
+    def run(**kw: Any) -> Any:
+        return sliding_mode_scenario(scenario, **kw)
+
+    run.__name__ = f"{scenario}-sliding-mode"
     return run
 
 
@@ -73,23 +92,36 @@ def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[st
         for g in GAMMAS:
             yield (f"{scenario} · adaptive γ={g:g} kp×4", _adaptive(scenario),
                    {"gamma": g, "kp_scale": 4.0})
+    if "sliding" in families:
+        for s in SLIDING_KP:
+            yield f"{scenario} · sliding mode kp×{s:g}", _sliding(scenario), {"kp_scale": s}
+    if "sliding-outside" in families:
+        for s in SLIDING_KP:
+            yield (f"{scenario} +40 % · sliding mode kp×{s:g}", _sliding(scenario),
+                   {"kp_scale": s, "plant_masses": OUTSIDE})
+    if "sliding-phi" in families:
+        for phi in PHIS:
+            yield (f"{scenario} · sliding mode φ={phi:g} kp×1", _sliding(scenario),
+                   {"phi": phi})
 
 
 def table(path: Path) -> str:
-    """Markdown of a JSONL file: per scenario group, the rows, the best CT marked."""
+    """Markdown of a JSONL file: per scenario group, the rows, the best CT and the best
+    sliding-mode run marked."""
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(r["case"].split(" · ")[0], []).append(r)
     out = []
     for g, rs in groups.items():
-        cts = [r for r in rs if "· CT" in r["case"]]
-        if cts:
-            try:
-                b = best(cts)
-                b["case"] += " **(best CT)**"
-            except Exception:  # no successful CT run: nothing to mark
-                pass
+        for kind in ("CT", "sliding mode"):
+            of = [r for r in rs if f"· {kind}" in r["case"]]
+            if of:
+                try:
+                    b = best(of)
+                    b["case"] += f" **(best {kind})**"
+                except Exception:  # no successful run of that kind: nothing to mark
+                    pass
         w = rs[0].get("window_s", WINDOW)
         out.append(f"**{g}** (scored on the last {w:g} s of "
                    f"{rs[0].get('duration_s', float('nan')):g} s runs)\n")
@@ -98,7 +130,8 @@ def table(path: Path) -> str:
 
 
 def _pick(rows: list[dict[str, Any]], kind: str) -> dict[str, Any] | None:
-    """The best row of a kind ("CT", "robust, a-priori", "adaptive") by tail max, or None."""
+    """The best row of a kind ("CT", "robust, a-priori", "adaptive", "sliding mode") by tail
+    max, or None."""
     of = [r for r in rows if r["case"].split(" · ")[1].startswith(kind)]
     try:
         return dict(best(of))
@@ -107,8 +140,8 @@ def _pick(rows: list[dict[str, Any]], kind: str) -> dict[str, Any] | None:
 
 
 def summary(path: Path) -> str:
-    """Headline markdown: per group the best CT, the a-priori robust law and the best adaptive
-    law: tail max / RMS, the peak commanded |τ| over the inputs as a share of each limit,
+    """Headline markdown: per group the best CT, the a-priori robust law, the best adaptive
+    and the best sliding-mode law: tail max / RMS, the peak commanded |τ| over the inputs as a share of each limit,
     the total time clipped, and CT's tail max over the robust law's."""
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     groups: dict[str, list[dict[str, Any]]] = {}
@@ -123,7 +156,7 @@ def summary(path: Path) -> str:
     out = [head]
     for g, rs in groups.items():
         ct = _pick(rs, "CT")
-        for kind in ("CT", "robust, a-priori", "adaptive"):
+        for kind in ("CT", "robust, a-priori", "adaptive", "sliding mode"):
             r = _pick(rs, kind)
             if r is None:
                 continue

@@ -16,7 +16,13 @@ Rules (each is code here, not a convention):
    and not chosen.
 4. **A-priori bounds.** Robust bounds come from stated fractions of the nominal parameters
    (the scenarios' ``bounds="a-priori"``), never from the plant's truth; a case with the truth
-   outside the ball is reported next to it.
+   outside the ball is reported next to it. The same stated bounds set the sliding-mode
+   baseline's switching gain.
+5. **Baselines.** Computed torque (the robust law with ρ = χ = 0, swept over ``kp_scale``),
+   Slotine–Li adaptive control (:mod:`mmrbd.controllers.adaptive`, swept over γ) and
+   boundary-layer sliding mode (:mod:`mmrbd.controllers.sliding_mode`, swept over
+   ``kp_scale`` and the layer φ), all on the same reduced model, the same reference and the
+   same limits; :data:`BASELINE_SWEEPS` names each one's swept option and values.
 
 Rows are plain dicts (JSON-serialisable); :func:`markdown_table` prints them.
 """
@@ -33,11 +39,18 @@ from .errors import ConfigurationError, MmrbdError
 from .metrics import tracking_error
 from .result import SimulationResult
 
-__all__ = ["DURATION", "WINDOW", "best", "markdown_table", "run_case", "saturated_time",
+__all__ = ["BASELINE_SWEEPS", "DURATION", "WINDOW", "best", "markdown_table", "run_case", "saturated_time",
            "score", "sweep"]
 
 #: run length [s] and the scored tail window [s] of the protocol
 DURATION, WINDOW = 60.0, 10.0
+
+#: baseline → (swept option, its values): the sweeps a comparison runs for each baseline
+BASELINE_SWEEPS: dict[str, tuple[str, tuple[float, ...]]] = {
+    "computed-torque": ("kp_scale", (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)),
+    "slotine-li-adaptive": ("gamma", (0.01, 0.1, 1.0)),
+    "sliding-mode": ("kp_scale", (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)),
+}
 
 
 def saturated_time(result: SimulationResult) -> dict[str, float]:
@@ -112,7 +125,8 @@ def run_case(label: str, source: Any, common: Mapping[str, Any], *, window: floa
     row.update(score(result, window))
     row["status"] = "ok"
     row["wall_time_s"] = float(result.meta.get("wall_time", float("nan")))
-    for key in ("parameter_bound_ratio", "rho", "kp_scale", "gamma"):
+    for key in ("controller", "parameter_bound_ratio", "rho", "kp_scale", "gamma", "phi",
+                "rho_fraction"):
         if result.meta.get(key) is not None:
             row[key] = result.meta[key]
     return row
