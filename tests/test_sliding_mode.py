@@ -11,6 +11,12 @@ from mmrbd.controllers.gains import rho_bodies
 from mmrbd.controllers.sliding_mode import SlidingMode, boundary_layer, sliding_mode_scenario
 from mmrbd.errors import ConfigurationError, MmrbdError, UnknownNameError
 from mmrbd.reduced import reduced_acceleration
+from mmrbd.regressor import (
+    inertial_bodies,
+    link_bodies,
+    parameter_vector,
+    slotine_li_regressor,
+)
 from mmrbd.scenarios.runner import build_setup, run_scenario
 
 
@@ -63,47 +69,49 @@ def test_sliding_variable_dynamics_match_the_plant(exact):
     np.testing.assert_allclose(lhs, rhs, atol=1e-5 * np.linalg.norm(rhs))
 
 
-def test_switching_gain_bounds_the_model_error(exact):
-    """k_i ≥ |[Y2 (a − a0) − Ωᵀ f]_i| for parameter errors inside the stated ball and friction
-    inside the stated bound, and the Cauchy–Schwarz bound is reached: k is the tight bound.
-    Y2 (a − a0) is computed as the difference of two plants' reduced torques (no regressor)."""
+def _omega(chain, q, nu):
+    Om, Omd = np.zeros((6, 5)), np.zeros((6, 5))
+    Om[:3, :2], Omd[:3, :2] = chain.omega(q[:3]), chain.omega_dot(q[:3], nu[:2])
+    Om[3:, 2:] = np.eye(3)
+    return Om, Omd
+
+
+def test_switching_gain_is_the_tight_bound_on_the_model_error(exact):
+    """k_i = Σ_k ρ_k ‖(Y2k)_i‖ + Σ_j |Ω_ji| (c1 + c2 |q̇_j|), with Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+    rebuilt here from the public regressor (Y2 a0 checked against the projected dynamics) and
+    ρ_k the stated 20 % of each body's links; and k bounds |Y2 (a − a0)| for plants inside the
+    ball (masses and inertias of every body scaled by 0.85 and 1.15, as the difference of two
+    models' reduced torques, no regressor)."""
     law = _law(exact)
     t, q, nu, xc = _state(exact)
     law.evaluate(t, q, nu, xc)
     lg = law.log()
-    k = lg["k_switch"]
-    chain = law.inner.chain
-    Om = np.zeros((6, 5))
-    Om[:3, :2] = chain.omega(q[:3])
-    Om[3:, 2:] = np.eye(3)
-    # friction alone: the bound Σ_j |Ω_ji| (c1 + c2 |q̇_j|) by hand
-    law_f = SlidingMode(law.inner, None, c1=0.4, c2=0.3, phi=0.05, sampling_margin=0.0)
-    law_f.evaluate(t, q, nu, xc)
-    qdot = Om @ np.concatenate((chain.u(q[:3], nu[:2]), nu[2:]))
-    np.testing.assert_allclose(law_f.log()["k_switch"],
-                               np.abs(Om).T @ (0.4 + 0.3 * np.abs(qdot)), rtol=1e-12)
-    # masses within the ball: each body's mass and inertia scaled by 1 ± 0.2·‖a_k‖/‖a_k‖ …
-    nominal = law.model
+    nominal, chain = law.model, law.inner.chain
+    Om, Omd = _omega(chain, q, nu)
+    qdot = exact.plant.velocity(q, nu)
+    eta, eta_dot = lg["eta"], lg["eta_dot"]
+    Y2 = Om.T @ slotine_li_regressor(nominal, q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot)
+    M2, C2, G2, _ = chained_dynamics(nominal, chain, q, nu)
+    a0 = parameter_vector(nominal)
+    np.testing.assert_allclose(Y2 @ a0, M2 @ eta_dot + C2 @ eta + G2, atol=1e-9)
+    carried, rho = link_bodies(nominal), {}
+    for link, r in rho_bodies(nominal, 0.2).items():
+        rho[carried[link]] = rho.get(carried[link], 0.0) + r
+    bodies = inertial_bodies(nominal)
+    k_rho = sum(rho.get(j, 0.0) * np.linalg.norm(Y2[:, 10 * b:10 * b + 10], axis=1)
+                for b, j in enumerate(bodies))
+    k_fric = np.abs(Om).T @ (0.4 + 0.3 * np.abs(qdot))
+    np.testing.assert_allclose(lg["k_switch"], k_rho + k_fric, rtol=1e-10)
     for factor in (1.15, 0.85):
         other = nominal.with_parameters(masses={n: factor for n in
                                                 ("base_link", "link1", "link2", "link3")})
-        # Y2 a = M2 η̇ + C2 η + G2 at the law's η, η̇: reduced torques of both models
-        eta, eta_dot = lg["eta"], lg["eta_dot"]
         d = []
         for rob in (other, nominal):
             M2, C2, G2, _ = chained_dynamics(rob, chain, q, nu)
             d.append(M2 @ eta_dot + C2 @ eta + G2)
         err = np.abs(d[0] - d[1])
-        assert np.all(err <= k_rho(law, t, q, nu, xc) * (1 + 1e-9))
-        assert err.max() > 0.05 * k_rho(law, t, q, nu, xc).max()
-    assert np.all(k >= law_f.log()["k_switch"])
-
-
-def k_rho(law, t, q, nu, xc):
-    """The parameter part of k (no friction bound)."""
-    lr = SlidingMode(law.inner, rho_bodies(law.model, 0.2), phi=0.05, sampling_margin=0.0)
-    lr.evaluate(t, q, nu, xc)
-    return lr.log()["k_switch"]
+        assert np.all(err <= k_rho * (1 + 1e-9))
+        assert err.max() > 0.05 * k_rho.max()
 
 
 def test_boundary_layer_is_lipschitz_with_k_over_phi():
