@@ -1,5 +1,7 @@
 """Figures of a run, as the papers plot them: paths in the plane, outputs against references,
-tracking errors, configuration, inputs, and disturbance estimates where there are any.
+tracking errors, configuration, inputs, and disturbance estimates where there are any
+(:func:`plot_result`); and figures laid out panel by panel as a paper prints them
+(:class:`Panel`, :func:`panel_figure`, used by ``examples/paper_figures.py``).
 
 Uses matplotlib's object-oriented API with the Agg canvas (headless; no pyplot state).
 """
@@ -8,15 +10,18 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .errors import ConfigurationError
 from .result import SimulationResult
 
-__all__ = ["plot_result", "unit_of"]
+__all__ = ["Panel", "panel_figure", "plot_result", "unit_of"]
 
 _LENGTHS = {"x", "y", "X", "Y", "x_ee", "y_ee", "z_ee"}
 _FORCES = {"F_X", "F_Y", "drive_force"}
@@ -37,6 +42,54 @@ def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=110)
     return path
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One panel of a paper's figure: ``curves`` are ``(x, y, style, label)`` (x, y (N,)
+    arrays, a matplotlib format string such as ``"r--"``, a legend label or None), drawn in
+    order; ``equal`` gives both axes one scale (a path in the plane); ``xlim`` fixes the span."""
+
+    curves: Sequence[tuple[Any, Any, str, str | None]]
+    xlabel: str = "t [s]"
+    ylabel: str = ""
+    title: str = ""
+    equal: bool = False
+    xlim: tuple[float, float] | None = None
+    legend: dict[str, Any] = field(default_factory=dict)
+
+
+def panel_figure(panels: Sequence[Panel], path: str | os.PathLike[str], title: str = "",
+                 columns: int = 1, size: tuple[float, float] | None = None) -> Path:
+    """Draw ``panels`` row by row on a grid of ``columns`` and save a PNG at ``path``."""
+    if not panels:
+        raise ConfigurationError("panel_figure needs at least one Panel")
+    if not (isinstance(columns, int) and columns >= 1):
+        raise ConfigurationError(f"columns must be an integer ≥ 1, got {columns!r}")
+    rows = -(-len(panels) // columns)
+    fig = Figure(figsize=size or (5.2 * columns, 3.0 * rows + 0.6), constrained_layout=True)
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    for ax, p in zip(axes, panels):
+        for x, y, style, label in p.curves:
+            ax.plot(np.asarray(x), np.asarray(y), style, lw=1.1, label=label)
+        ax.set_xlabel(p.xlabel)
+        ax.set_ylabel(p.ylabel)
+        if p.title:
+            ax.set_title(p.title, fontsize=10)
+        if p.equal:
+            ax.set_aspect("equal", adjustable="datalim")
+        if p.xlim is not None:
+            ax.set_xlim(*p.xlim)
+        if any(c[3] for c in p.curves):
+            ax.legend(fontsize=8, **p.legend)
+        ax.grid(alpha=0.3)
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return _save(fig, out)
 
 
 def _grid(n: int, title: str, width: float = 9.0) -> tuple[Figure, list]:
