@@ -41,7 +41,7 @@ GAMMAS = BASELINE_SWEEPS["slotine-li-adaptive"][1]
 # the sliding-mode sweep, most informative first (an interrupted bench keeps those)
 SLIDING_KP = tuple(sorted(BASELINE_SWEEPS["sliding-mode"][1],
                           key=lambda s: (abs(math.log2(s) - 1.0), s)))
-PHIS = (0.003, 0.03, 0.1)
+PHIS = (0.001, 0.003, 0.03, 0.1)
 SCENARIOS = ("dongxu", "dongxu-friction")
 INPUTS = ("wheel_right", "wheel_left", "joint1", "joint2", "joint3")
 OUTSIDE = 1.4  # plant masses × 1.4: outside the 20 % ball

@@ -180,3 +180,33 @@ def test_run_case_scores_a_scenario_and_reports_failures():
     bad = run_case("bad", boom, {"duration": 1.0})
     assert bad["status"].startswith("failed: ControllerError")
     assert "—" in markdown_table([bad], ["joint1"])
+
+
+def test_sliding_mode_baseline_runs_under_the_shared_limits():
+    """The sliding-mode baseline goes through the protocol like CT: the shared ``saturate``
+    reaches it (clipped at the URDF limits, the clipped time counted), its swept ``kp_scale``
+    reaches the inner law's Kp, and its row records φ and the stated bound fraction."""
+    from mmrbd.compare import BASELINE_SWEEPS
+    from mmrbd.controllers.sliding_mode import sliding_mode_scenario
+
+    def sm(**kw):
+        return sliding_mode_scenario("dongxu", **kw)
+
+    common = {"saturate": True, "duration": 0.04}
+    row = run_case("sm", sm, common, window=0.02, kp_scale=4.0, phi=0.02)
+    ct = run_case("ct", "dongxu-ct", common, window=0.02, kp_scale=4.0)
+    assert row["status"] == "ok" and row["controller"] == "sliding-mode"
+    assert row["phi"] == 0.02 and row["rho_fraction"] == 0.2 and row["kp_scale"] == 4.0
+    lim = dict(zip(load_paper_robot("dongxu").input_names,
+                   load_paper_robot("dongxu").input_limits))
+    for n, v in row["peak_tau"].items():
+        assert v <= lim[n] * (1 + 1e-12)
+    # at kp×4 joint1's command exceeds its 50 N m limit: clipped, and counted
+    assert row["peak_tau_cmd"]["joint1"] > lim["joint1"] and row["saturated_s"]["joint1"] > 0
+    assert ct["peak_tau_cmd"]["joint1"] > lim["joint1"]
+    assert BASELINE_SWEEPS["sliding-mode"][0] == "kp_scale"
+    # at kp×8 Kp alone takes the sampled loop's margin: the layer's guard refuses, and the
+    # protocol reports the setting as failed (it is never chosen as the best)
+    stiff = run_case("sm8", sm, common, window=0.02, kp_scale=8.0)
+    assert stiff["status"].startswith("failed: ControllerError") and "Kp" in stiff["status"]
+    assert best([row, stiff])["case"] == "sm"
