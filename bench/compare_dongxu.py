@@ -13,8 +13,8 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
   with and without the +40 % plant; ``adaptive-kp``: the same at kp_scale 4.
 * ``sliding``: boundary-layer sliding mode (:mod:`mmrbd.controllers.sliding_mode`; switching
   gain from the same a-priori 20 % / stated-friction bounds as the robust law, φ = 0.01) over
-  kp_scale ∈ ``SLIDING_KP``; ``sliding-outside``: the same on the +40 % plant; ``sliding-phi``:
-  the layer φ ∈ ``PHIS`` at kp_scale 1.
+  kp_scale ∈ ``SLIDING_KP``; ``sliding-outside``: the same on the +40 % plant; ``sliding-phi``
+  (``sliding-phi-kp4``): the layer φ ∈ ``PHIS`` at kp_scale 1 (4, the best of the kp sweep).
 
 Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
 so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
@@ -99,10 +99,11 @@ def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[st
         for s in SLIDING_KP:
             yield (f"{scenario} +40 % · sliding mode kp×{s:g}", _sliding(scenario),
                    {"kp_scale": s, "plant_masses": OUTSIDE})
-    if "sliding-phi" in families:
-        for phi in PHIS:
-            yield (f"{scenario} · sliding mode φ={phi:g} kp×1", _sliding(scenario),
-                   {"phi": phi})
+    for fam, kp in (("sliding-phi", 1.0), ("sliding-phi-kp4", 4.0)):
+        if fam in families:
+            for phi in PHIS:
+                yield (f"{scenario} · sliding mode φ={phi:g} kp×{kp:g}", _sliding(scenario),
+                       {"phi": phi, "kp_scale": kp})
 
 
 def table(path: Path) -> str:
