@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint venv clean docs package mutation
+.PHONY: demo test bench lint venv clean docs package mutation figures
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,11 @@ mutation: $(STAMP)
 	rm -rf mutants
 	$(VENV)/bin/mutmut run --max-children 2 || true
 	$(PY) bench/mutation_score.py
+
+# each paper's plotted case, drawn with the paper's axes (~5 min): out/paper_figures/, see
+# docs/paper_figures.md
+figures: $(STAMP)
+	$(PY) examples/paper_figures.py --out out/paper_figures
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mmrbd controllers tests examples bench

@@ -68,6 +68,7 @@ nav:
       - Morales, Sira-Ramírez, Somolinos (GPI): papers/gpi.md
       - Rigatos et al. (flatness + Kalman): papers/rigatos.md
       - Dong and Xu (robust control): papers/dongxu.md
+      - The papers' figures side by side: paper_figures.md
   - Reliability and speed: reliability.md
   - API reference:
       - api/index.md
