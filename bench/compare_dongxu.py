@@ -142,8 +142,8 @@ def _pick(rows: list[dict[str, Any]], kind: str) -> dict[str, Any] | None:
 
 def summary(path: Path) -> str:
     """Headline markdown: per group the best CT, the a-priori robust law, the best adaptive
-    and the best sliding-mode law: tail max / RMS, the peak commanded |τ| over the inputs as a share of each limit,
-    the total time clipped, and CT's tail max over the robust law's."""
+    and the best sliding-mode law: tail max / RMS, the peak commanded |τ| over the inputs as a
+    share of each limit, the total time clipped, and the best CT's tail max over this law's."""
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:

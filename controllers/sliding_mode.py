@@ -1,5 +1,5 @@
 """Boundary-layer sliding-mode control (Slotine and Li, *Applied Nonlinear Control*, 1991,
-ch. 7.1–7.2 and 9.2) on Dong–Xu's chained reduced model: the third baseline of the Dong–Xu
+ch. 7: 7.1 sliding surfaces, 7.2 the boundary layer, 7.4 multi-input systems) on Dong–Xu's chained reduced model: the third baseline of the Dong–Xu
 comparison (issue #15).
 
 Built from the pieces of the certainty-equivalence law ``inner`` (a
@@ -15,7 +15,7 @@ same construction the adaptive law uses); Λ couples s back into the kinematic l
 
 The law (B2 = Ωᵀ B, M2 = Ωᵀ M Ω, C2 = Ωᵀ (M Ω̇ + C Ω), G2 = Ωᵀ G on the NOMINAL model):
 
-    B2 τ = M̂2 η̇ + Ĉ2 η + Ĝ2 − Kp s − Λ − k ∘ sat(s/φ)                # Slotine–Li (7.x)
+    B2 τ = M̂2 η̇ + Ĉ2 η + Ĝ2 − Kp s − Λ − k ∘ sat(s/φ)           # Slotine–Li ch. 7.2
          = B2 τ_CE − k ∘ sat(s/φ),        sat(x) = min(1, max(−1, x)) per axis
 
 Switching gain, set a priori from the stated bounds (never from the plant's truth), per axis:

@@ -129,7 +129,8 @@ def rigatos(out: Path, span: float) -> dict[str, Any]:
     panel_figure([
         Panel([(yr[:, 0], yr[:, 1], "ro", "reference"), (y[:, 0], y[:, 1], "b", "vehicle")],
               xlabel="X [m]", ylabel="Y [m]", title="(a) vehicle", equal=True),
-        Panel([(eer[:, 0], eer[:, 2], "ro", "reference"), (ee[:, 0], ee[:, 2], "b", "end effector")],
+        Panel([(eer[:, 0], eer[:, 2], "ro", "reference"),
+               (ee[:, 0], ee[:, 2], "b", "end effector")],
               xlabel="x [m]", ylabel="z [m]", title="(b) end effector (vertical plane)",
               equal=True)],
         out / "fig3.png", "Rigatos et al. Fig. 3 (Test 1): tracking of the reference path",
@@ -142,7 +143,8 @@ def rigatos(out: Path, span: float) -> dict[str, Any]:
                      title="(a)" if i == 0 else "(b)" if i == 3 else "")
 
     panel_figure([state(i) for i in range(5)], out / "fig4.png",
-                 "Rigatos et al. Fig. 4 (Test 1): states (blue), estimates (green), setpoints (red)",
+                 "Rigatos et al. Fig. 4 (Test 1): states (blue), estimates (green), "
+                 "setpoints (red)",
                  columns=1, size=(7.0, 11.0))
     d, dh = np.asarray(r.logs["d"]), np.asarray(r.logs["d_hat"])
     dunit = ("m/s²", "m/s²", "rad/s²", "rad/s²", "rad/s²")

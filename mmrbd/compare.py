@@ -39,8 +39,8 @@ from .errors import ConfigurationError, MmrbdError
 from .metrics import tracking_error
 from .result import SimulationResult
 
-__all__ = ["BASELINE_SWEEPS", "DURATION", "WINDOW", "best", "markdown_table", "run_case", "saturated_time",
-           "score", "sweep"]
+__all__ = ["BASELINE_SWEEPS", "DURATION", "WINDOW", "best", "markdown_table", "run_case",
+           "saturated_time", "score", "sweep"]
 
 #: run length [s] and the scored tail window [s] of the protocol
 DURATION, WINDOW = 60.0, 10.0
