@@ -1,6 +1,6 @@
 """Boundary-layer sliding-mode control (Slotine and Li, *Applied Nonlinear Control*, 1991,
-ch. 7: 7.1 sliding surfaces, 7.2 the boundary layer, 7.4 multi-input systems) on Dong–Xu's chained reduced model: the third baseline of the Dong–Xu
-comparison (issue #15).
+ch. 7: 7.1 sliding surfaces, 7.2 the boundary layer, 7.4 multi-input systems) on Dong–Xu's
+chained reduced model: the third baseline of the Dong–Xu comparison (issue #15).
 
 Built from the pieces of the certainty-equivalence law ``inner`` (a
 :class:`~controllers.dongxu.DongXuRobust` with ρ = 0, c1 = c2 = 0, as for
@@ -48,7 +48,7 @@ needed,
     φ_i = max(phi_i, x k_i / M2_ii),   x = λmax(diag(M2), L M2 − Kp),   L = 2/(T · margin)
 
 so that every axis' layer gain is at most k_i/φ_i = M2_ii / x (one layer bandwidth 1/x [1/s]
-for all axes, Slotine–Li's λ of (7.2)), diag(k/φ) ⪯ diag(M2)/x ⪯ L M2 − Kp, and
+for all axes, Slotine–Li's λ of ch. 7.2), diag(k/φ) ⪯ diag(M2)/x ⪯ L M2 − Kp, and
 T λmax(Kp + diag(k/φ), M2)/2 ≤ 1/margin (equal when the guard sets every axis). Slotine–Li
 set φ from the bandwidth the unmodelled dynamics allow; here the sampling is what limits it,
 and like their time-varying layer it follows the state-dependent k(q, q̇).
