@@ -86,7 +86,7 @@ def _gpi_case(scenario: str, out: Path, first: int, span: float) -> dict[str, An
     """Figs. first..first+3: the plane path, flat outputs, angles, inputs."""
     r = run_scenario(scenario, progress=False, duration=span)
     t, y, yr = r.t, r.y, r.y_ref
-    tag = "accurate model" if first == 2 else "5 % error in the link masses"
+    tag = "accurate model" if first == 2 else "5 % mass error"
     ref = [(yr[:, 0], yr[:, 1], "r--", "reference (x*, y*)"),
            (y[:, 0], y[:, 1], "b", "point O")]
     panel_figure([Panel(ref, xlabel="x [m]", ylabel="y [m]", equal=True)],
