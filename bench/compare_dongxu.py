@@ -7,7 +7,7 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
 * ``robust``: the robust law (split form) with the old bounds from the plant's truth
   (``bounds="truth"``, for reference) and with a-priori bounds (20 % of each link's nominal
   parameters, stated friction × 1.2), at kp_scale 1; ``robust-kp``: the a-priori law at
-  kp_scale 2 and 4;
+  kp_scale 0.5, 2 and 4;
 * ``outside``: the plant's masses all +40 % (outside the 20 % ball): the a-priori robust law
   and CT at every kp_scale of the sweep;
 * ``adaptive``: Slotine–Li adaptive (:mod:`mmrbd.controllers.adaptive`) over γ, at kp_scale 1,
@@ -78,7 +78,7 @@ def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[st
         yield f"{scenario} · robust, bounds from truth", scenario, {"bounds": "truth"}
         yield f"{scenario} · robust, a-priori 20 %", scenario, {"bounds": "a-priori"}
     if "robust-kp" in families:  # the robust law up to the gain the baselines' sweeps found best
-        for s in (2.0, 4.0):
+        for s in (0.5, 2.0, 4.0):
             yield (f"{scenario} · robust, a-priori 20 % kp×{s:g}", scenario,
                    {"bounds": "a-priori", "kp_scale": s})
     if "outside" in families:
