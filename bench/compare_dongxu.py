@@ -15,7 +15,8 @@ For ``dongxu`` and ``dongxu-friction``, all under saturation (``saturate=True``)
 * ``sliding``: boundary-layer sliding mode (:mod:`mmrbd.controllers.sliding_mode`; switching
   gain from the same a-priori 20 % / stated-friction bounds as the robust law, φ = 0.01) over
   kp_scale ∈ ``SLIDING_KP``; ``sliding-outside``: the same on the +40 % plant; ``sliding-phi``
-  (``sliding-phi-kp4``): the layer φ ∈ ``PHIS`` at kp_scale 1 (4, the best of the kp sweep).
+  (``sliding-phi-kp4``): the layer φ ∈ ``PHIS`` at kp_scale 1 (4, the best of the kp sweep);
+  ``sliding-phi-kp4-outside``: the same on the +40 % plant.
 
 Each finished run appends one JSON line to ``--out`` (default bench/out/compare_dongxu.jsonl),
 so an interrupted bench keeps what it finished; ``--table`` prints the markdown table of a
@@ -109,6 +110,10 @@ def cases(scenario: str, families: set[str]) -> Iterator[tuple[str, Any, dict[st
             for phi in PHIS:
                 yield (f"{scenario} · sliding mode φ={phi:g} kp×{kp:g}", _sliding(scenario),
                        {"phi": phi, "kp_scale": kp})
+        if fam + "-outside" in families:
+            for phi in PHIS:
+                yield (f"{scenario} +40 % · sliding mode φ={phi:g} kp×{kp:g}",
+                       _sliding(scenario), {"phi": phi, "kp_scale": kp, "plant_masses": OUTSIDE})
 
 
 def table(path: Path) -> str:
