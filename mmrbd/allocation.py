@@ -8,12 +8,15 @@ controller wants (e.g. M̄ ν̇_d + C̄ ν + Ḡ), τ_max the effort limits (``r
 the URDF's ``<limit effort>``; ∞ where none is given). As a QP for qpsolvers:
 P = 2 (B̄ᵀB̄ + ε I), q = −2 B̄ᵀ w, lb = −τ_max, ub = τ_max. Without active bounds the solution is
 the regularised pseudo-inverse τ = (B̄ᵀB̄ + ε I)⁻¹ B̄ᵀ w.
+
+General linear limits (e.g. a polygon inside each wheel's friction circle, mmrbd.vehicle) are
+added as G τ ≤ h (G (k, n), h (k,), in the inputs' units); qpsolvers receives them as its G, h.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,19 +40,21 @@ class Allocation:
         tau: the inputs (n_inputs,).
         residual: B̄ τ − w (m,): what the limits (and ε) leave unproduced.
         saturated: which inputs sit at a bound (n_inputs,) bool.
+        active: which rows of G τ ≤ h hold with equality (k,) bool (empty without G).
     """
 
     tau: FloatArray
     residual: FloatArray
     saturated: np.ndarray
+    active: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @property
     def any_saturated(self) -> bool:
-        return bool(np.any(self.saturated))
+        return bool(np.any(self.saturated) or np.any(self.active))
 
 
-def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "daqp"
-             ) -> Allocation:
+def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "daqp",
+             G: Any = None, h: Any = None) -> Allocation:
     """Solve the bounded allocation QP once (see the module docstring).
 
     Args:
@@ -57,10 +62,12 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
         limits: (n,) symmetric bounds τ_max > 0 (np.inf for unbounded).
         eps: regularisation ε ≥ 0 (makes the QP strictly convex).
         solver: a qpsolvers back end (``daqp`` is installed with mmrbd).
+        G, h: optional linear limits G τ ≤ h, G (k, n), h (k,) with h ≥ 0 (τ = 0 feasible).
 
     Raises:
-        ShapeError: Bbar not a matrix, or w, limits of the wrong length.
-        ConfigurationError: non-finite Bbar or w, limits ≤ 0 or NaN, eps < 0 or not a number.
+        ShapeError: Bbar not a matrix, or w, limits, G, h of the wrong shape.
+        ConfigurationError: non-finite Bbar, w, G or h, limits ≤ 0 or NaN, h < 0 (τ = 0 must be
+            feasible), G without h, eps < 0 or not a number.
         AllocationError: the solver is not installed or finds no solution.
     """
     B = as_matrix("Bbar", Bbar)
@@ -68,21 +75,39 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
     w = as_array("w", w, (m,))
     lim = _limits(as_array("limits", limits, (n,), finite=False))
     eps = as_nonnegative("eps", eps)
+    Gm, hv = _polytope(G, h, n)
     qpsolvers = _qpsolvers(solver)
     H = B.T @ B + eps * np.eye(n)
     g = B.T @ w
-    if not np.all(np.isfinite(lim)):
+    if not np.all(np.isfinite(lim)) or Gm is not None:
         tau_free = np.linalg.solve(H, g) if eps > 0 else np.linalg.lstsq(B, w, rcond=None)[0]
-        if np.all(np.abs(tau_free) <= lim):
-            return Allocation(tau_free, B @ tau_free - w, np.zeros(n, dtype=bool))
+        if np.all(np.abs(tau_free) <= lim) and (Gm is None or np.all(Gm @ tau_free <= hv)):
+            return Allocation(tau_free, B @ tau_free - w, np.zeros(n, dtype=bool),
+                              np.zeros(0 if Gm is None else len(hv), dtype=bool))
     big = 1e12  # daqp wants finite bounds; "unbounded" entries get a bound nothing reaches
     lb, ub = np.maximum(-lim, -big), np.minimum(lim, big)
-    tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, lb=lb, ub=ub, solver=solver)
+    tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, G=Gm, h=hv, lb=lb, ub=ub, solver=solver)
     if tau is None or not np.all(np.isfinite(tau)):
         raise AllocationError(f"the {solver} QP solver found no solution (w = {w.tolist()})")
     tau = np.clip(tau, lb, ub)  # remove the solver's tolerance-sized overshoot
     sat = np.isfinite(lim) & (np.abs(tau) >= lim * (1.0 - 1e-9))
-    return Allocation(tau, B @ tau - w, sat)
+    if Gm is None:
+        return Allocation(tau, B @ tau - w, sat)
+    scale = np.maximum(np.abs(hv), 1e-12)
+    return Allocation(tau, B @ tau - w, sat, (Gm @ tau - hv) >= -1e-7 * scale)
+
+
+def _polytope(G: Any, h: Any, n: int) -> tuple[FloatArray | None, FloatArray | None]:
+    """G (k, n) and h (k,) checked (h ≥ 0, so that τ = 0 is feasible), or (None, None)."""
+    if G is None and h is None:
+        return None, None
+    if G is None or h is None:
+        raise ConfigurationError("G and h go together (the limits G τ ≤ h); got only one")
+    Gm = as_matrix("G", G, cols=n)
+    hv = as_array("h", h, (Gm.shape[0],))
+    if np.any(hv < 0):
+        raise ConfigurationError(f"h must be ≥ 0 (τ = 0 feasible), got min(h) = {hv.min()}")
+    return Gm, hv
 
 
 def _qpsolvers(solver: str) -> Any:

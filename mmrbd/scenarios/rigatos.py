@@ -15,6 +15,14 @@ Tests (the paper does not define them; ours):
   3  base at a set-point (0.5, −0.5, −0.3), arm sinusoids θ1 = 0.3 + 0.5 sin(0.6 t),
      θ2 = −0.2 + 0.4 sin(0.9 t)
   4  base on a figure-eight (2 m × 1 m, 0.15 rad/s) with ψ* = 0.5 sin(0.3 t), arm sinusoids
+
+``rigatos-N-vehicle``: the same test on the four-wheel vehicle of :mod:`mmrbd.vehicle` (each wheel
+steered and driven, tyre force inside μ N_i and the motor limit): the plant's base inputs are the
+eight tyre-force components; the controller's (F_X, F_Y, T_Z) is allocated to them by QP each
+control step (:class:`mmrbd.vehicle.WheelAllocation`), so only realisable wrenches reach the
+plant. Option ``mass_factor`` (default 1) scales the controller's M, m1, m2, Iz, I1, I2 (its
+model's masses and inertias) against the plant's; ``rigatos-N-vehicle-uncertain`` uses 0.85
+(the controller believes every body 15 % lighter than it is).
 """
 
 from __future__ import annotations
@@ -24,10 +32,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..paper_robots import load_paper_robot
+from ..load import load_robot
+from ..paper_robots import PAPER_ROBOTS, load_paper_robot, urdf_path
 from ..reduced import reduced_acceleration
 from ..result import SimulationResult
+from ..errors import ConfigurationError
+from ..robot import Robot
 from ..sensors import MeasurementNoise
+from ..vehicle import FourWheelSteered, VehicleConfig, WheelAllocation
 from .registry import ScenarioSetup, register
 
 PAPER = "Rigatos et al.: flatness-based control of a mobile manipulator (Tests 1-4)"
@@ -137,3 +149,89 @@ def _register(test: int, compensate: bool) -> None:
 for _test in (1, 2, 3, 4):
     for _comp in (True, False):
         _register(_test, _comp)
+
+
+#: the controller-model symbols that ``mass_factor`` scales (masses and inertias)
+MASS_SYMBOLS = ("M", "Iz", "m1", "I1", "m2", "I2")
+#: ``rigatos-N-vehicle-uncertain``: the controller's masses and inertias × 0.85
+UNCERTAIN_MASS_FACTOR = 0.85
+
+
+def load_vehicle_plant(geometry: bool = False) -> Robot:
+    """Rigatos' robot on the four-wheel steered vehicle: q = [X, Y, ψ, θ1, θ2], inputs
+    [f_x, f_y of each wheel (front-left, front-right, rear-right, rear-left) [N], T1, T2 [N m]]."""
+    base_file, arm_file, paper, params = PAPER_ROBOTS["rigatos"]
+    return load_robot(base=urdf_path(base_file), arm=urdf_path(arm_file), mount="arm_mount",
+                      base_model=FourWheelSteered(), geometry=geometry, name="rigatos-vehicle",
+                      params={**params, "paper": paper})
+
+
+def vehicle_config(plant: Robot) -> VehicleConfig:
+    """The vehicle's limits from the plant's total mass (module :mod:`mmrbd.vehicle` defaults:
+    μ = 0.8, r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16)."""
+    return VehicleConfig(mass=float(sum(plant.link_masses().values())), g=plant.params["g"])
+
+
+def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
+                   mass_factor: float) -> ScenarioSetup:
+    from mmrbd.controllers.rigatos import RigatosFlatController
+
+    plant = load_vehicle_plant()
+    ref = reference(test)
+    cparams = {k: (v * mass_factor if k in MASS_SYMBOLS else v) for k, v in plant.params.items()
+               if k != "paper"}
+    ctrl = RigatosFlatController(cparams, ref, dt, meas_std=NOISE)
+    vehicle = vehicle_config(plant)
+    controller = MeasurementNoise(WheelAllocation(ctrl, vehicle), q_std=NOISE if noise else 0.0,
+                                  seed=test)
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q.copy(), ref(t).y  # type: ignore[attr-defined]
+
+    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return disturbance_force(t)
+
+    def post(res: SimulationResult) -> None:
+        sat = res.logs["alloc_saturated"].any(axis=1)
+        resid = np.linalg.norm(res.logs["alloc_residual"], axis=1)
+        after = res.t >= 5.0
+        res.meta["alloc_saturated_fraction"] = float(np.mean(sat))
+        res.meta["alloc_saturated_fraction_after_5s"] = float(np.mean(sat[after]))
+        res.meta["alloc_residual_median"] = float(np.median(resid))
+        res.meta["alloc_residual_max_after_5s"] = float(np.max(resid[after], initial=0.0))
+        e = res.error[after]
+        res.meta["rms_after_5s"] = dict(zip(("X", "Y", "psi", "theta1", "theta2"),
+                                            np.sqrt(np.mean(e**2, axis=0)).tolist()))
+
+    meta = {"test": test, "compensation": True, "poles": ctrl.channel_poles.tolist(),
+            "measurement_noise_std": NOISE.tolist() if noise else 0.0,
+            "mass_factor": mass_factor,
+            "wheel_force_limit_N": vehicle.force_limits().tolist(),
+            "disturbance": "F_X 20 sin(0.5t), F_Y 15 cos(0.4t+1), T_Z 2 sin(0.3t), "
+                           "T1 3 sin(0.7t), T2 1.5 cos(0.6t)"}
+    return ScenarioSetup(plant, controller, q0, np.zeros(5), duration, dt, outputs,
+                         ("X", "Y", "psi", "theta1", "theta2"), control_period=dt,
+                         disturbance=disturbance, meta=meta, post=post, record_every=1,
+                         robot=load_vehicle_plant(geometry=True))
+
+
+def _register_vehicle(test: int, uncertain: bool) -> None:
+    name = f"rigatos-{test}-vehicle" + ("-uncertain" if uncertain else "")
+    default = UNCERTAIN_MASS_FACTOR if uncertain else 1.0
+    what = (f", controller's masses × {default}" if uncertain else "")
+
+    def build(duration: float = 30.0, dt: float = 1e-3, noise: bool = True,
+              mass_factor: float = default) -> ScenarioSetup:
+        if not (isinstance(mass_factor, (int, float)) and 0.2 <= mass_factor <= 5.0):
+            raise ConfigurationError(f"mass_factor must be a number in [0.2, 5], got "
+                                     f"{mass_factor!r}")
+        return _vehicle_setup(test, duration, dt, noise, float(mass_factor))
+
+    register(name, f"Rigatos test {test} on the four-wheel steered vehicle (QP wheel "
+                   f"allocation){what}", PAPER)(build)
+
+
+for _test in (1, 2, 3, 4):
+    for _unc in (False, True):
+        _register_vehicle(_test, _unc)
