@@ -1,0 +1,210 @@
+"""Rigatos' mobile manipulator on a four-wheel steered vehicle (mmrbd.vehicle): the wheel map, the
+wheel-level QP allocation under friction-circle polygons, and the rigatos-N-vehicle scenarios."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize, nnls
+
+from mmrbd.allocation import allocate
+from mmrbd.errors import ConfigurationError, ShapeError
+from mmrbd.scenarios.rigatos import load_vehicle_plant, vehicle_config
+from mmrbd.scenarios.runner import run_scenario
+from mmrbd.vehicle import (
+    FourWheelSteered,
+    VehicleConfig,
+    WheelAllocation,
+    friction_polygon,
+    wheel_commands,
+)
+
+RNG_POSITIONS = ((0.42, 0.25), (0.35, -0.31), (-0.28, -0.22), (-0.4, 0.3))
+
+
+def _wrench_by_cross_products(positions, w):
+    """Σ f_i and Σ r_i × f_i with 3-D numpy cross products (z of the torque)."""
+    f = np.asarray(w).reshape(-1, 2)
+    F = f.sum(axis=0)
+    T = sum(np.cross(np.r_[r, 0.0], np.r_[fi, 0.0])[2] for r, fi in zip(positions, f))
+    return np.r_[F, T]
+
+
+def test_body_wrench_matrix_against_cross_products():
+    base = FourWheelSteered(positions=RNG_POSITIONS)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        w = rng.normal(0, 50, 8)
+        np.testing.assert_allclose(base.body_wrench_matrix() @ w,
+                                   _wrench_by_cross_products(RNG_POSITIONS, w), atol=1e-12)
+
+
+def test_world_input_matrix_by_virtual_work_of_the_contact_points():
+    """(B_b(q) w) · q̇ = Σ F_i,world · ṗ_i, p_i(q) = (X, Y) + R(ψ) r_i (central differences)."""
+    base = FourWheelSteered(positions=RNG_POSITIONS)
+    rng = np.random.default_rng(1)
+
+    def points(q):
+        c, s = math.cos(q[2]), math.sin(q[2])
+        R = np.array([[c, -s], [s, c]])
+        return np.array([q[:2] + R @ np.asarray(r) for r in RNG_POSITIONS])
+
+    for _ in range(10):
+        q, qd, w = rng.normal(0, 2, 3), rng.normal(0, 1, 3), rng.normal(0, 40, 8)
+        h = 1e-6
+        pd = (points(q + h * qd) - points(q - h * qd)) / (2 * h)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        f_world = (np.array([[c, -s], [s, c]]) @ w.reshape(-1, 2).T).T
+        power = float(np.sum(f_world * pd))
+        assert base.input_matrix(q) @ w @ qd == pytest.approx(power, rel=1e-8, abs=1e-8)
+
+
+def test_plant_input_matrix_is_the_wheel_map_and_the_arm_torques():
+    plant = load_vehicle_plant()
+    q = np.array([0.3, -0.2, 0.7, 0.4, -0.3])
+    B = plant.input_matrix(q)
+    expect = np.zeros((5, 10))
+    expect[:3, :8] = FourWheelSteered().input_matrix(q[:3])
+    expect[3, 8] = expect[4, 9] = 1.0
+    np.testing.assert_allclose(B, expect, atol=1e-15)
+
+
+def test_polygon_lies_inside_the_friction_circle_and_touches_it_at_its_vertices():
+    fm, K = np.array([50.0, 80.0]), 16
+    G, h = friction_polygon(fm, K)
+    for i in range(2):
+        for k in range(K):  # vertices on the circle: feasible, two facets active
+            a = 2 * math.pi * k / K
+            x = np.zeros(4)
+            x[2 * i:2 * i + 2] = fm[i] * np.array([math.cos(a), math.sin(a)])
+            slack = h - G @ x
+            assert np.all(slack >= -1e-9) and np.sum(np.abs(slack) < 1e-9) == 2
+            # facet midpoints pushed onto the circle lie outside the polygon
+            b = a + math.pi / K
+            x[2 * i:2 * i + 2] = fm[i] * np.array([math.cos(b), math.sin(b)])
+            assert np.any(G @ x > h + 1e-6)
+    rng = np.random.default_rng(2)
+    x = rng.uniform(-100, 100, (5000, 4))
+    inside = np.all(x @ G.T <= h, axis=1)
+    assert inside.sum() > 300
+    assert np.all(np.hypot(x[inside, 0], x[inside, 1]) <= fm[0] + 1e-9)
+    assert np.all(np.hypot(x[inside, 2], x[inside, 3]) <= fm[1] + 1e-9)
+
+
+def test_wheel_commands_recover_drive_force_and_steering():
+    rng = np.random.default_rng(3)
+    w = rng.normal(0, 30, 8)
+    w[6:] = [-20.0, 0.0]  # pure braking: F < 0, δ = 0
+    F, d = wheel_commands(w)
+    np.testing.assert_allclose(np.column_stack([F * np.cos(d), F * np.sin(d)]).ravel(), w,
+                               atol=1e-12)
+    assert np.all((d > -math.pi / 2) & (d <= math.pi / 2))
+    assert F[3] == pytest.approx(-20.0) and d[3] == 0.0
+
+
+def _allocator():
+    return WheelAllocation(lambda t, q, nu: np.zeros(5), VehicleConfig(mass=46.5))
+
+
+def test_allocation_without_active_limit_reproduces_the_demand():
+    al = _allocator()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        psi, demand = rng.uniform(-3, 3), rng.normal(0, [40, 40, 10])
+        w, realised, sat = al.allocate(psi, demand)
+        np.testing.assert_allclose(realised, demand, rtol=1e-5, atol=1e-6)
+        assert not sat.any()
+        # the closed-form regularised minimum-norm solution in the body frame
+        c, s = math.cos(psi), math.sin(psi)
+        tb = np.r_[c * demand[0] + s * demand[1], -s * demand[0] + c * demand[1], demand[2]]
+        A, b = al.Lam @ al.Bw, al.Lam @ tb
+        np.testing.assert_allclose(w, np.linalg.solve(A.T @ A + al.eps * np.eye(8), A.T @ b),
+                                   atol=1e-9)
+
+
+def test_allocation_of_a_pure_push_beyond_the_limits_puts_every_wheel_at_its_vertex():
+    """F_X = 1000 N > 4 f_max: each wheel pushes f_max straight ahead (a vertex of its K-gon,
+    on the friction circle); the residual is 4 f_max − 1000 N."""
+    al = _allocator()
+    fmax = VehicleConfig(mass=46.5).force_limits()[0]
+    assert fmax == pytest.approx(10.0 / 0.12)  # the motor limit binds: μ m g / 4 = 91 N
+    w, realised, sat = al.allocate(0.0, np.array([1000.0, 0.0, 0.0]))
+    np.testing.assert_allclose(w, np.tile([fmax, 0.0], 4), atol=1e-5)
+    np.testing.assert_allclose(realised, [4 * fmax, 0, 0], atol=1e-4)
+    assert sat.all()
+
+
+def test_limited_allocation_satisfies_kkt_and_matches_scipy():
+    al = _allocator()
+    G, h = al.G, al.h
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        demand = rng.normal(0, [300, 300, 120])
+        w, _, sat = al.allocate(0.0, demand)
+        A, b = al.Lam @ al.Bw, al.Lam @ demand
+
+        def cost(x, A=A, b=b):
+            return float(np.sum((A @ x - b) ** 2) + al.eps * x @ x)
+
+        assert np.all(G @ w <= h + 1e-7)
+        grad = 2 * (A.T @ (A @ w - b) + al.eps * w)
+        act = G @ w >= h - 1e-5 * h
+        assert sat.any() == act.any()
+        # KKT: −∇f = G_aᵀ λ with λ ≥ 0 on the active rows (nnls: λ ≥ 0 by construction)
+        lam, res = nnls(G[act].T, -grad) if act.any() else (np.zeros(0), np.linalg.norm(grad))
+        assert res <= 1e-5 * max(1.0, np.linalg.norm(grad))
+        ref = minimize(cost, np.zeros(8), method="SLSQP", jac=lambda x, A=A, b=b: 2 * (
+            A.T @ (A @ x - b) + al.eps * x), constraints=[{"type": "ineq", "fun": lambda x: h - G @ x,
+                                                           "jac": lambda x: -G}],
+                       options={"ftol": 1e-12, "maxiter": 500})
+        assert cost(w) <= cost(ref.x) * (1 + 1e-7) + 1e-7
+
+
+def test_allocate_polytope_errors():
+    B, w = np.eye(2), np.ones(2)
+    with pytest.raises(ConfigurationError, match="G and h"):
+        allocate(B, w, np.full(2, np.inf), G=np.eye(2))
+    with pytest.raises(ConfigurationError, match="h must be ≥ 0"):
+        allocate(B, w, np.full(2, np.inf), G=np.eye(2), h=[-1.0, 1.0])
+    with pytest.raises(ShapeError):
+        allocate(B, w, np.full(2, np.inf), G=np.eye(3), h=np.ones(3))
+    with pytest.raises(ConfigurationError, match="rank"):
+        FourWheelSteered(positions=((0.0, 0.0), (0.0, 0.0)), wheel_names=("a", "b"))
+    with pytest.raises(ConfigurationError, match="mu"):
+        VehicleConfig(mass=40.0, mu=-0.1)
+    with pytest.raises(ConfigurationError, match="sides"):
+        VehicleConfig(mass=40.0, sides=3)
+
+
+def test_vehicle_limits_come_from_the_plant():
+    plant = load_vehicle_plant()
+    v = vehicle_config(plant)
+    assert v.mass == pytest.approx(40.0 + 4.0 + 2.5)
+    np.testing.assert_allclose(v.normal_loads(), 46.5 * 9.81 / 4)
+
+
+def test_rigatos_1_vehicle_tracks_and_the_plant_gets_only_realisable_forces():
+    res = run_scenario("rigatos-1-vehicle", progress=False, duration=7.0)
+    rms = res.meta["rms_after_5s"]
+    assert max(rms["X"], rms["Y"]) <= 10e-3 and max(rms["psi"], rms["theta1"],
+                                                    rms["theta2"]) <= 10e-3
+    # the set-point step saturates the wheels at first (so the limits are exercised) …
+    assert res.meta["alloc_saturated_fraction"] > 0.005
+    assert res.meta["alloc_residual_max_after_5s"] < 1e-3
+    # … and every tyre force the plant received lies inside its friction circle
+    fmax = vehicle_config(load_vehicle_plant()).force_limits()[0]
+    f = res.tau[:, :8].reshape(len(res.t), 4, 2)
+    assert np.max(np.linalg.norm(f, axis=2)) <= fmax * (1 + 1e-9)
+    assert np.max(np.linalg.norm(f, axis=2)) >= 0.9 * fmax
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [f"rigatos-{n}-vehicle{s}" for n in (1, 2, 3, 4)
+                                  for s in ("", "-uncertain")])
+def test_rigatos_vehicle_scenarios_meet_the_target(name):
+    res = run_scenario(name, progress=False, duration=15.0)
+    rms = res.meta["rms_after_5s"]
+    assert max(rms["X"], rms["Y"]) <= 10e-3, rms
+    assert max(rms["psi"], rms["theta1"], rms["theta2"]) <= 10e-3, rms
