@@ -110,6 +110,8 @@ def _allocator():
 
 def test_allocation_without_active_limit_reproduces_the_demand():
     al = _allocator()
+    # the torque residual is weighed as a force at the wheels' radius of gyration 0.3 √2 m
+    assert al.Lam[2, 2] == pytest.approx(1.0 / (0.3 * math.sqrt(2.0)))
     rng = np.random.default_rng(4)
     for _ in range(20):
         psi, demand = rng.uniform(-3, 3), rng.normal(0, [40, 40, 10])

@@ -200,6 +200,11 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
         res.meta["alloc_saturated_fraction_after_5s"] = float(np.mean(sat[after]))
         res.meta["alloc_residual_median"] = float(np.median(resid))
         res.meta["alloc_residual_max_after_5s"] = float(np.max(resid[after], initial=0.0))
+        # steering rates (δ is defined modulo π: a wheel at δ and δ ± π is the same line)
+        dd = np.diff(res.logs["wheel_steer"], axis=0)
+        rate = np.abs((dd + math.pi / 2) % math.pi - math.pi / 2) / np.diff(res.t)[:, None]
+        res.meta["steer_rate_p95_after_5s"] = float(np.percentile(rate[after[1:]], 95))
+        res.meta["wheel_force_max_after_5s"] = float(np.max(np.abs(res.logs["wheel_force"][after])))
         e = res.error[after]
         res.meta["rms_after_5s"] = dict(zip(("X", "Y", "psi", "theta1", "theta2"),
                                             np.sqrt(np.mean(e**2, axis=0)).tolist()))
