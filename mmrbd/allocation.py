@@ -76,31 +76,31 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
     lim = _limits(as_array("limits", limits, (n,), finite=False))
     eps = as_nonnegative("eps", eps)
     Gm, hv = _polytope(G, h, n)
+    k = len(hv)
     qpsolvers = _qpsolvers(solver)
     H = B.T @ B + eps * np.eye(n)
     g = B.T @ w
-    if not np.all(np.isfinite(lim)) or Gm is not None:
+    if not np.all(np.isfinite(lim)) or k:
         tau_free = np.linalg.solve(H, g) if eps > 0 else np.linalg.lstsq(B, w, rcond=None)[0]
-        if np.all(np.abs(tau_free) <= lim) and (Gm is None or np.all(Gm @ tau_free <= hv)):
+        if np.all(np.abs(tau_free) <= lim) and np.all(Gm @ tau_free <= hv):
             return Allocation(tau_free, B @ tau_free - w, np.zeros(n, dtype=bool),
-                              np.zeros(0 if Gm is None else len(hv), dtype=bool))
+                              np.zeros(k, dtype=bool))
     big = 1e12  # daqp wants finite bounds; "unbounded" entries get a bound nothing reaches
     lb, ub = np.maximum(-lim, -big), np.minimum(lim, big)
-    tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, G=Gm, h=hv, lb=lb, ub=ub, solver=solver)
+    tau = qpsolvers.solve_qp(2.0 * H, -2.0 * g, G=Gm if k else None, h=hv if k else None,
+                             lb=lb, ub=ub, solver=solver)
     if tau is None or not np.all(np.isfinite(tau)):
         raise AllocationError(f"the {solver} QP solver found no solution (w = {w.tolist()})")
     tau = np.clip(tau, lb, ub)  # remove the solver's tolerance-sized overshoot
     sat = np.isfinite(lim) & (np.abs(tau) >= lim * (1.0 - 1e-9))
-    if Gm is None:
-        return Allocation(tau, B @ tau - w, sat)
-    scale = np.maximum(np.abs(hv), 1e-12)
-    return Allocation(tau, B @ tau - w, sat, (Gm @ tau - hv) >= -1e-7 * scale)
+    active = (Gm @ tau - hv) >= -1e-7 * np.maximum(hv, 1e-12)
+    return Allocation(tau, B @ tau - w, sat, active)
 
 
-def _polytope(G: Any, h: Any, n: int) -> tuple[FloatArray | None, FloatArray | None]:
-    """G (k, n) and h (k,) checked (h ≥ 0, so that τ = 0 is feasible), or (None, None)."""
+def _polytope(G: Any, h: Any, n: int) -> tuple[FloatArray, FloatArray]:
+    """G (k, n) and h (k,) checked (h ≥ 0, so that τ = 0 is feasible); k = 0 without them."""
     if G is None and h is None:
-        return None, None
+        return np.zeros((0, n)), np.zeros(0)
     if G is None or h is None:
         raise ConfigurationError("G and h go together (the limits G τ ≤ h); got only one")
     Gm = as_matrix("G", G, cols=n)

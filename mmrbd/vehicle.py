@@ -248,7 +248,8 @@ class WheelAllocation:
         if hasattr(self.controller, "reset"):
             self.controller.reset()
 
-    def allocate(self, psi: float, demand: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def allocate(self, psi: float, demand: FloatArray
+                 ) -> tuple[FloatArray, FloatArray, np.ndarray]:
         """Tyre forces w (2 n,) [N], realised world wrench (3,) and per-wheel saturation (n,)
         for the world demand (F_X, F_Y, T_Z) at heading ψ [rad]."""
         c, s = math.cos(psi), math.sin(psi)
@@ -257,8 +258,8 @@ class WheelAllocation:
                      np.inf), self.eps, self.solver, G=self.G, h=self.h)
         realised = Rt.T @ (self.Bw @ a.tau)
         K = self.vehicle.sides
-        sat = a.active.reshape(-1, K).any(axis=1)
-        return a.tau, realised, sat
+        sat = np.any(a.active.reshape(-1, K), axis=1, keepdims=False).astype(bool)
+        return a.tau, np.asarray(realised, dtype=float), sat
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         u = np.asarray(self.controller(t, q, nu), dtype=float)

@@ -155,11 +155,11 @@ def test_limited_allocation_satisfies_kkt_and_matches_scipy():
         act = G @ w >= h - 1e-5 * h
         assert sat.any() == act.any()
         # KKT: −∇f = G_aᵀ λ with λ ≥ 0 on the active rows (nnls: λ ≥ 0 by construction)
-        lam, res = nnls(G[act].T, -grad) if act.any() else (np.zeros(0), np.linalg.norm(grad))
+        _, res = nnls(G[act].T, -grad) if act.any() else (None, np.linalg.norm(grad))
         assert res <= 1e-5 * max(1.0, np.linalg.norm(grad))
-        ref = minimize(cost, np.zeros(8), method="SLSQP", jac=lambda x, A=A, b=b: 2 * (
-            A.T @ (A @ x - b) + al.eps * x), constraints=[{"type": "ineq", "fun": lambda x: h - G @ x,
-                                                           "jac": lambda x: -G}],
+        cons = [{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}]
+        ref = minimize(cost, np.zeros(8), method="SLSQP", constraints=cons,
+                       jac=lambda x, A=A, b=b: 2 * (A.T @ (A @ x - b) + al.eps * x),
                        options={"ftol": 1e-12, "maxiter": 500})
         assert cost(w) <= cost(ref.x) * (1 + 1e-7) + 1e-7
 

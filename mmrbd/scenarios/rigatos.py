@@ -32,11 +32,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from ..load import load_robot
 from ..paper_robots import PAPER_ROBOTS, load_paper_robot, urdf_path
 from ..reduced import reduced_acceleration
 from ..result import SimulationResult
-from ..errors import ConfigurationError
 from ..robot import Robot
 from ..sensors import MeasurementNoise
 from ..vehicle import FourWheelSteered, VehicleConfig, WheelAllocation
@@ -193,7 +193,7 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
         return disturbance_force(t)
 
     def post(res: SimulationResult) -> None:
-        sat = res.logs["alloc_saturated"].any(axis=1)
+        sat = np.asarray(np.any(res.logs["alloc_saturated"] > 0, axis=1), dtype=bool)
         resid = np.linalg.norm(res.logs["alloc_residual"], axis=1)
         after = res.t >= 5.0
         res.meta["alloc_saturated_fraction"] = float(np.mean(sat))
