@@ -93,7 +93,8 @@ def allocate(Bbar: Any, w: Any, limits: Any, eps: float = 1e-6, solver: str = "d
         raise AllocationError(f"the {solver} QP solver found no solution (w = {w.tolist()})")
     tau = np.clip(tau, lb, ub)  # remove the solver's tolerance-sized overshoot
     sat = np.isfinite(lim) & (np.abs(tau) >= lim * (1.0 - 1e-9))
-    active = (Gm @ tau - hv) >= -1e-7 * np.maximum(hv, 1e-12)
+    tol = 1e-7 * (np.abs(hv) + np.linalg.norm(Gm, axis=1) * np.linalg.norm(tau) + 1e-12)
+    active = (Gm @ tau - hv) >= -tol
     return Allocation(tau, B @ tau - w, sat, active)
 
 

@@ -20,9 +20,13 @@ r_w [m]. N_i = m g / 4 (static, equal split: the base's centre of mass is at the
 the arm mounts there; load transfer under acceleration is not modelled). The QP needs linear
 limits: the circle is replaced by the inscribed regular K-gon (its facets' normals at angles
 (2k + 1)π/K, offsets f_max cos(π/K)), which lies inside the circle (at most 1 − cos(π/K) of the
-radius is lost: 1.9 % for K = 16). Not modelled: steering and motor dynamics (δ_i and F_i follow
-their commands within a control period), tyre slip dynamics (the tyre force is taken as commanded
-when inside the circle), rolling resistance.
+radius is lost: 1.9 % for K = 16). The steering servos turn at most δ̇_max [rad/s]: per control
+period T the force of wheel i must stay in the wedge |∠f_i − δ_i| ≤ Δ = δ̇_max T around its
+current line (forward or backward along it: the drive force may change sign at once, the wheel
+line may not jump), two more linear rows per wheel (:meth:`WheelAllocation.constraints`); the
+steering is continuous (swerve modules: δ_i is not confined to ±π/2). Not modelled: steering and
+motor dynamics beyond that (F_i and δ_i follow their commands within a period), tyre slip dynamics
+(the tyre force is taken as commanded when inside the circle), rolling resistance.
 
 Net wrench on the base (virtual work of the contact forces; body frame, B_w (3, 8)):
 
@@ -36,7 +40,7 @@ wrenches in the range of the limited wheels reach it.
 Allocation (:class:`WheelAllocation`, each control step): the controller's demand τ_d = (F_X, F_Y,
 T_Z) (world) is turned into the body frame, τ_b = (R(ψ)ᵀ (F_X, F_Y), T_Z), and
 
-    min_w ‖Λ (B_w w − τ_b)‖² + ε ‖w‖²   s.t.  G w ≤ h  (the four K-gons)
+    min_w ‖Λ (B_w w − τ_b)‖² + ε ‖w‖²   s.t.  G w ≤ h  (the four K-gons, the steering wedges)
 
 with Λ = diag(1, 1, 1/ρ), ρ = √(mean ‖r_i‖²) [m] (the torque residual weighed as a force at the
 wheels), by :func:`mmrbd.allocation.allocate`. With no facet active w is the regularised minimum-
@@ -49,7 +53,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -62,6 +66,7 @@ __all__ = [
     "FourWheelSteered",
     "VehicleConfig",
     "WheelAllocation",
+    "WheelStep",
     "friction_polygon",
     "wheel_commands",
 ]
@@ -141,6 +146,7 @@ class VehicleConfig:
         motor_torque: peak wheel torque T_w [N m].
         g: gravity [m/s²].
         sides: K, sides of the polygon inscribed in each friction circle (≥ 4).
+        steer_rate: δ̇_max, the steering servos' top rate [rad/s] (math.inf: none).
         base: the wheel layout.
     """
 
@@ -150,9 +156,13 @@ class VehicleConfig:
     motor_torque: float = 10.0
     g: float = 9.81
     sides: int = 16
+    steer_rate: float = 5.0
     base: FourWheelSteered = field(default_factory=FourWheelSteered)
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.steer_rate, (int, float)) and self.steer_rate > 0):
+            raise ConfigurationError(f"steer_rate must be > 0 [rad/s] (math.inf for no limit), "
+                                     f"got {self.steer_rate!r}")
         for name in ("mass", "mu", "wheel_radius", "motor_torque", "g"):
             as_positive(name, getattr(self, name))
         if as_positive_int("sides", self.sides) < 4:
@@ -209,69 +219,120 @@ def wheel_commands(w: Any) -> tuple[FloatArray, FloatArray]:
     return F, delta
 
 
+class WheelStep(NamedTuple):
+    """One allocation: tyre forces ``w`` (2 n,) [N], the realised world wrench (3,) [N, N, N m],
+    per wheel: on its friction polygon ``saturated`` (n,) bool, at its steering-rate limit
+    ``steer_limited`` (n,) bool, drive force ``force`` F_i [N] and steering angle ``steer`` δ_i [rad]
+    (continuous: δ_i and δ_i ± π are the same wheel line with F_i of opposite sign)."""
+
+    w: FloatArray
+    realised: FloatArray
+    saturated: np.ndarray
+    steer_limited: np.ndarray
+    force: FloatArray
+    steer: FloatArray
+
+
 class WheelAllocation:
     """Wrap a generalised-force controller for a :class:`FourWheelSteered` plant.
 
     The wrapped controller returns [F_X, F_Y, T_Z, arm torques…] (world frame, [N, N, N m, N m…]);
     this returns [w (2 n_wheels) [N], arm torques…]: the demand allocated to the wheels under
     their limits (module docstring), the arm torques passed through. ψ is read from q[2] (the
-    measured heading, when wrapped by :class:`mmrbd.sensors.MeasurementNoise`).
+    measured heading, when wrapped by :class:`mmrbd.sensors.MeasurementNoise`). Stateful: the
+    steering angles δ_i (start 0, wheels straight; :meth:`reset` restores that).
 
     ``log()`` adds, to the wrapped controller's: ``u_demand`` (3,) the demanded (F_X, F_Y, T_Z),
     ``u_realised`` (3,) the world wrench B_b(ψ) w, ``alloc_residual`` (3,) their difference,
-    ``alloc_saturated`` (n_wheels,) 1 where a wheel is on its polygon, ``wheel_force`` (F_i) and
-    ``wheel_steer`` (δ_i).
+    ``alloc_saturated`` (n_wheels,) 1 where a wheel is on its polygon, ``steer_limited``
+    (n_wheels,) 1 where it is at its steering-rate limit, ``wheel_force`` (F_i), ``wheel_steer``
+    (δ_i).
 
     Args:
         controller: ``(t, q, nu) -> u`` (3 + n_arm,).
         vehicle: the vehicle (layout and limits).
+        period: the control period T [s] (the steering turns at most δ̇_max T per call).
         eps: regularisation ε ≥ 0 of the QP (dimensionless: both terms are in N²).
         solver: a qpsolvers back end.
     """
 
-    def __init__(self, controller: Any, vehicle: VehicleConfig, eps: float = 1e-6,
-                 solver: str = "daqp") -> None:
+    def __init__(self, controller: Any, vehicle: VehicleConfig, period: float,
+                 eps: float = 1e-6, solver: str = "daqp") -> None:
         self.controller = as_callable("controller", controller, "(t, q, nu) -> u")
         if not isinstance(vehicle, VehicleConfig):
             raise ConfigurationError(f"vehicle must be a VehicleConfig, got {vehicle!r:.80}")
         self.vehicle = vehicle
+        self.period = as_positive("period", period)
         self.eps = as_nonnegative("eps", eps)
         self.solver = solver
         base = vehicle.base
         self.Lam = np.diag([1.0, 1.0, 1.0 / base.gyration_radius])
         self.Bw = base.body_wrench_matrix()
-        self.G, self.h = vehicle.polygon()
-        self._log: dict[str, FloatArray] = {}
+        A = self.Lam @ self.Bw
+        #: w_free = P Λ τ_b, the regularised minimum-norm allocation without limits
+        self._P = np.linalg.solve(A.T @ A + self.eps * np.eye(A.shape[1]), A.T)
+        self.G_poly, self.h_poly = vehicle.polygon()
+        #: Δ = δ̇_max T [rad], the steering turn allowed per call (≥ π/2: no limit)
+        self.max_turn = vehicle.steer_rate * self.period
+        self.reset()
 
     def reset(self) -> None:
-        self._log = {}
+        self._log: dict[str, FloatArray] = {}
+        self.steer = np.zeros(self.vehicle.base.n_wheels)
         if hasattr(self.controller, "reset"):
             self.controller.reset()
 
-    def allocate(self, psi: float, demand: FloatArray
-                 ) -> tuple[FloatArray, FloatArray, np.ndarray]:
-        """Tyre forces w (2 n,) [N], realised world wrench (3,) and per-wheel saturation (n,)
-        for the world demand (F_X, F_Y, T_Z) at heading ψ [rad]."""
+    def constraints(self, body_demand: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """G, h for this step: the friction polygons, then (if δ̇_max T < π/2) per wheel the wedge
+        |∠f_i − δ_i| ≤ Δ around its current line, on the side (forward or backward along δ_i)
+        where the unlimited allocation puts f_i: n_± · f_i ≤ 0 with n_+ = (−sin(δ_i + Δ),
+        cos(δ_i + Δ)) and n_− = (sin(δ_i − Δ), −cos(δ_i − Δ)), both × that side's sign."""
+        D = self.max_turn
+        if D >= math.pi / 2:
+            return self.G_poly, self.h_poly
+        n = self.vehicle.base.n_wheels
+        free = (self._P @ (self.Lam @ body_demand)).reshape(n, 2)
+        Gw = np.zeros((2 * n, 2 * n))
+        for i, d in enumerate(self.steer):
+            side = 1.0 if free[i] @ (math.cos(d), math.sin(d)) >= 0.0 else -1.0
+            Gw[2 * i, 2 * i:2 * i + 2] = side * np.array([-math.sin(d + D), math.cos(d + D)])
+            Gw[2 * i + 1, 2 * i:2 * i + 2] = side * np.array([math.sin(d - D), -math.cos(d - D)])
+        return np.vstack([self.G_poly, Gw]), np.r_[self.h_poly, np.zeros(2 * n)]
+
+    def step(self, psi: float, demand: FloatArray) -> WheelStep:
+        """Allocate the world demand (F_X, F_Y, T_Z) at heading ψ [rad]; advances δ_i."""
         c, s = math.cos(psi), math.sin(psi)
         Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # blkdiag(R(ψ)ᵀ, 1)
-        a = allocate(self.Lam @ self.Bw, self.Lam @ (Rt @ demand), np.full(self.Bw.shape[1],
-                     np.inf), self.eps, self.solver, G=self.G, h=self.h)
-        realised = Rt.T @ (self.Bw @ a.tau)
-        K = self.vehicle.sides
-        sat = np.any(a.active.reshape(-1, K), axis=1, keepdims=False).astype(bool)
-        return a.tau, np.asarray(realised, dtype=float), sat
+        tb = Rt @ np.asarray(demand, dtype=float)
+        G, h = self.constraints(tb)
+        a = allocate(self.Lam @ self.Bw, self.Lam @ tb, np.full(self.Bw.shape[1], np.inf),
+                     self.eps, self.solver, G=G, h=h)
+        n, K = self.vehicle.base.n_wheels, self.vehicle.sides
+        f = a.tau.reshape(n, 2)
+        # the wheel line follows the force (the nearest of ±f_i's directions); kept at f_i = 0
+        ang = np.arctan2(f[:, 1], f[:, 0])
+        turn = (ang - self.steer + math.pi / 2) % math.pi - math.pi / 2
+        moving = np.hypot(f[:, 0], f[:, 1]) > 1e-9 * self.vehicle.force_limits()
+        self.steer = self.steer + np.where(moving, turn, 0.0)
+        force = f[:, 0] * np.cos(self.steer) + f[:, 1] * np.sin(self.steer)
+        sat = np.asarray(np.any(a.active[: n * K].reshape(n, K), axis=1), dtype=bool)
+        lim = np.asarray(np.any(a.active[n * K:].reshape(-1, 2), axis=1), dtype=bool)
+        if len(lim) == 0:
+            lim = np.zeros(n, dtype=bool)
+        realised = np.asarray(Rt.T @ (self.Bw @ a.tau), dtype=float)
+        return WheelStep(a.tau, realised, sat, lim & moving, force, self.steer.copy())
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         u = np.asarray(self.controller(t, q, nu), dtype=float)
         demand = u[:3]
-        w, realised, sat = self.allocate(float(q[2]), demand)
-        F, delta = wheel_commands(w)
+        st = self.step(float(q[2]), demand)
         inner = getattr(self.controller, "log", None)
         self._log = {**(inner() if inner is not None else {}), "u_demand": demand.copy(),
-                     "u_realised": realised, "alloc_residual": realised - demand,
-                     "alloc_saturated": sat.astype(float), "wheel_force": F,
-                     "wheel_steer": delta}
-        return np.concatenate((w, u[3:]))
+                     "u_realised": st.realised, "alloc_residual": st.realised - demand,
+                     "alloc_saturated": st.saturated.astype(float),
+                     "steer_limited": st.steer_limited.astype(float),
+                     "wheel_force": st.force, "wheel_steer": st.steer}
+        return np.concatenate((st.w, u[3:]))
 
     def log(self) -> dict[str, FloatArray]:
         return dict(self._log)

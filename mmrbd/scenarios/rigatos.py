@@ -168,7 +168,7 @@ def load_vehicle_plant(geometry: bool = False) -> Robot:
 
 def vehicle_config(plant: Robot) -> VehicleConfig:
     """The vehicle's limits from the plant's total mass (module :mod:`mmrbd.vehicle` defaults:
-    μ = 0.8, r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16)."""
+    μ = 0.8, r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16, δ̇_max = 5 rad/s)."""
     return VehicleConfig(mass=float(sum(plant.link_masses().values())), g=plant.params["g"])
 
 
@@ -182,7 +182,7 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
                if k != "paper"}
     ctrl = RigatosFlatController(cparams, ref, dt, meas_std=NOISE)
     vehicle = vehicle_config(plant)
-    controller = MeasurementNoise(WheelAllocation(ctrl, vehicle), q_std=NOISE if noise else 0.0,
+    controller = MeasurementNoise(WheelAllocation(ctrl, vehicle, dt), q_std=NOISE if noise else 0.0,
                                   seed=test)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
 
@@ -200,6 +200,9 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
         res.meta["alloc_saturated_fraction_after_5s"] = float(np.mean(sat[after]))
         res.meta["alloc_residual_median"] = float(np.median(resid))
         res.meta["alloc_residual_max_after_5s"] = float(np.max(resid[after], initial=0.0))
+        res.meta["alloc_residual_rms_after_5s"] = float(np.sqrt(np.mean(resid[after] ** 2)))
+        lim = np.asarray(np.any(res.logs["steer_limited"] > 0, axis=1), dtype=bool)
+        res.meta["steer_limited_fraction_after_5s"] = float(np.mean(lim[after]))
         # steering rates (δ is defined modulo π: a wheel at δ and δ ± π is the same line)
         dd = np.diff(res.logs["wheel_steer"], axis=0)
         rate = np.abs((dd + math.pi / 2) % math.pi - math.pi / 2) / np.diff(res.t)[:, None]
