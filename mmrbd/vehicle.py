@@ -222,8 +222,8 @@ def wheel_commands(w: Any) -> tuple[FloatArray, FloatArray]:
 class WheelStep(NamedTuple):
     """One allocation: tyre forces ``w`` (2 n,) [N], the realised world wrench (3,) [N, N, N m],
     per wheel: on its friction polygon ``saturated`` (n,) bool, at its steering-rate limit
-    ``steer_limited`` (n,) bool, drive force ``force`` F_i [N] and steering angle ``steer`` δ_i [rad]
-    (continuous: δ_i and δ_i ± π are the same wheel line with F_i of opposite sign)."""
+    ``steer_limited`` (n,) bool, drive force ``force`` F_i [N] and steering angle ``steer`` δ_i
+    [rad] (continuous: δ_i and δ_i ± π are the same wheel line with F_i of opposite sign)."""
 
     w: FloatArray
     realised: FloatArray
@@ -253,24 +253,27 @@ class WheelAllocation:
         vehicle: the vehicle (layout and limits).
         period: the control period T [s] (the steering turns at most δ̇_max T per call).
         eps: regularisation ε ≥ 0 of the QP (dimensionless: both terms are in N²).
+        turn_weight: ζ ≥ 0, weight of ζ Σ (u_i⊥ · f_i)² in the QP, u_i⊥ = (−sin δ_i, cos δ_i):
+            the tyre force across the current wheel line, which the wheel can only give by
+            turning. With ζ > 0 the wheels keep their lines while the demand can be met by the
+            drive forces alone (four lines not all parallel span the planar wrenches) and turn
+            when it cannot; ζ = 0 leaves the steering to the minimum-norm term.
         solver: a qpsolvers back end.
     """
 
     def __init__(self, controller: Any, vehicle: VehicleConfig, period: float,
-                 eps: float = 1e-6, solver: str = "daqp") -> None:
+                 eps: float = 1e-6, turn_weight: float = 0.0, solver: str = "daqp") -> None:
         self.controller = as_callable("controller", controller, "(t, q, nu) -> u")
         if not isinstance(vehicle, VehicleConfig):
             raise ConfigurationError(f"vehicle must be a VehicleConfig, got {vehicle!r:.80}")
         self.vehicle = vehicle
         self.period = as_positive("period", period)
         self.eps = as_nonnegative("eps", eps)
+        self.turn_weight = as_nonnegative("turn_weight", turn_weight)
         self.solver = solver
         base = vehicle.base
         self.Lam = np.diag([1.0, 1.0, 1.0 / base.gyration_radius])
         self.Bw = base.body_wrench_matrix()
-        A = self.Lam @ self.Bw
-        #: w_free = P Λ τ_b, the regularised minimum-norm allocation without limits
-        self._P = np.linalg.solve(A.T @ A + self.eps * np.eye(A.shape[1]), A.T)
         self.G_poly, self.h_poly = vehicle.polygon()
         #: Δ = δ̇_max T [rad], the steering turn allowed per call (≥ π/2: no limit)
         self.max_turn = vehicle.steer_rate * self.period
@@ -291,7 +294,8 @@ class WheelAllocation:
         if D >= math.pi / 2:
             return self.G_poly, self.h_poly
         n = self.vehicle.base.n_wheels
-        free = (self._P @ (self.Lam @ body_demand)).reshape(n, 2)
+        A, b = self.least_squares(body_demand)
+        free = np.linalg.solve(A.T @ A + self.eps * np.eye(2 * n), A.T @ b).reshape(n, 2)
         Gw = np.zeros((2 * n, 2 * n))
         for i, d in enumerate(self.steer):
             side = 1.0 if free[i] @ (math.cos(d), math.sin(d)) >= 0.0 else -1.0
@@ -299,14 +303,26 @@ class WheelAllocation:
             Gw[2 * i + 1, 2 * i:2 * i + 2] = side * np.array([math.sin(d - D), -math.cos(d - D)])
         return np.vstack([self.G_poly, Gw]), np.r_[self.h_poly, np.zeros(2 * n)]
 
+    def least_squares(self, body_demand: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """A, b of the QP's ‖A w − b‖²: [Λ B_w; √ζ U⊥] and [Λ τ_b; 0] (U⊥ (n, 2n): row i holds
+        u_i⊥ at wheel i's columns)."""
+        A, b = self.Lam @ self.Bw, self.Lam @ np.asarray(body_demand, dtype=float)
+        if self.turn_weight == 0.0:
+            return A, b
+        n = self.vehicle.base.n_wheels
+        U = np.zeros((n, 2 * n))
+        for i, d in enumerate(self.steer):
+            U[i, 2 * i:2 * i + 2] = (-math.sin(d), math.cos(d))
+        return np.vstack([A, math.sqrt(self.turn_weight) * U]), np.r_[b, np.zeros(n)]
+
     def step(self, psi: float, demand: FloatArray) -> WheelStep:
         """Allocate the world demand (F_X, F_Y, T_Z) at heading ψ [rad]; advances δ_i."""
         c, s = math.cos(psi), math.sin(psi)
         Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # blkdiag(R(ψ)ᵀ, 1)
         tb = Rt @ np.asarray(demand, dtype=float)
         G, h = self.constraints(tb)
-        a = allocate(self.Lam @ self.Bw, self.Lam @ tb, np.full(self.Bw.shape[1], np.inf),
-                     self.eps, self.solver, G=G, h=h)
+        A, b = self.least_squares(tb)
+        a = allocate(A, b, np.full(A.shape[1], np.inf), self.eps, self.solver, G=G, h=h)
         n, K = self.vehicle.base.n_wheels, self.vehicle.sides
         f = a.tau.reshape(n, 2)
         # the wheel line follows the force (the nearest of ±f_i's directions); kept at f_i = 0

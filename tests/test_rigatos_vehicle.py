@@ -104,8 +104,9 @@ def test_wheel_commands_recover_drive_force_and_steering():
     assert F[3] == pytest.approx(-20.0) and d[3] == 0.0
 
 
-def _allocator():
-    return WheelAllocation(lambda t, q, nu: np.zeros(5), VehicleConfig(mass=46.5))
+def _allocator(steer_rate=math.inf):
+    return WheelAllocation(lambda t, q, nu: np.zeros(5),
+                           VehicleConfig(mass=46.5, steer_rate=steer_rate), 1e-3)
 
 
 def test_allocation_without_active_limit_reproduces_the_demand():
@@ -115,53 +116,106 @@ def test_allocation_without_active_limit_reproduces_the_demand():
     rng = np.random.default_rng(4)
     for _ in range(20):
         psi, demand = rng.uniform(-3, 3), rng.normal(0, [40, 40, 10])
-        w, realised, sat = al.allocate(psi, demand)
-        np.testing.assert_allclose(realised, demand, rtol=1e-5, atol=1e-6)
-        assert not sat.any()
+        st = al.step(psi, demand)
+        np.testing.assert_allclose(st.realised, demand, rtol=1e-5, atol=1e-6)
+        assert not st.saturated.any()
         # the closed-form regularised minimum-norm solution in the body frame
         c, s = math.cos(psi), math.sin(psi)
         tb = np.r_[c * demand[0] + s * demand[1], -s * demand[0] + c * demand[1], demand[2]]
         A, b = al.Lam @ al.Bw, al.Lam @ tb
-        np.testing.assert_allclose(w, np.linalg.solve(A.T @ A + al.eps * np.eye(8), A.T @ b),
-                                   atol=1e-9)
+        np.testing.assert_allclose(st.w, np.linalg.solve(A.T @ A + al.eps * np.eye(8),
+                                                         A.T @ b), atol=1e-9)
 
 
 def test_allocation_of_a_pure_push_beyond_the_limits_puts_every_wheel_at_its_vertex():
     """F_X = 1000 N > 4 f_max: each wheel pushes f_max straight ahead (a vertex of its K-gon,
     on the friction circle); the residual is 4 f_max − 1000 N."""
-    al = _allocator()
     fmax = VehicleConfig(mass=46.5).force_limits()[0]
     assert fmax == pytest.approx(10.0 / 0.12)  # the motor limit binds: μ m g / 4 = 91 N
-    w, realised, sat = al.allocate(0.0, np.array([1000.0, 0.0, 0.0]))
-    np.testing.assert_allclose(w, np.tile([fmax, 0.0], 4), atol=1e-5)
-    np.testing.assert_allclose(realised, [4 * fmax, 0, 0], atol=1e-4)
-    assert sat.all()
+    for rate in (math.inf, 5.0):  # straight wheels: the steering limit does not bind
+        st = _allocator(rate).step(0.0, np.array([1000.0, 0.0, 0.0]))
+        np.testing.assert_allclose(st.w, np.tile([fmax, 0.0], 4), atol=1e-5)
+        np.testing.assert_allclose(st.realised, [4 * fmax, 0, 0], atol=1e-4)
+        np.testing.assert_allclose(st.force, fmax, rtol=1e-7)
+        assert st.saturated.all() and np.all(np.abs(st.steer) < 1e-9)
 
 
 def test_limited_allocation_satisfies_kkt_and_matches_scipy():
-    al = _allocator()
-    G, h = al.G, al.h
     rng = np.random.default_rng(5)
-    for _ in range(12):
+    for trial in range(16):
+        al = _allocator(math.inf if trial % 2 else 5.0)
+        al.steer = rng.uniform(-3, 3, 4)  # any current wheel lines
         demand = rng.normal(0, [300, 300, 120])
-        w, _, sat = al.allocate(0.0, demand)
         A, b = al.Lam @ al.Bw, al.Lam @ demand
+        G, h = al.constraints(demand)
+        assert len(h) == 64 + (8 if trial % 2 == 0 else 0)
+        w = al.step(0.0, demand).w
 
-        def cost(x, A=A, b=b):
-            return float(np.sum((A @ x - b) ** 2) + al.eps * x @ x)
+        def cost(x, A=A, b=b, eps=al.eps):
+            return float(np.sum((A @ x - b) ** 2) + eps * x @ x)
 
         assert np.all(G @ w <= h + 1e-7)
         grad = 2 * (A.T @ (A @ w - b) + al.eps * w)
-        act = G @ w >= h - 1e-5 * h
-        assert sat.any() == act.any()
+        act = G @ w >= h - 1e-6 * (np.abs(h) + np.linalg.norm(w))
         # KKT: −∇f = G_aᵀ λ with λ ≥ 0 on the active rows (nnls: λ ≥ 0 by construction)
         _, res = nnls(G[act].T, -grad) if act.any() else (None, np.linalg.norm(grad))
         assert res <= 1e-5 * max(1.0, np.linalg.norm(grad))
-        cons = [{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}]
+        cons = [{"type": "ineq", "fun": lambda x, G=G, h=h: h - G @ x, "jac": lambda x, G=G: -G}]
         ref = minimize(cost, np.zeros(8), method="SLSQP", constraints=cons,
-                       jac=lambda x, A=A, b=b: 2 * (A.T @ (A @ x - b) + al.eps * x),
+                       jac=lambda x, A=A, b=b, e=al.eps: 2 * (A.T @ (A @ x - b) + e * x),
                        options={"ftol": 1e-12, "maxiter": 500})
         assert cost(w) <= cost(ref.x) * (1 + 1e-7) + 1e-7
+
+
+def test_steering_turns_at_most_its_rate_and_each_force_lies_along_its_wheel():
+    al = _allocator(5.0)
+    rng = np.random.default_rng(6)
+    prev = al.steer.copy()
+    for k in range(300):
+        demand = np.array([80 * math.cos(0.02 * k), 80 * math.sin(0.03 * k), 20.0])
+        st = al.step(0.1 * k, demand + rng.normal(0, 5, 3))
+        assert np.all(np.abs(st.steer - prev) <= 5.0e-3 + 1e-9)
+        u = np.column_stack([np.cos(st.steer), np.sin(st.steer)])
+        f = st.w.reshape(4, 2)
+        np.testing.assert_allclose(f[:, 0] * u[:, 1] - f[:, 1] * u[:, 0], 0.0, atol=1e-7)
+        np.testing.assert_allclose(np.sum(f * u, axis=1), st.force, atol=1e-9)
+        prev = st.steer
+
+
+def test_a_sideways_push_waits_for_the_wheels_to_turn():
+    """From straight wheels, F_Y = 100 N: at first only ≈ tan(Δ) of the wheel forces is lateral
+    (Δ = 5 mrad per step); once the wheels have turned a quarter turn (≥ π/2 / Δ = 315 steps)
+    the push is realised exactly."""
+    al = _allocator(5.0)
+    first = al.step(0.0, np.array([0.0, 100.0, 0.0]))
+    assert abs(first.realised[1]) < 4 * math.tan(5e-3) * 83.4 + 1e-9
+    assert first.steer_limited.any()
+    for _ in range(330):
+        st = al.step(0.0, np.array([0.0, 100.0, 0.0]))
+    np.testing.assert_allclose(st.realised, [0.0, 100.0, 0.0], atol=1e-4)
+
+
+def test_turn_weight_keeps_the_wheel_lines_when_the_drive_forces_suffice():
+    """Four wheel lines not all parallel: the wrenches of unit drive forces along them, L (3, 4),
+    have rank 3, so any (small) demand is met by drive forces alone, F = L⁺ τ_b + null-space; with
+    ζ > 0 the QP gives no force across the lines and the wheels do not turn."""
+    al = WheelAllocation(lambda t, q, nu: np.zeros(5), VehicleConfig(mass=46.5), 1e-3,
+                         turn_weight=0.1)
+    lines = np.array([0.3, -0.5, 1.0, 0.2])
+    pos = np.array(FourWheelSteered().positions)
+    L = np.array([[math.cos(d), math.sin(d), x * math.sin(d) - y * math.cos(d)]
+                  for d, (x, y) in zip(lines, pos)]).T
+    assert np.linalg.matrix_rank(L) == 3
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        al.steer = lines.copy()
+        demand = rng.normal(0, [30, 30, 8])
+        st = al.step(0.0, demand)
+        np.testing.assert_allclose(st.realised, demand, rtol=1e-5, atol=1e-5)
+        f = st.w.reshape(4, 2)
+        across = -np.sin(lines) * f[:, 0] + np.cos(lines) * f[:, 1]
+        np.testing.assert_allclose(across, 0.0, atol=0.02)  # ε's trade-off: ≈ 1e-3 of ‖f_i‖
+        np.testing.assert_allclose(st.steer, lines, atol=1e-3)  # Δ = 5e-3 per step
 
 
 def test_allocate_polytope_errors():
@@ -178,6 +232,10 @@ def test_allocate_polytope_errors():
         VehicleConfig(mass=40.0, mu=-0.1)
     with pytest.raises(ConfigurationError, match="sides"):
         VehicleConfig(mass=40.0, sides=3)
+    with pytest.raises(ConfigurationError, match="steer_rate"):
+        VehicleConfig(mass=40.0, steer_rate=0.0)
+    with pytest.raises(ConfigurationError, match="period"):
+        WheelAllocation(lambda t, q, nu: np.zeros(5), VehicleConfig(mass=40.0), 0.0)
 
 
 def test_vehicle_limits_come_from_the_plant():

@@ -151,6 +151,9 @@ for _test in (1, 2, 3, 4):
         _register(_test, _comp)
 
 
+#: ζ of :class:`mmrbd.vehicle.WheelAllocation` (keep the wheel lines unless the demand needs a
+#: turn); 0.1 chosen over 0.01 on rigatos-4-vehicle (15 s): p95 steering rate 0.3 vs 1.6 rad/s
+TURN_WEIGHT = 0.1
 #: the controller-model symbols that ``mass_factor`` scales (masses and inertias)
 MASS_SYMBOLS = ("M", "Iz", "m1", "I1", "m2", "I2")
 #: ``rigatos-N-vehicle-uncertain``: the controller's masses and inertias × 0.85
@@ -182,8 +185,8 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
                if k != "paper"}
     ctrl = RigatosFlatController(cparams, ref, dt, meas_std=NOISE)
     vehicle = vehicle_config(plant)
-    controller = MeasurementNoise(WheelAllocation(ctrl, vehicle, dt), q_std=NOISE if noise else 0.0,
-                                  seed=test)
+    alloc = WheelAllocation(ctrl, vehicle, dt, turn_weight=TURN_WEIGHT)
+    controller = MeasurementNoise(alloc, q_std=NOISE if noise else 0.0, seed=test)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
 
     def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
