@@ -258,6 +258,10 @@ def test_rigatos_1_vehicle_tracks_and_the_plant_gets_only_realisable_forces():
     f = res.tau[:, :8].reshape(len(res.t), 4, 2)
     assert np.max(np.linalg.norm(f, axis=2)) <= fmax * (1 + 1e-9)
     assert np.max(np.linalg.norm(f, axis=2)) >= 0.9 * fmax
+    # … each along its wheel's line, whose steering turned at most δ̇_max T = 5 mrad per step
+    d = res.logs["wheel_steer"]
+    assert np.max(np.abs(np.diff(d, axis=0))) <= 5e-3 + 1e-9
+    np.testing.assert_allclose(f[:, :, 0] * np.sin(d) - f[:, :, 1] * np.cos(d), 0.0, atol=1e-6)
 
 
 @pytest.mark.slow

@@ -195,26 +195,6 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
     def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return disturbance_force(t)
 
-    def post(res: SimulationResult) -> None:
-        sat = np.asarray(np.any(res.logs["alloc_saturated"] > 0, axis=1), dtype=bool)
-        resid = np.linalg.norm(res.logs["alloc_residual"], axis=1)
-        after = res.t >= 5.0
-        res.meta["alloc_saturated_fraction"] = float(np.mean(sat))
-        res.meta["alloc_saturated_fraction_after_5s"] = float(np.mean(sat[after]))
-        res.meta["alloc_residual_median"] = float(np.median(resid))
-        res.meta["alloc_residual_max_after_5s"] = float(np.max(resid[after], initial=0.0))
-        res.meta["alloc_residual_rms_after_5s"] = float(np.sqrt(np.mean(resid[after] ** 2)))
-        lim = np.asarray(np.any(res.logs["steer_limited"] > 0, axis=1), dtype=bool)
-        res.meta["steer_limited_fraction_after_5s"] = float(np.mean(lim[after]))
-        # steering rates (δ is defined modulo π: a wheel at δ and δ ± π is the same line)
-        dd = np.diff(res.logs["wheel_steer"], axis=0)
-        rate = np.abs((dd + math.pi / 2) % math.pi - math.pi / 2) / np.diff(res.t)[:, None]
-        res.meta["steer_rate_p95_after_5s"] = float(np.percentile(rate[after[1:]], 95))
-        res.meta["wheel_force_max_after_5s"] = float(np.max(np.abs(res.logs["wheel_force"][after])))
-        e = res.error[after]
-        res.meta["rms_after_5s"] = dict(zip(("X", "Y", "psi", "theta1", "theta2"),
-                                            np.sqrt(np.mean(e**2, axis=0)).tolist()))
-
     meta = {"test": test, "compensation": True, "poles": ctrl.channel_poles.tolist(),
             "measurement_noise_std": NOISE.tolist() if noise else 0.0,
             "mass_factor": mass_factor,
@@ -223,8 +203,37 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
                            "T1 3 sin(0.7t), T2 1.5 cos(0.6t)"}
     return ScenarioSetup(plant, controller, q0, np.zeros(5), duration, dt, outputs,
                          ("X", "Y", "psi", "theta1", "theta2"), control_period=dt,
-                         disturbance=disturbance, meta=meta, post=post, record_every=1,
-                         robot=load_vehicle_plant(geometry=True))
+                         disturbance=disturbance, meta=meta, post=vehicle_summary,
+                         record_every=1, robot=load_vehicle_plant(geometry=True))
+
+
+def vehicle_summary(res: SimulationResult, settle: float = 5.0) -> None:
+    """Add to ``res.meta``: RMS tracking error for t ≥ ``settle`` [m | rad] (``rms_after_5s``),
+    the fraction of steps with a wheel on its friction polygon (all and after ``settle``), the
+    allocation residual ‖B_b w − τ_d‖ (median; max and RMS after) [mixed N, N m], the fraction
+    after ``settle`` with a wheel at its steering-rate limit, the 95th percentile of |δ̇_i| and
+    the peak |F_i| after ``settle``. NaN where the run ends before ``settle``."""
+    logs, after = res.logs, res.t >= settle
+
+    def late(x: np.ndarray, fn: Callable[[np.ndarray], float]) -> float:
+        return float(fn(x[after[-len(x):]])) if np.any(after) else math.nan
+
+    sat = np.any(logs["alloc_saturated"] > 0, axis=1)
+    resid = np.linalg.norm(logs["alloc_residual"], axis=1)
+    rate = np.abs(np.diff(logs["wheel_steer"], axis=0)) / np.diff(res.t)[:, None]
+    m = res.meta
+    m["alloc_saturated_fraction"] = float(np.mean(sat))
+    m["alloc_saturated_fraction_after_5s"] = late(sat, np.mean)
+    m["alloc_residual_median"] = float(np.median(resid))
+    m["alloc_residual_max_after_5s"] = late(resid, np.max)
+    m["alloc_residual_rms_after_5s"] = late(resid, lambda r: np.sqrt(np.mean(r**2)))
+    m["steer_limited_fraction_after_5s"] = late(np.any(logs["steer_limited"] > 0, axis=1),
+                                                np.mean)
+    m["steer_rate_p95_after_5s"] = late(rate, lambda r: np.percentile(r, 95))
+    m["wheel_force_max_after_5s"] = late(np.abs(logs["wheel_force"]), np.max)
+    e = res.error
+    m["rms_after_5s"] = {n: late(e[:, i], lambda x: np.sqrt(np.mean(x**2)))
+                         for i, n in enumerate(("X", "Y", "psi", "theta1", "theta2"))}
 
 
 def _register_vehicle(test: int, uncertain: bool) -> None:
@@ -234,7 +243,8 @@ def _register_vehicle(test: int, uncertain: bool) -> None:
 
     def build(duration: float = 30.0, dt: float = 1e-3, noise: bool = True,
               mass_factor: float = default) -> ScenarioSetup:
-        if not (isinstance(mass_factor, (int, float)) and 0.2 <= mass_factor <= 5.0):
+        if isinstance(mass_factor, bool) or not (isinstance(mass_factor, (int, float))
+                                                 and 0.2 <= mass_factor <= 5.0):
             raise ConfigurationError(f"mass_factor must be a number in [0.2, 5], got "
                                      f"{mass_factor!r}")
         return _vehicle_setup(test, duration, dt, noise, float(mass_factor))
