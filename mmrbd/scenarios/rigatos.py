@@ -20,7 +20,8 @@ Tests (the paper does not define them; ours):
 steered and driven, tyre force inside μ N_i and the motor limit): the plant's base inputs are the
 eight tyre-force components; the controller's (F_X, F_Y, T_Z) is allocated to them by QP each
 control step (:class:`mmrbd.vehicle.WheelAllocation`), so only realisable wrenches reach the
-plant. Option ``mass_factor`` (default 1) scales the controller's M, m1, m2, Iz, I1, I2 (its
+plant. Option ``mu`` (default 0.8, dry concrete) is the tyres' friction coefficient. Option
+``mass_factor`` (default 1) scales the controller's M, m1, m2, Iz, I1, I2 (its
 model's masses and inertias) against the plant's; ``rigatos-N-vehicle-uncertain`` uses 0.85
 (the controller believes every body 15 % lighter than it is).
 """
@@ -169,14 +170,15 @@ def load_vehicle_plant(geometry: bool = False) -> Robot:
                       params={**params, "paper": paper})
 
 
-def vehicle_config(plant: Robot) -> VehicleConfig:
-    """The vehicle's limits from the plant's total mass (module :mod:`mmrbd.vehicle` defaults:
-    μ = 0.8, r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16, δ̇_max = 5 rad/s)."""
-    return VehicleConfig(mass=float(sum(plant.link_masses().values())), g=plant.params["g"])
+def vehicle_config(plant: Robot, mu: float = 0.8) -> VehicleConfig:
+    """The vehicle's limits from the plant's total mass and μ (module :mod:`mmrbd.vehicle`
+    defaults: r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16, δ̇_max = 5 rad/s)."""
+    return VehicleConfig(mass=float(sum(plant.link_masses().values())), mu=mu,
+                         g=plant.params["g"])
 
 
 def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
-                   mass_factor: float) -> ScenarioSetup:
+                   mass_factor: float, mu: float) -> ScenarioSetup:
     from mmrbd.controllers.rigatos import RigatosFlatController
 
     plant = load_vehicle_plant()
@@ -184,7 +186,7 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
     cparams = {k: (v * mass_factor if k in MASS_SYMBOLS else v) for k, v in plant.params.items()
                if k != "paper"}
     ctrl = RigatosFlatController(cparams, ref, dt, meas_std=NOISE)
-    vehicle = vehicle_config(plant)
+    vehicle = vehicle_config(plant, mu)
     alloc = WheelAllocation(ctrl, vehicle, dt, turn_weight=TURN_WEIGHT)
     controller = MeasurementNoise(alloc, q_std=NOISE if noise else 0.0, seed=test)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
@@ -242,12 +244,15 @@ def _register_vehicle(test: int, uncertain: bool) -> None:
     what = (f", controller's masses × {default}" if uncertain else "")
 
     def build(duration: float = 30.0, dt: float = 1e-3, noise: bool = True,
-              mass_factor: float = default) -> ScenarioSetup:
+              mass_factor: float = default, mu: float = 0.8) -> ScenarioSetup:
         if isinstance(mass_factor, bool) or not (isinstance(mass_factor, (int, float))
                                                  and 0.2 <= mass_factor <= 5.0):
             raise ConfigurationError(f"mass_factor must be a number in [0.2, 5], got "
                                      f"{mass_factor!r}")
-        return _vehicle_setup(test, duration, dt, noise, float(mass_factor))
+        if isinstance(mu, bool) or not (isinstance(mu, (int, float)) and 0.05 <= mu <= 2.0):
+            raise ConfigurationError(f"mu must be a friction coefficient in [0.05, 2], got "
+                                     f"{mu!r}")
+        return _vehicle_setup(test, duration, dt, noise, float(mass_factor), float(mu))
 
     register(name, f"Rigatos test {test} on the four-wheel steered vehicle (QP wheel "
                    f"allocation){what}", PAPER)(build)
