@@ -266,5 +266,22 @@ class RigatosFlatController:
                      "yd_hat": yd_hat.copy()}
         return np.asarray(u)
 
+    def input_applied(self, u_applied: FloatArray) -> None:
+        """Tell the filter the inputs the plant actually received (e.g. what a vehicle's wheels
+        could realise of u, :class:`mmrbd.vehicle.WheelAllocation`), after ``__call__``.
+
+        ERRATA (44): ṽ holds the virtual input actually applied. With u_a ≠ u the applied one is
+        v_a = v + G(ŷ) (u_a − u) (G of (22)-(29) at the estimate used by the call), and since the
+        prediction is linear in ṽ the last one is corrected by x̂⁻ += B_d (v_a − v): the filter
+        then estimates the true disturbance instead of the allocation deficit (no wind-up)."""
+        if not self._log:
+            raise ConfigurationError("input_applied() follows a call of the controller")
+        ua = as_array("u_applied", u_applied, (5,))
+        y_hat, yd_hat, v = self._log["y_hat"], self._log["yd_hat"], self._log["v"]
+        _, G = self.model.drift_and_gain(y_hat, yd_hat)
+        dv = G @ (ua - self.model.inputs(y_hat, yd_hat, v))
+        self.kf.x = self.kf.x + self.kf.B @ dv
+        self._log["v_applied"] = v + dv
+
     def log(self) -> dict[str, FloatArray]:
         return dict(self._log)

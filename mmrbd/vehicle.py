@@ -240,7 +240,10 @@ class WheelAllocation:
     this returns [w (2 n_wheels) [N], arm torques…]: the demand allocated to the wheels under
     their limits (module docstring), the arm torques passed through. ψ is read from q[2] (the
     measured heading, when wrapped by :class:`mmrbd.sensors.MeasurementNoise`). Stateful: the
-    steering angles δ_i (start 0, wheels straight; :meth:`reset` restores that).
+    steering angles δ_i (start 0, wheels straight; :meth:`reset` restores that). A wrapped
+    controller with a method ``input_applied(u_applied)`` is told, after each call, the inputs
+    the plant really gets ([realised F_X, F_Y, T_Z, arm torques]): its observer then does not wind
+    up while the wheels saturate (:meth:`RigatosFlatController.input_applied`).
 
     ``log()`` adds, to the wrapped controller's: ``u_demand`` (3,) the demanded (F_X, F_Y, T_Z),
     ``u_realised`` (3,) the world wrench B_b(ψ) w, ``alloc_residual`` (3,) their difference,
@@ -342,6 +345,9 @@ class WheelAllocation:
         u = np.asarray(self.controller(t, q, nu), dtype=float)
         demand = u[:3]
         st = self.step(float(q[2]), demand)
+        told = getattr(self.controller, "input_applied", None)
+        if told is not None:
+            told(np.concatenate((st.realised, u[3:])))
         inner = getattr(self.controller, "log", None)
         self._log = {**(inner() if inner is not None else {}), "u_demand": demand.copy(),
                      "u_realised": st.realised, "alloc_residual": st.realised - demand,

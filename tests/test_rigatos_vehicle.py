@@ -10,6 +10,7 @@ import pytest
 from scipy.optimize import minimize, nnls
 
 from mmrbd.allocation import allocate
+from mmrbd.controllers.rigatos import FlatSample, RigatosFlatController
 from mmrbd.errors import ConfigurationError, ShapeError
 from mmrbd.scenarios.rigatos import load_vehicle_plant, vehicle_config
 from mmrbd.scenarios.runner import run_scenario
@@ -272,3 +273,39 @@ def test_rigatos_vehicle_scenarios_meet_the_target(name):
     rms = res.meta["rms_after_5s"]
     assert max(rms["X"], rms["Y"]) <= 10e-3, rms
     assert max(rms["psi"], rms["theta1"], rms["theta2"]) <= 10e-3, rms
+
+
+def test_input_applied_feeds_the_filter_the_realised_virtual_input(rigatos):
+    """After a call with command u, input_applied(u_a) leaves the filter where a filter fed
+    v_a = v + G (u_a − u) would be: G's base block diag(1/(M + m1 + m2), 1/(M + m1 + m2), 1/J)
+    written out here, the arm torques unchanged."""
+    p = rigatos.params
+    ref = lambda t: FlatSample(np.array([1.0, 0.5, 0.3, 0.2, -0.1]), np.zeros(5), np.zeros(5))
+    ctrl = RigatosFlatController(p, ref, 1e-3)
+    twin = RigatosFlatController(p, ref, 1e-3)
+    q = np.array([0.1, -0.2, 0.05, 0.3, 0.2])
+    u = ctrl(0.0, q, np.zeros(5))
+    v = ctrl.log()["v"]
+    ua = u.copy()
+    ua[:3] = [10.0, -20.0, 3.0]
+    ctrl.input_applied(ua)
+    mt = p["M"] + p["m1"] + p["m2"]
+    y_hat = ctrl.log()["y_hat"]
+    J = (p["Iz"] + p["I1"] + p["I2"] + p["m1"] * p["lc1"] ** 2
+         + p["m2"] * (p["l1"] + p["lc2"] * math.cos(y_hat[4])) ** 2)
+    va = v + np.r_[(ua[:3] - u[:3]) / np.array([mt, mt, J]), 0.0, 0.0]
+    np.testing.assert_allclose(ctrl.log()["v_applied"], va, rtol=1e-12, atol=1e-12)
+    twin(0.0, q, np.zeros(5))  # the same correction and prediction with v …
+    kf = twin.kf
+    x_corr = np.linalg.solve(kf.A, kf.x - kf.B @ v)  # … undone, then predicted with v_a
+    np.testing.assert_allclose(ctrl.kf.x, kf.A @ x_corr + kf.B @ va, atol=1e-10)
+    same = RigatosFlatController(p, ref, 1e-3)
+    u2 = same(0.0, q, np.zeros(5))
+    same.input_applied(u2)  # the command itself was applied: nothing changes
+    np.testing.assert_allclose(same.kf.x, kf.x, atol=1e-12)
+
+
+def test_input_applied_before_a_call_is_an_error(rigatos):
+    ref = lambda t: FlatSample(np.zeros(5), np.zeros(5), np.zeros(5))
+    with pytest.raises(ConfigurationError, match="follows a call"):
+        RigatosFlatController(rigatos.params, ref, 1e-3).input_applied(np.zeros(5))
