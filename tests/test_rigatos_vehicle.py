@@ -280,7 +280,10 @@ def test_input_applied_feeds_the_filter_the_realised_virtual_input(rigatos):
     v_a = v + G (u_a − u) would be: G's base block diag(1/(M + m1 + m2), 1/(M + m1 + m2), 1/J)
     written out here, the arm torques unchanged."""
     p = rigatos.params
-    ref = lambda t: FlatSample(np.array([1.0, 0.5, 0.3, 0.2, -0.1]), np.zeros(5), np.zeros(5))
+
+    def ref(t):
+        return FlatSample(np.array([1.0, 0.5, 0.3, 0.2, -0.1]), np.zeros(5), np.zeros(5))
+
     ctrl = RigatosFlatController(p, ref, 1e-3)
     twin = RigatosFlatController(p, ref, 1e-3)
     q = np.array([0.1, -0.2, 0.05, 0.3, 0.2])
@@ -306,6 +309,41 @@ def test_input_applied_feeds_the_filter_the_realised_virtual_input(rigatos):
 
 
 def test_input_applied_before_a_call_is_an_error(rigatos):
-    ref = lambda t: FlatSample(np.zeros(5), np.zeros(5), np.zeros(5))
+    def ref(t):
+        return FlatSample(np.zeros(5), np.zeros(5), np.zeros(5))
+
     with pytest.raises(ConfigurationError, match="follows a call"):
         RigatosFlatController(rigatos.params, ref, 1e-3).input_applied(np.zeros(5))
+
+
+class _Recorder:
+    """A generalised-force controller that records what it is told was applied."""
+
+    def __init__(self, u):
+        self.u, self.told = np.asarray(u, float), []
+
+    def __call__(self, t, q, nu):
+        return self.u
+
+    def input_applied(self, ua):
+        self.told.append(np.array(ua))
+
+
+def test_wheel_allocation_tells_the_controller_the_realised_inputs():
+    rec = _Recorder([1000.0, 0.0, 0.0, 1.5, -0.5])  # beyond the wheels: 4 f_max = 333 N
+    al = WheelAllocation(rec, VehicleConfig(mass=46.5), 1e-3)
+    out = al(0.0, np.array([0.0, 0.0, 0.4, 0.0, 0.0]), np.zeros(5))
+    np.testing.assert_allclose(out[8:], [1.5, -0.5])
+    np.testing.assert_allclose(rec.told[0][:3], al.log()["u_realised"], atol=1e-12)
+    np.testing.assert_allclose(rec.told[0][3:], [1.5, -0.5])
+    assert np.linalg.norm(rec.told[0][:2]) == pytest.approx(4 * 10.0 / 0.12, rel=1e-3)
+
+
+def test_low_friction_saturates_without_observer_wind_up():
+    """μ = 0.3 (wet): f_max = 34 N per wheel; the set-point step saturates the wheels for about
+    a second, and the filter, told the realised inputs, does not wind up (without it the base
+    diverged: 23 m RMS after 5 s of 20 s)."""
+    res = run_scenario("rigatos-1-vehicle", progress=False, duration=7.0, mu=0.3)
+    assert res.meta["alloc_saturated_fraction"] > 0.02
+    rms = res.meta["rms_after_5s"]
+    assert max(rms.values()) <= 10e-3, rms
