@@ -40,12 +40,14 @@ wrenches in the range of the limited wheels reach it.
 Allocation (:class:`WheelAllocation`, each control step): the controller's demand τ_d = (F_X, F_Y,
 T_Z) (world) is turned into the body frame, τ_b = (R(ψ)ᵀ (F_X, F_Y), T_Z), and
 
-    min_w ‖Λ (B_w w − τ_b)‖² + ε ‖w‖²   s.t.  G w ≤ h  (the four K-gons, the steering wedges)
+    min_w ‖Λ (B_w w − τ_b)‖² + ζ Σ (u_i⊥ · f_i)² + ε ‖w‖²
+    s.t.  G w ≤ h  (the four K-gons, the steering wedges)
 
 with Λ = diag(1, 1, 1/ρ), ρ = √(mean ‖r_i‖²) [m] (the torque residual weighed as a force at the
-wheels), by :func:`mmrbd.allocation.allocate`. With no facet active w is the regularised minimum-
-norm solution (the forces spread over the wheels; B_w w = τ_b up to ε). The residual B_b w − τ_d
-and which wheels sit on their polygon are logged.
+wheels), u_i⊥ = (−sin δ_i, cos δ_i) (force across wheel i's current line, which needs a turn),
+by :func:`mmrbd.allocation.allocate`. With ζ = 0 and no limit active w is the regularised
+minimum-norm solution (B_w w = τ_b up to ε). The residual B_b w − τ_d, which wheels sit on their
+polygon and which at their steering-rate limit are logged.
 """
 
 from __future__ import annotations

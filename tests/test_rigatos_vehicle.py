@@ -340,9 +340,9 @@ def test_wheel_allocation_tells_the_controller_the_realised_inputs():
 
 
 def test_low_friction_saturates_without_observer_wind_up():
-    """μ = 0.3 (wet): f_max = 34 N per wheel; the set-point step saturates the wheels for about
-    a second, and the filter, told the realised inputs, does not wind up (without it the base
-    diverged: 23 m RMS after 5 s of 20 s)."""
+    """μ = 0.3 (wet): f_max = 34 N per wheel; the set-point step saturates the wheels for a few
+    tenths of a second, and the filter, told the realised inputs, does not wind up (without it
+    the base diverged: 23 m RMS after 5 s of 20 s)."""
     res = run_scenario("rigatos-1-vehicle", progress=False, duration=7.0, mu=0.3)
     assert res.meta["alloc_saturated_fraction"] > 0.02
     rms = res.meta["rms_after_5s"]
