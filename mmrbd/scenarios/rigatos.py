@@ -15,6 +15,15 @@ Tests (the paper does not define them; ours):
   3  base at a set-point (0.5, −0.5, −0.3), arm sinusoids θ1 = 0.3 + 0.5 sin(0.6 t),
      θ2 = −0.2 + 0.4 sin(0.9 t)
   4  base on a figure-eight (2 m × 1 m, 0.15 rad/s) with ψ* = 0.5 sin(0.3 t), arm sinusoids
+
+``rigatos-N-vehicle``: the same test on the four-wheel vehicle of :mod:`mmrbd.vehicle` (each wheel
+steered and driven, tyre force inside μ N_i and the motor limit): the plant's base inputs are the
+eight tyre-force components; the controller's (F_X, F_Y, T_Z) is allocated to them by QP each
+control step (:class:`mmrbd.vehicle.WheelAllocation`), so only realisable wrenches reach the
+plant. Option ``mu`` (default 0.8, dry concrete) is the tyres' friction coefficient. Option
+``mass_factor`` (default 1) scales the controller's M, m1, m2, Iz, I1, I2 (its
+model's masses and inertias) against the plant's; ``rigatos-N-vehicle-uncertain`` uses 0.85
+(the controller believes every body 15 % lighter than it is).
 """
 
 from __future__ import annotations
@@ -24,10 +33,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..paper_robots import load_paper_robot
+from ..errors import ConfigurationError
+from ..load import load_robot
+from ..paper_robots import PAPER_ROBOTS, load_paper_robot, urdf_path
 from ..reduced import reduced_acceleration
 from ..result import SimulationResult
+from ..robot import Robot
 from ..sensors import MeasurementNoise
+from ..vehicle import FourWheelSteered, VehicleConfig, WheelAllocation
 from .registry import ScenarioSetup, register
 
 PAPER = "Rigatos et al.: flatness-based control of a mobile manipulator (Tests 1-4)"
@@ -137,3 +150,114 @@ def _register(test: int, compensate: bool) -> None:
 for _test in (1, 2, 3, 4):
     for _comp in (True, False):
         _register(_test, _comp)
+
+
+#: ζ of :class:`mmrbd.vehicle.WheelAllocation` (keep the wheel lines unless the demand needs a
+#: turn); 0.1 chosen over 0.01 on rigatos-4-vehicle (15 s): p95 steering rate 0.3 vs 1.6 rad/s
+TURN_WEIGHT = 0.1
+#: the controller-model symbols that ``mass_factor`` scales (masses and inertias)
+MASS_SYMBOLS = ("M", "Iz", "m1", "I1", "m2", "I2")
+#: ``rigatos-N-vehicle-uncertain``: the controller's masses and inertias × 0.85
+UNCERTAIN_MASS_FACTOR = 0.85
+
+
+def load_vehicle_plant(geometry: bool = False) -> Robot:
+    """Rigatos' robot on the four-wheel steered vehicle: q = [X, Y, ψ, θ1, θ2], inputs
+    [f_x, f_y of each wheel (front-left, front-right, rear-right, rear-left) [N], T1, T2 [N m]]."""
+    base_file, arm_file, paper, params = PAPER_ROBOTS["rigatos"]
+    return load_robot(base=urdf_path(base_file), arm=urdf_path(arm_file), mount="arm_mount",
+                      base_model=FourWheelSteered(), geometry=geometry, name="rigatos-vehicle",
+                      params={**params, "paper": paper})
+
+
+def vehicle_config(plant: Robot, mu: float = 0.8) -> VehicleConfig:
+    """The vehicle's limits from the plant's total mass and μ (module :mod:`mmrbd.vehicle`
+    defaults: r_w = 0.12 m (the URDF's tyres), T_w = 10 N m, K = 16, δ̇_max = 5 rad/s)."""
+    return VehicleConfig(mass=float(sum(plant.link_masses().values())), mu=mu,
+                         g=plant.params["g"])
+
+
+def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
+                   mass_factor: float, mu: float) -> ScenarioSetup:
+    from mmrbd.controllers.rigatos import RigatosFlatController
+
+    plant = load_vehicle_plant()
+    ref = reference(test)
+    cparams = {k: (v * mass_factor if k in MASS_SYMBOLS else v) for k, v in plant.params.items()
+               if k != "paper"}
+    ctrl = RigatosFlatController(cparams, ref, dt, meas_std=NOISE)
+    vehicle = vehicle_config(plant, mu)
+    alloc = WheelAllocation(ctrl, vehicle, dt, turn_weight=TURN_WEIGHT)
+    controller = MeasurementNoise(alloc, q_std=NOISE if noise else 0.0, seed=test)
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q.copy(), ref(t).y  # type: ignore[attr-defined]
+
+    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return disturbance_force(t)
+
+    meta = {"test": test, "compensation": True, "poles": ctrl.channel_poles.tolist(),
+            "measurement_noise_std": NOISE.tolist() if noise else 0.0,
+            "mass_factor": mass_factor,
+            "wheel_force_limit_N": vehicle.force_limits().tolist(),
+            "disturbance": "F_X 20 sin(0.5t), F_Y 15 cos(0.4t+1), T_Z 2 sin(0.3t), "
+                           "T1 3 sin(0.7t), T2 1.5 cos(0.6t)"}
+    return ScenarioSetup(plant, controller, q0, np.zeros(5), duration, dt, outputs,
+                         ("X", "Y", "psi", "theta1", "theta2"), control_period=dt,
+                         disturbance=disturbance, meta=meta, post=vehicle_summary,
+                         record_every=1, robot=load_vehicle_plant(geometry=True))
+
+
+def vehicle_summary(res: SimulationResult, settle: float = 5.0) -> None:
+    """Add to ``res.meta``: RMS tracking error for t ≥ ``settle`` [m | rad] (``rms_after_5s``),
+    the fraction of steps with a wheel on its friction polygon (all and after ``settle``), the
+    allocation residual ‖B_b w − τ_d‖ (median; max and RMS after) [mixed N, N m], the fraction
+    after ``settle`` with a wheel at its steering-rate limit, the 95th percentile of |δ̇_i| and
+    the peak |F_i| after ``settle``. NaN where the run ends before ``settle``."""
+    logs, after = res.logs, res.t >= settle
+
+    def late(x: np.ndarray, fn: Callable[[np.ndarray], float]) -> float:
+        return float(fn(x[after[-len(x):]])) if np.any(after) else math.nan
+
+    sat = np.any(logs["alloc_saturated"] > 0, axis=1)
+    resid = np.linalg.norm(logs["alloc_residual"], axis=1)
+    rate = np.abs(np.diff(logs["wheel_steer"], axis=0)) / np.diff(res.t)[:, None]
+    m = res.meta
+    m["alloc_saturated_fraction"] = float(np.mean(sat))
+    m["alloc_saturated_fraction_after_5s"] = late(sat, np.mean)
+    m["alloc_residual_median"] = float(np.median(resid))
+    m["alloc_residual_max_after_5s"] = late(resid, np.max)
+    m["alloc_residual_rms_after_5s"] = late(resid, lambda r: np.sqrt(np.mean(r**2)))
+    m["steer_limited_fraction_after_5s"] = late(np.any(logs["steer_limited"] > 0, axis=1),
+                                                np.mean)
+    m["steer_rate_p95_after_5s"] = late(rate, lambda r: np.percentile(r, 95))
+    m["wheel_force_max_after_5s"] = late(np.abs(logs["wheel_force"]), np.max)
+    e = res.error
+    m["rms_after_5s"] = {n: late(e[:, i], lambda x: np.sqrt(np.mean(x**2)))
+                         for i, n in enumerate(("X", "Y", "psi", "theta1", "theta2"))}
+
+
+def _register_vehicle(test: int, uncertain: bool) -> None:
+    name = f"rigatos-{test}-vehicle" + ("-uncertain" if uncertain else "")
+    default = UNCERTAIN_MASS_FACTOR if uncertain else 1.0
+    what = (f", controller's masses × {default}" if uncertain else "")
+
+    def build(duration: float = 30.0, dt: float = 1e-3, noise: bool = True,
+              mass_factor: float = default, mu: float = 0.8) -> ScenarioSetup:
+        if isinstance(mass_factor, bool) or not (isinstance(mass_factor, (int, float))
+                                                 and 0.2 <= mass_factor <= 5.0):
+            raise ConfigurationError(f"mass_factor must be a number in [0.2, 5], got "
+                                     f"{mass_factor!r}")
+        if isinstance(mu, bool) or not (isinstance(mu, (int, float)) and 0.05 <= mu <= 2.0):
+            raise ConfigurationError(f"mu must be a friction coefficient in [0.05, 2], got "
+                                     f"{mu!r}")
+        return _vehicle_setup(test, duration, dt, noise, float(mass_factor), float(mu))
+
+    register(name, f"Rigatos test {test} on the four-wheel steered vehicle (QP wheel "
+                   f"allocation){what}", PAPER)(build)
+
+
+for _test in (1, 2, 3, 4):
+    for _unc in (False, True):
+        _register_vehicle(_test, _unc)
