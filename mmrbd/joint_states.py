@@ -6,9 +6,17 @@ Which names appear:
 * **Coordinates**: every URDF joint that is a coordinate of q, in q order, under the composed
   model's names (an arm name that clashed with the base's carries the ``arm_`` prefix:
   ``robot.composed.renamed``): with ``wheels="coordinates"`` the two drive wheels' joints (q's
-  entries after x, y, θ), then ``robot.arm_joint_names``. A continuous joint is one unwrapped
+  entries after x, y, θ), with ``casters="kinematic"`` each swivel caster's swivel angle β and
+  wheel angle ψ (q's entries after x, y, θ, in the order of ``base_model.casters``), then
+  ``robot.arm_joint_names``. A continuous joint is one unwrapped
   angle [rad], as ROS reports it; prismatic joints in m. Wheel-coordinate angles are required
   on input like any coordinate; their rates are optional (see wheel rates below).
+* **Caster rates** (``casters="kinematic"``): a caster's swivel and wheel rates are fixed by ν
+  (its wheel rolls without slipping: q̇ = S ν, :class:`~mmrbd.bases.DifferentialDriveCasters`).
+  ``joint_velocities`` reports them from S(q) ν; on input they are optional and, when given,
+  must agree with S(q) ν at the given q (relative 1e-9, the tolerance of the wheel rates and
+  mimic followers) or a ConfigurationError names the caster joint and by how much: leave them
+  out when they come from a sensor that is not exact.
 * **Mimic joints** (URDF ``<mimic>``), follower f of leader l, q_f = multiplier × q_l + offset:
 
   - not enforced (``mimic=False``, the default): the follower is an independent coordinate of q
@@ -46,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from ._checks import FloatArray, as_array
-from .bases import DifferentialDrive, DifferentialDriveWheels, Mecanum
+from .bases import DifferentialDrive, DifferentialDriveCasters, DifferentialDriveWheels, Mecanum
 from .errors import ConfigurationError, UnknownNameError
 from .robot import Robot
 
@@ -77,6 +85,8 @@ class JointNames:
         wheels: drive wheel joints whose rates follow from ν (module docstring), or ().
         wheel_signs: +1 where the wheel joint's axis points left of its driving direction (a
             positive rate drives forward: the base's +y for heading 0), −1 where it points right.
+        casters: the kinematic casters' swivel and wheel joints (coordinates whose rates follow
+            from ν, module docstring), or ().
     """
 
     coordinates: tuple[str, ...]
@@ -86,6 +96,7 @@ class JointNames:
     locked: tuple[str, ...]
     wheels: tuple[str, ...]
     wheel_signs: tuple[float, ...]
+    casters: tuple[str, ...] = ()
 
     @property
     def accepted(self) -> tuple[str, ...]:
@@ -114,7 +125,8 @@ def _build(robot: Robot) -> JointNames:
     base = robot.base_model
     wheel_coords = (tuple(base.wheel_names) if isinstance(base, DifferentialDriveWheels)
                     else ())
-    coords = (*wheel_coords, *robot.arm_joint_names)
+    caster_coords = _caster_joints(robot)
+    coords = (*wheel_coords, *caster_coords, *robot.arm_joint_names)
     joints = {j.name: j for j in robot.composed.robot.joints}
     mimic = {}
     for name in coords:
@@ -125,8 +137,18 @@ def _build(robot: Robot) -> JointNames:
     enforced = frozenset(f for f, *_ in robot.composed.mimic)
     locked = tuple(robot.composed.locked_wheels)
     wheels, signs = _rate_wheels(robot, locked)
-    return JointNames(coords, robot.n_base - len(wheel_coords), mimic, enforced, locked,
-                      wheels, signs)
+    n_pose = robot.n_base - len(wheel_coords) - len(caster_coords)
+    return JointNames(coords, n_pose, mimic, enforced, locked, wheels, signs, caster_coords)
+
+
+def _caster_joints(robot: Robot) -> tuple[str, ...]:
+    """The kinematic casters' URDF joints in q order (β_1, ψ_1, β_2, …), or ()."""
+    base = robot.base_model
+    if not isinstance(base, DifferentialDriveCasters):
+        return ()
+    names = tuple(n for c in base.casters for n in (c.swivel_name, c.wheel_name))
+    assert names == tuple(base.coordinate_names[3:])
+    return names
 
 
 def _rate_wheels(robot: Robot, locked: tuple[str, ...]
@@ -231,10 +253,11 @@ def _coordinates(what: str, values: dict[str, float], names: JointNames,
                  rates: bool) -> FloatArray:
     """The coordinate values in q order; missing mimic followers from their leaders (an
     enforced follower that is given must agree with its leader); with ``rates``, missing wheel
-    coordinates are NaN (their rates are optional: :func:`_wheel_nu`)."""
+    and caster coordinates are NaN (their rates are optional: :func:`_wheel_nu`,
+    :func:`_check_caster_rates`)."""
     optional = {n for n in names.mimic if names.mimic[n][0] in values}
     if rates:
-        optional |= set(names.wheels)
+        optional |= {*names.wheels, *names.casters}
     missing = [n for n in names.coordinates if n not in values and n not in optional]
     if missing:
         raise ConfigurationError(
@@ -262,10 +285,11 @@ def q_from_joint_positions(robot: Robot, mapping: Mapping[str, float], *,
     """q (nq,) from ``{joint name: position}`` and the base pose.
 
     Args:
-        mapping: a position for every coordinate joint, wheel coordinates included (mimic
-            followers optional; locked wheels accepted and ignored).
+        mapping: a position for every coordinate joint, wheel and caster coordinates included
+            (mimic followers optional; locked wheels accepted and ignored).
         base_pose: ``(x, y, θ)`` [m, m, rad] in the world frame (car-like: ``(x, y, θ, φ)``),
-            required (the wheel angles of ``wheels="coordinates"`` come from ``mapping``).
+            required (the wheel angles of ``wheels="coordinates"`` and the caster angles of
+            ``casters="kinematic"`` come from ``mapping``).
 
     Raises:
         UnknownNameError: a name that is not a joint of the model (valid names listed).
@@ -333,8 +357,9 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
 
     Args:
         q: (nq,) configuration (S(q) maps a world-frame twist to ν).
-        mapping: a rate for every coordinate joint (mimic followers and wheel coordinates
-            optional); the drive wheels' joints may be given, other locked joints are ignored.
+        mapping: a rate for every coordinate joint (mimic followers, wheel and caster
+            coordinates optional; caster rates that are given must agree with S(q) ν); the
+            drive wheels' joints may be given, other locked joints are ignored.
         base_twist: ν's base part (differential drive ``(v, ω)``, car-like ``(v, φ̇)``, holonomic
             ``(ẋ, ẏ, θ̇)``) or the base pose's rates (``(ẋ, ẏ, θ̇)``, car-like with φ̇; with
             ``wheels="coordinates"`` also all five base rates), which must satisfy the rolling
@@ -344,7 +369,8 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
     Raises:
         UnknownNameError: a name that is not a joint of the model (valid names listed).
         ConfigurationError: missing joints or twist, a twist of the wrong length, wheel rates
-            that disagree with it or with each other, a twist violating the rolling constraint,
+            that disagree with it or with each other, caster rates that disagree with S(q) ν,
+            a twist violating the rolling constraint,
             an enforced mimic follower's rate that disagrees with its leader's, non-finite values.
     """
     q = robot.check_q(q)
@@ -365,6 +391,24 @@ def nu_from_joint_velocities(robot: Robot, q: Any, mapping: Mapping[str, float],
             raise ConfigurationError(
                 f"the wheel rates imply {robot.base_model.reduced_names} = "
                 f"{from_wheels.tolist()}, the base_twist gives {nu_b.tolist()}: they disagree")
-    in_nu = set(robot.reduced_names)  # wheel coordinates and enforced followers are not in ν
+    in_nu = set(robot.reduced_names)  # wheel/caster coordinates, enforced followers: not in ν
     rates = rates[[i for i, n in enumerate(names.coordinates) if n in in_nu]]
-    return robot.check_nu(np.concatenate((nu_b, rates)))
+    nu = robot.check_nu(np.concatenate((nu_b, rates)))
+    _check_caster_rates(robot, q, nu, names, values)
+    return nu
+
+
+def _check_caster_rates(robot: Robot, q: FloatArray, nu: FloatArray, names: JointNames,
+                        values: dict[str, float]) -> None:
+    """ConfigurationError when a given caster rate [rad/s] disagrees with q̇ = S(q) ν."""
+    given = [n for n in names.casters if n in values]
+    if not given:
+        return
+    qd = robot.velocity(q, nu)
+    for n in given:
+        want = float(qd[names.n_pose + names.coordinates.index(n)])
+        if abs(values[n] - want) > _AGREE * (1.0 + abs(want)):
+            raise ConfigurationError(
+                f"joint velocities[{n!r}] = {values[n]!r} rad/s disagrees with the caster's "
+                f"rolling rate {want!r} from S(q) ν (by {values[n] - want:.3g}); the caster rates "
+                "follow from ν: leave them out (or give them at the same q)")

@@ -324,3 +324,98 @@ def test_default_keeps_the_casters_locked():
     robot = mmrbd.load_robot(base=CASTER_BASE, geometry=False)
     assert robot.velocity_names == ("x", "y", "theta")
     assert type(robot.base_model) is mmrbd.DifferentialDrive
+
+
+# --------------------------------------------------------------------------------------------
+# ROS joint names (mmrbd.joint_states) with casters="kinematic"
+
+
+def _urdf_axes() -> dict[str, np.ndarray]:
+    """{joint: <axis>} of caster_base.urdf, read with ElementTree."""
+    return {j.get("name"): np.array([float(x) for x in j.find("axis").get("xyz").split()])
+            for j in ET.parse(CASTER_BASE).getroot().iter("joint") if j.find("axis") is not None}
+
+
+def _independent_qd(robot, data, q, nu):
+    """q̇ (nv,) without S: the unicycle rows (ẋ, ẏ, θ̇) = (v cos θ, v sin θ, ω), the arm's rates
+    from ν, and the four caster rates solved (least squares, 6 equations) from Pinocchio's
+    contact-point velocities being zero; returns q̇ and the residual of that solve."""
+    names = robot.velocity_names
+    casters = [n for c in _urdf_casters() for n in c[:2]]
+    free = [names.index(n) for n in casters]
+    qd = np.zeros(robot.nv)
+    qd[:3] = nu[0] * math.cos(q[2]), nu[0] * math.sin(q[2]), nu[1]
+    qd[7:] = nu[2:]
+    pin.computeJointJacobians(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+    Jc = np.vstack([_contact_jacobian(robot, data, q, wh, r) for _, wh, r in _urdf_casters()])
+    sol, *_ = np.linalg.lstsq(Jc[:, free], -Jc @ qd, rcond=None)
+    qd[free] = sol
+    return qd, float(np.linalg.norm(Jc @ qd))
+
+
+def _relative_rates(robot, data, q, qd, axes):
+    """{joint: rate} of the caster joints from Pinocchio: the child's spatial velocity minus the
+    parent's (moved to the child's frame), its angular part along the URDF axis."""
+    m = robot.model
+    pin.forwardKinematics(m, data, q, qd)
+    out = {}
+    for name, axis in axes.items():
+        j = m.getJointId(name)
+        rel = data.v[j] - data.liMi[j].actInv(data.v[m.parents[j]])
+        out[name] = float(axis @ rel.angular)
+    return out
+
+
+def _relative_angles(robot, data, q, axes):
+    """{joint: angle} of the caster joints from Pinocchio's placements: the rotation from the
+    joint's zero placement to the child's, log3 along the URDF axis."""
+    m = robot.model
+    pin.forwardKinematics(m, data, q)
+    return {name: float(axis @ pin.log3(m.jointPlacements[m.getJointId(name)].rotation.T
+                                        @ data.liMi[m.getJointId(name)].rotation))
+            for name, axis in axes.items()}
+
+
+def test_caster_joint_names_positions_and_rates(kin_any):
+    """The four caster joints are JointState names: positions both ways (Pinocchio's relative
+    joint angles, wrapped), rates = Pinocchio's relative joint velocities under a q̇ built without
+    S (unicycle + contact points at rest); round trips of q and of ν (ν from the drive wheels'
+    rates alone, and with the caster rates given, which agree)."""
+    axes = {n: _urdf_axes()[n] for c in _urdf_casters() for n in c[:2]}
+    data = kin_any.model.createData()
+    for q, nu in _states(kin_any, 10, 7):
+        pos = kin_any.joint_positions(q)
+        assert set(axes) <= set(pos)
+        for name, angle in _relative_angles(kin_any, data, q, axes).items():
+            assert math.remainder(pos[name] - angle, 2 * math.pi) == pytest.approx(0, abs=1e-12)
+        back = kin_any.q_from_joint_positions(pos, base_pose=q[:3])
+        np.testing.assert_array_equal(back, q)
+        qd, resid = _independent_qd(kin_any, data, q, nu)
+        assert resid < 1e-12
+        rates = kin_any.joint_velocities(q, nu)
+        want = _relative_rates(kin_any, data, q, qd, axes)
+        for name in axes:
+            assert rates[name] == pytest.approx(want[name], rel=1e-9, abs=1e-12), name
+        np.testing.assert_allclose(kin_any.nu_from_joint_velocities(q, rates), nu, atol=1e-12)
+        drive_only = {k: v for k, v in rates.items() if k not in axes}
+        np.testing.assert_allclose(kin_any.nu_from_joint_velocities(q, drive_only), nu,
+                                   atol=1e-12)
+
+
+def test_caster_rates_that_disagree_with_nu_are_refused(kin):
+    q = np.array([0.1, -0.2, 0.3, 1.0, 0.5, -2.0, 0.2])
+    nu = np.array([0.4, 0.7])
+    rates = kin.joint_velocities(q, nu)
+    bad = dict(rates, caster_right_swivel=rates["caster_right_swivel"] + 1e-3)
+    with pytest.raises(mmrbd.ConfigurationError, match="caster_right_swivel.*by -?0.001"):
+        kin.nu_from_joint_velocities(q, bad)
+    with pytest.raises(mmrbd.ConfigurationError, match="caster_left_wheel"):
+        kin.nu_from_joint_velocities(q, {"caster_left_wheel": 0.0}, base_twist=nu)
+    assert kin.nu_from_joint_velocities(
+        q, {"caster_left_wheel": rates["caster_left_wheel"]}, base_twist=nu) == pytest.approx(nu)
+    with pytest.raises(mmrbd.ConfigurationError, match="caster_left_swivel"):
+        kin.q_from_joint_positions({"caster_right_swivel": 0.0, "caster_right_wheel": 0.0,
+                                    "caster_left_wheel": 0.0}, base_pose=[0, 0, 0])
+    with pytest.raises(mmrbd.ShapeError):  # the base pose stays (x, y, θ)
+        kin.q_from_joint_positions(kin.joint_positions(q), base_pose=q[:7])
