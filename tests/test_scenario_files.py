@@ -15,6 +15,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.integrate import quad
 
@@ -502,3 +503,71 @@ def test_mimic_key_enforces_the_urdf_mimic_joints(tmp_path):
 def test_bad_wheels_and_mimic_values(tmp_path, line, error, match):
     with pytest.raises(error, match=match):
         load_scenario_robot(write(tmp_path, ROBOT + line), geometry=False)
+
+
+# ------------------------------------------------------------ [robot] casters
+CASTER_BASE = BASE.with_name("caster_base.urdf")
+
+
+def _caster_wheels(path: Path) -> list[tuple[str, str, float, float]]:
+    """(swivel joint, wheel joint, radius [m], sign of the wheel axis along y) of each swivel
+    caster, from the XML: a continuous joint on base_link whose child carries a continuous joint
+    (the wheel), the radius its link's cylinder."""
+    root = ET.parse(path).getroot()
+    joints = [j for j in root.iter("joint") if j.get("type") == "continuous"]
+    radius = {link.get("name"): float(link.find("collision/geometry/cylinder").get("radius"))
+              for link in root.iter("link") if link.find("collision/geometry/cylinder") is not None}
+    out = []
+    for sw in joints:
+        for wh in joints:
+            if wh.find("parent").get("link") == sw.find("child").get("link"):
+                axis_y = float(wh.find("axis").get("xyz").split()[1])
+                out.append((sw.get("name"), wh.get("name"), radius[wh.find("child").get("link")],
+                            math.copysign(1.0, axis_y)))
+    return out
+
+
+def test_casters_kinematic_key_moves_the_casters_and_keeps_the_layout(tmp_path):
+    """caster_base.urdf + UR5, casters = "kinematic": the four caster joints (from the XML) are
+    q's entries after θ, the outputs stay pose + arm; a short computed-torque run closes the 5 cm
+    start error, the arm follows the sinusoid written out, and each caster wheel rolls the
+    distance its contact point travelled (Pinocchio's placements of the recorded q, R from the
+    XML): R s Δψ = arc length, while the offset caster swivels back towards trailing."""
+    robot_spec = ROBOT.replace(str(BASE), str(CASTER_BASE)) + 'casters = "kinematic"\n'
+    setup = scenario(tmp_path, '[initial]\noffset = { x = 0.05, caster_left_swivel = 0.5 }\n'
+                               '[run]\nduration = 2.0\ndt = 0.002\n', robot=robot_spec)
+    robot = setup.plant
+    casters = _caster_wheels(CASTER_BASE)
+    assert len(casters) == 2
+    assert sorted(robot.velocity_names[3:7]) == sorted(n for c in casters for n in c[:2])
+    assert robot.velocity_names[7:] == UR5_JOINTS and robot.n_base == 7
+    assert robot.reduced_names == ("v", "omega", *UR5_JOINTS)
+    assert setup.y_names == ("x", "y", "theta", *UR5_JOINTS)
+    k = robot.velocity_names.index("caster_left_swivel")
+    assert setup.q0[k] == 0.5 and setup.q0[0] == pytest.approx(0.05, abs=1e-15)
+    res = mmrbd.run_scenario(setup)
+    err = np.linalg.norm((res.y - res.y_ref)[:, :2], axis=1)
+    assert err[0] == pytest.approx(0.05, rel=1e-9) and err[-1] < 0.5 * err[0]
+    arm_ref = robot.neutral()[7:] + 0.3 * np.sin(2 * np.pi * res.t / 10.0)[:, None]
+    np.testing.assert_allclose(res.y_ref[:, 3:], arm_ref, atol=1e-12)
+    assert np.max(np.abs(res.y[-1, 3:] - arm_ref[-1])) < 1e-2
+    sim = mmrbd.simulate(robot, setup.controller, setup.q0, setup.nu0, 1.0, 0.002,
+                         progress=False)  # the same loop, with the whole q recorded
+    data = robot.model.createData()
+    for swivel, wheel, r, sign in casters:
+        contact = []
+        for q in sim.q:
+            pin.framesForwardKinematics(robot.model, data, q)
+            contact.append(data.oMf[robot.frame_id(wheel)].translation - [0.0, 0.0, r])
+        arc = float(np.sum(np.linalg.norm(np.diff(contact, axis=0), axis=1)))
+        j = robot.velocity_names.index(wheel)
+        assert arc > 0.05
+        assert r * sign * (sim.q[-1, j] - sim.q[0, j]) == pytest.approx(arc, rel=1e-5), wheel
+    assert abs(sim.q[-1, k]) < 0.25  # the left caster swung from 0.5 rad towards trailing
+
+
+def test_bad_casters_value(tmp_path):
+    with pytest.raises(mmrbd.UnknownNameError, match="'free'.*kinematic, locked|kinematic"):
+        load_scenario_robot(write(tmp_path, ROBOT + 'casters = "free"\n'), geometry=False)
+    with pytest.raises(mmrbd.ConfigurationError, match=r"\[robot\] casters must be a string"):
+        load_scenario_robot(write(tmp_path, ROBOT + "casters = 1\n"), geometry=False)

@@ -31,6 +31,14 @@ for the arm reference, the arm's joints; for effort limits, ``robot.input_names`
                   wheel angles start at 0 (plus any ``[initial] offset``) and are no outputs
     mimic         true | false (default false): enforce the URDF's ``<mimic>`` joints (the
                   follower's rate = multiplier × its leader's, through S)
+    casters       "locked" (default: swivel casters rigid with the base) | "kinematic" (a
+                  differential drive's swivel casters move: each one's swivel and wheel angles
+                  are coordinates of q after x, y, θ, rolling without slipping, their rates
+                  follow from ν = [v, ω, arm…]: :class:`mmrbd.DifferentialDriveCasters`); the
+                  value goes to load_robot, which refuses an unknown one. As with wheel
+                  coordinates the reference and the outputs keep the pose and arm layout: the
+                  caster angles start at 0 (trailing; plus any ``[initial] offset``) and are
+                  no outputs
     base_model    { kind = "differential-drive", wheel_radius [m], half_track [m] }
                   | { kind = "car-like", wheelbase [m], wheel_radius [m] } | { kind = "holonomic" }
                   | { kind = "mecanum", wheel_radius [m], half_length [m], half_width [m],
@@ -127,7 +135,7 @@ __all__ = ["TABLES", "base_model_from_spec", "load_scenario", "load_scenario_rob
 #: the keys of each table (``[controller]`` also takes its controller's options)
 TABLES: dict[str, tuple[str, ...]] = {
     "robot": ("base", "arm", "mount", "urdf", "paper", "package_dirs", "lock", "name",
-              "base_model", "wheels", "mimic"),
+              "base_model", "wheels", "mimic", "casters"),
     "plant": ("mass_scale", "masses", "friction", "disturbance"),
     "plant.friction": ("viscous", "coulomb", "smoothing"),
     "plant.disturbance": ("amplitude", "frequency", "phase", "offset"),
@@ -358,7 +366,8 @@ def nominal_robot(spec: Mapping[str, Any], folder: Path, geometry: bool = True) 
         base_model=None if bm is None else base_model_from_spec(bm, urdf=main, package_dirs=dirs),
         geometry=geometry,
         wheels=_string(spec, "wheels", "robot", "locked"),
-        mimic=_bool(spec, "mimic", "robot", False))
+        mimic=_bool(spec, "mimic", "robot", False),
+        casters=_string(spec, "casters", "robot", "locked"))
     if "urdf" in spec:
         return load_robot(main, **kw)
     return load_robot(base=main,
@@ -579,7 +588,8 @@ def _nominal(tables: Mapping[str, dict[str, Any]], path: Path, geometry: bool) -
 
 
 def _robot_layout(robot: Robot, q_ref: FloatArray) -> FloatArray:
-    """A reference's q (pose + arm) in the robot's layout (nq,): wheel-coordinate angles 0."""
+    """A reference's q (pose + arm) in the robot's layout (nq,): wheel-coordinate and caster
+    angles 0."""
     extra = robot.nq - len(q_ref)
     if extra == 0:
         return np.asarray(q_ref)
