@@ -25,6 +25,9 @@ base model = URDF wheels              differential drive with URDF wheels: ‖B_
                                       R_urdf ‖ω_w‖) (Pinocchio's wheel-frame velocity, spin
                                       included; R_urdf the wheel link's cylinder: checks R, b,
                                       O, signs) and Sᵀ B_w vs Sᵀ J_wᵀ (cos θ, sin θ, 0)/R.
+                                      casters="kinematic": the drive's check, and each caster
+                                      wheel's contact point (r_urdf below its centre) as for
+                                      wheel coordinates: checks pivot, trail, r, sign.
                                       Mecanum: ‖B_i − J_iᵀ (d_i + tan γ_i z × d_i)/R‖ / ‖·‖,
                                       d_i = R(θ)(axis_i × z) (positions, headings, senses;
                                       γ is the model's) and |R − R_urdf| / R_urdf
@@ -62,7 +65,7 @@ import pinocchio as pin
 
 from . import reduced as _reduced
 from ._checks import FloatArray
-from .bases import DifferentialDrive, DifferentialDriveWheels, Mecanum
+from .bases import DifferentialDrive, DifferentialDriveCasters, DifferentialDriveWheels, Mecanum
 from .compose import urdf_wheel_radius
 from .errors import ConfigurationError, SimulationError
 from .joint_states import joint_names, locked_axis
@@ -284,6 +287,10 @@ def _wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
     locked = all(w in robot.composed.locked_wheels for w in getattr(base, "wheel_names", ("",)))
     if isinstance(base, DifferentialDriveWheels):
         return _rolling_wheels(robot, states)
+    if isinstance(base, DifferentialDriveCasters) and locked:
+        drive, drive_detail = _locked_drive(robot, states)
+        casters, caster_detail = _caster_contacts(robot, states)
+        return max(drive, casters), f"{drive_detail}; {caster_detail}"
     if isinstance(base, DifferentialDrive) and locked:
         return _locked_drive(robot, states)
     if isinstance(base, Mecanum) and locked:
@@ -339,6 +346,34 @@ def _urdf_radius(robot: Robot, wheel: str, model_radius: float) -> tuple[float, 
     return (model_radius, " (no URDF radius: the model's)") if r is None else (r, "")
 
 
+def _contact_slip(J: FloatArray, qd: FloatArray, r: float) -> float:
+    """The relative velocity of a wheel's material contact point, r [m] below its centre:
+    ‖v + ω × (0, 0, −r)‖ / max(‖v‖, r ‖ω‖) [-] (v, ω = J q̇: the wheel frame's (6, nv) Jacobian,
+    LOCAL_WORLD_ALIGNED, spin included); 0 for a wheel that rolls without slipping."""
+    v, w = J[:3] @ qd, J[3:] @ qd
+    contact = v + np.cross(w, [0.0, 0.0, -r])
+    return _norm(contact) / max(_norm(v), r * _norm(w), 1e-300)
+
+
+def _caster_contacts(robot: Robot, states: list[_State]) -> tuple[float, str]:
+    """Kinematic casters: each caster wheel's contact point, r_urdf (its link's cylinder) below
+    its centre, does not move under q̇ = S ν (:func:`_contact_slip`; checks each SwivelCaster's
+    pivot, trail, radius and wheel sign against the URDF)."""
+    base = robot.base_model
+    assert isinstance(base, DifferentialDriveCasters)
+    ws = robot.workspace()
+    wheels = [c.wheel_name for c in base.casters]
+    radii = [_urdf_radius(robot, c.wheel_name, c.wheel_radius) for c in base.casters]
+    worst = 0.0
+    for s in states:
+        qd = robot.velocity(s.q, s.nu)
+        for J, (r, _) in zip(_wheel_jacobians(robot, ws, s.q, wheels), radii):
+            worst = max(worst, _contact_slip(J, qd, r))
+    note = "".join(sorted({n for _, n in radii}))
+    return worst, (f"caster contact-point slip {worst:.1e} (r_urdf = "
+                   f"{', '.join(f'{r:g}' for r, _ in radii)} m{note}; {', '.join(wheels)})")
+
+
 def _rolling_wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
     """Wheel angles as coordinates: the contact point of each wheel, R_urdf below its centre,
     does not move under q̇ = S ν, v_c + ω × (0, 0, −R_urdf) = 0 (Pinocchio's wheel-frame
@@ -356,9 +391,7 @@ def _rolling_wheels(robot: Robot, states: list[_State]) -> tuple[float, str]:
         for col, (J, (r, _)) in enumerate(zip(jacs, radii)):
             ref = S.T @ J[:3].T @ forward / base.wheel_radius
             worst_b = max(worst_b, _norm(S.T @ B[:, col] - ref) / _norm(ref))
-            v, w = J[:3] @ qd, J[3:] @ qd
-            contact = v + np.cross(w, [0.0, 0.0, -r])
-            worst_slip = max(worst_slip, _norm(contact) / max(_norm(v), r * _norm(w), 1e-300))
+            worst_slip = max(worst_slip, _contact_slip(J, qd, r))
     note = "".join(sorted({n for _, n in radii}))
     return max(worst_b, worst_slip), (
         f"wheel coordinates: contact-point slip {worst_slip:.1e} (R_urdf = "

@@ -392,3 +392,40 @@ def test_mimic_note_says_whether_enforced(erd):
     assert f"not enforced: load with mimic=True to enforce them): {rule}" in free
     assert "mimic joints (enforced through S" in tied and rule in tied
     assert "not enforced" not in tied
+
+
+_CASTER_BASE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "caster_base.urdf"
+
+
+@pytest.mark.parametrize(("change", "what"), [
+    ({}, "recognised"),
+    ({"trail": 0.044}, "trail"),  # the URDF's is 0.04 (the fork's wheel at x = −0.04)
+    ({"wheel_radius": 0.055}, "r"),  # the cylinder's is 0.05
+    ({"wheel_sign": -1.0}, "sign"),  # the left caster wheel's axis is +y
+    ({"pivot": (-0.2, 0.16)}, "pivot"),  # the swivel is at y = 0.15
+])
+def test_kinematic_casters_checked_against_the_urdf_wheels(change, what):
+    """casters="kinematic": each caster wheel's contact point (r_urdf, its cylinder's radius,
+    below the centre) must not slip under q̇ = S ν. A SwivelCaster with a wrong trail, radius,
+    wheel sign or pivot keeps the model self-consistent (every other check passes) but fails
+    this one by far."""
+    import dataclasses
+
+    right = mmrbd.load_robot(base=_CASTER_BASE, casters="kinematic", geometry=False)
+    base = right.base_model
+    assert isinstance(base, mmrbd.DifferentialDriveCasters)
+    left = base.casters[0]
+    assert left.wheel_name == "caster_left_wheel"
+    model = dataclasses.replace(base, casters=(dataclasses.replace(left, **change),
+                                               *base.casters[1:]))
+    robot = mmrbd.load_robot(base=_CASTER_BASE, casters="kinematic", geometry=False,
+                             base_model=model)
+    report = mmrbd.check_robot(robot, samples=2)
+    res = _result(report, "base model = URDF wheels")
+    assert "caster contact-point slip" in res.detail and "r_urdf = 0.05, 0.05 m" in res.detail
+    if what == "recognised":
+        assert report.ok, report.format()
+        assert res.value < 1e-3 * res.limit
+    else:
+        assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
+        assert res.value > 1e6 * res.limit
