@@ -554,7 +554,7 @@ def test_casters_kinematic_key_moves_the_casters_and_keeps_the_layout(tmp_path):
     sim = mmrbd.simulate(robot, setup.controller, setup.q0, setup.nu0, 1.0, 0.002,
                          progress=False)  # the same loop, with the whole q recorded
     data = robot.model.createData()
-    for swivel, wheel, r, sign in casters:
+    for _, wheel, r, sign in casters:
         contact = []
         for q in sim.q:
             pin.framesForwardKinematics(robot.model, data, q)
