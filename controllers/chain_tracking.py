@@ -76,6 +76,8 @@ class ChainGains:
 
     def __post_init__(self) -> None:
         try:
+            if isinstance(self.k, (str, bytes)):  # a string iterates into digits
+                raise TypeError
             ks = tuple(float(v) for v in self.k)
         except (TypeError, ValueError):
             raise ConfigurationError(f"ChainGains.k must be a sequence (k_1, …, k_{{s−2}}) "

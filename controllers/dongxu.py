@@ -133,7 +133,7 @@ class RobustnessBound:
 class DongXuGains:
     """μ1, μ2, μ3 > 0, k1 > 0 (the s = 3 chain), K_II (n2,) and Kp (m,) per axis; ``k``:
     (k_1, …, k_{s−2}) > 0 for a chain of any length s (the car-like s = 4: (k_1, k_2)),
-    replacing k1 (None: (k1,))."""
+    replacing k1 (None: (k1,); giving both is refused), stored as a tuple of floats."""
 
     mu1: float = 1.0
     mu2: float = 2.0
@@ -147,7 +147,14 @@ class DongXuGains:
         for name in ("mu1", "mu2", "mu3", "k1"):
             as_positive(f"DongXuGains.{name}", getattr(self, name))
         if self.k is not None:
-            ChainGains(tuple(self.k), self.mu1, self.mu2, self.mu3)  # checks each k_i > 0
+            if self.k1 != 1.0:
+                raise ConfigurationError(f"DongXuGains takes k (k_1, …, k_{{s−2}}) or k1, not "
+                                         f"both: got k={self.k!r} and k1={self.k1!r}")
+            try:  # ChainGains checks k: a sequence of numbers, each k_i > 0
+                ks = ChainGains(self.k, self.mu1, self.mu2, self.mu3).k
+            except ConfigurationError as exc:
+                raise ConfigurationError(f"DongXuGains.k: {exc}") from None
+            object.__setattr__(self, "k", ks)
         for name in ("K_II", "Kp"):  # shapes are checked against the robot by DongXuRobust
             as_gains(f"DongXuGains.{name}", getattr(self, name), max(1, np.size(getattr(
                 self, name))))

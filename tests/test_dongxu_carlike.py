@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import mmrbd
+from mmrbd.controllers.chain_tracking import ChainGains
 from mmrbd.controllers.chained import CarLikeChain, ThetaChain
 from mmrbd.controllers.dongxu import DongXuGains, DongXuRobust
 from mmrbd.controllers.references import SinusoidJoints
@@ -91,3 +92,19 @@ def test_dongxu_carlike_tracks():
     assert err[0] > 0.3
     assert err[r.t >= 10.0].max() < 1e-2
     assert r.meta["parameter_bound_ratio"] <= 1.0
+
+
+def test_gains_k_is_checked_and_stored_as_a_tuple():
+    """k goes through ChainGains' checks: a scalar or a string is refused naming k (a string
+    would iterate into digits, '12' → (1, 2)), a list is stored as the checked tuple of floats
+    (the dataclass is frozen), and k with a non-default k1 is refused (k1 would be ignored)."""
+    for bad in (2.0, "12", b"12"):
+        with pytest.raises(mmrbd.ConfigurationError, match=r"DongXuGains\.k: .*sequence"):
+            DongXuGains(k=bad)  # type: ignore[arg-type]
+    with pytest.raises(mmrbd.ConfigurationError, match="sequence"):
+        ChainGains(k="12")  # type: ignore[arg-type]
+    g = DongXuGains(k=[2, 16.0])
+    assert g.k == (2.0, 16.0) and type(g.k) is tuple and all(type(v) is float for v in g.k)
+    with pytest.raises(mmrbd.ConfigurationError, match="k1=5"):
+        DongXuGains(k=(1.0, 2.0), k1=5.0)
+    assert DongXuGains(k=(1.0, 2.0), k1=1.0).k == (1.0, 2.0)  # k1 at its default: k alone
