@@ -353,3 +353,7 @@ def test_scenario_file_recognises_the_mecanum_base(tmp_path):
                                                        r"'half_length', 'half_width'\] \[m\] "
                                                        r"or none"):
         load_scenario_robot(path, geometry=False)
+    from mmrbd.scenarios.files import base_model_from_spec
+
+    with pytest.raises(mmrbd.ConfigurationError, match=r"no base URDF to recognise it from"):
+        base_model_from_spec({"kind": "mecanum"})  # called without a URDF

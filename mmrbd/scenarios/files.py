@@ -289,6 +289,11 @@ def _mecanum(spec: Mapping[str, Any], where: str, urdf: Any,
     given = [k for k in lengths if k in spec]
     if not given and urdf is not None:
         return mecanum_from_urdf(urdf, roller_angle=gamma, package_dirs=list(package_dirs))
+    if not given:
+        raise ConfigurationError(
+            f"[{where}] mecanum without {list(lengths)} is recognised from the base URDF's four "
+            f"wheel joints, but there is no base URDF to recognise it from here: give all "
+            f"three [m]")
     if len(given) != len(lengths):
         raise ConfigurationError(
             f"[{where}] mecanum takes all of {list(lengths)} [m] or none (then recognised from "
