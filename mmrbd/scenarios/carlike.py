@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 
 from ..bases import CarLike
+from ..controllers.chained import ChainedForm
+from ..controllers.references import RefSample
 from ..errors import ConfigurationError
 from ..load import load_robot
 from ..paper_robots import urdf_path
@@ -76,13 +78,11 @@ class ChainedReference:
     q_I* = φ1⁻¹(z*), ν_I* = φ2(q_I*) u*, ν̇_I* = φ2 u̇* + φ̇2(q_I*, ν_I*) u* (u = φ2⁻¹ ν
     differentiated), plus the arm joints ``arm(t) -> (q, q̇, q̈)``."""
 
-    chain: Any
+    chain: ChainedForm
     path: ChainPath
     arm: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
-    def __call__(self, t: float) -> Any:
-        from mmrbd.controllers.references import RefSample
-
+    def __call__(self, t: float) -> RefSample:
         z, u, ud = self.path(t)
         qI = self.chain.pose(z)
         P = self.chain.phi2(qI)
