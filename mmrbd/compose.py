@@ -18,6 +18,8 @@ Composition (all at the URDF level, then one Pinocchio build)::
   massless carrier link fixed to the θ link, so Pinocchio puts the wheels right after θ; the
   base model becomes a :class:`~mmrbd.bases.DifferentialDriveWheels` (rolling constraints of
   both wheels). Other continuous joints on the root body (casters) stay locked.
+  ``wheels="contact"`` composes the same way (:func:`mmrbd.load_robot` then makes the base
+  :mod:`mmrbd.contact`'s), its errors naming ``wheels='contact'``.
 * With ``casters="kinematic"`` (differential drive, locked drive wheels) each swivel caster (a
   continuous joint about the base's +z on the root body, carrying one continuous wheel joint)
   stays two joints: q = [x, y, θ, β_1, ψ_1, …, arm…], the swivel re-attached to a carrier link
@@ -64,8 +66,9 @@ __all__ = ["BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES", "Compos
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
 STEERING_JOINT = "mmrbd_base_phi"
 _WORLD = "mmrbd_world"
-#: valid values of ``wheels=``
-WHEEL_MODES = ("locked", "coordinates")
+#: valid values of ``wheels=`` ("contact" composes as "coordinates": :func:`mmrbd.load_robot`
+#: then turns the wheel-coordinate base into the contact one)
+WHEEL_MODES = ("locked", "coordinates", "contact")
 #: valid values of ``casters=``
 CASTER_MODES = ("locked", "kinematic")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
@@ -531,8 +534,8 @@ def compose(
     locked = _base_wheels(base_robot)
     carriers: tuple[list[yourdfpy.Link], list[yourdfpy.Joint]] = ([], [])
     base_joints: tuple[str, ...] = BASE_JOINTS
-    if wheels == "coordinates":
-        base_model = _wheel_coordinates(base_robot, base_model, locked, main.label)
+    if wheels != "locked":  # "coordinates", or "contact" (the same layout)
+        base_model = _wheel_coordinates(base_robot, base_model, locked, main.label, wheels)
         assert isinstance(base_model, DifferentialDriveWheels)
         locked = tuple(n for n in locked if n not in base_model.wheel_names)
         carriers = _attach_wheels_to_carriers(base_robot, base_model)
@@ -586,8 +589,9 @@ def compose(
             if name not in movable:
                 raise UnknownNameError("joint to lock", name, movable)
             if name in base_joints:
-                raise ModelError(f"cannot lock {name!r}: it is a wheel coordinate "
-                                 "(wheels='coordinates'); use wheels='locked'")
+                raise ModelError(f"cannot lock {name!r}: it is a base coordinate ("
+                                 + (f"wheels={wheels!r}); use wheels='locked'" if wheels !=
+                                    "locked" else "casters='kinematic'); use casters='locked'"))
         locked = (*locked, *(n for n in lock if n not in locked))
     unbounded: list[str] = []
     for j in joints:
@@ -704,12 +708,14 @@ def _mimic_joints(joints: list[yourdfpy.Joint], locked: Sequence[str],
 
 
 def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,
-                       candidates: tuple[str, ...], label: str) -> DifferentialDriveWheels:
-    """The :class:`DifferentialDriveWheels` for ``wheels="coordinates"``: the (recognised or
-    given) differential drive, whose wheel names must be continuous joints on the root body;
-    each wheel's sign is that of its joint axis along the base's y (forward rolling > 0)."""
+                       candidates: tuple[str, ...], label: str,
+                       mode: str = "coordinates") -> DifferentialDriveWheels:
+    """The :class:`DifferentialDriveWheels` for ``wheels="coordinates"`` (and ``"contact"``,
+    ``mode``, named in the errors): the (recognised or given) differential drive, whose wheel
+    names must be continuous joints on the root body; each wheel's sign is that of its joint
+    axis along the base's y (forward rolling > 0)."""
     if not isinstance(base_model, DifferentialDrive):
-        raise ModelError(f"{label}: wheels='coordinates' needs a differential drive base, "
+        raise ModelError(f"{label}: wheels={mode!r} needs a differential drive base, "
                          f"got {type(base_model).__name__}; use wheels='locked'")
     group = _rigid_group(robot, root_link(robot))
     by_name = {j.name: j for j in robot.joints}
@@ -722,7 +728,7 @@ def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,
         a = (group[j.parent] @ _origin(j))[:3, :3] @ _axis(j)
         if abs(a[1]) < 0.99:
             raise ModelError(f"{label}: wheel joint {name!r} has axle direction {a.round(3)} "
-                             "in the base frame; wheels='coordinates' needs it along ±y")
+                             f"in the base frame; wheels={mode!r} needs it along ±y")
         signs.append(1.0 if a[1] > 0 else -1.0)
     return DifferentialDriveWheels(
         wheel_radius=base_model.wheel_radius, half_track=base_model.half_track,

@@ -112,7 +112,7 @@ def load_robot(
     composed = compose(
         whole, base=base_src, arm=arm_src, mount=mount, mount_pose=mount_pose,
         base_model=base_model, package_dirs=dirs, geometry=geometry, lock=lock,
-        wheels="coordinates" if contact_params is not None else wheels, mimic=mimic,
+        wheels=wheels, mimic=mimic,
         casters=casters,
     )
     if isinstance(base_model, DifferentialDrive):
@@ -136,7 +136,7 @@ def _contact_parameters(wheels: Any, contact: Any) -> ContactParameters | None:
     """The checked ``contact=`` for ``wheels="contact"`` (None for the other modes)."""
     from dataclasses import fields
 
-    valid = (*WHEEL_MODES, "contact")
+    valid = WHEEL_MODES
     if not isinstance(wheels, str):
         raise ModelError(f"wheels must be one of {list(valid)} (a string), got {wheels!r}")
     if wheels not in valid:

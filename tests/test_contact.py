@@ -256,3 +256,14 @@ def test_paper_scenarios_run_on_slipping_wheels() -> None:
         assert res.y.shape == (len(res.t), n_y)  # the ideal scenario's outputs
         assert res.logs["slip_lateral"].shape == (len(res.t), 2)
         assert np.all(np.isfinite(res.y)) and res.meta["mu"] == 0.5
+
+
+@pytest.mark.parametrize("mode", ["contact", "coordinates"])
+def test_a_recognised_non_differential_base_names_the_wheels_mode_asked_for(mode: str) -> None:
+    """The mecanum URDF is recognised as a Mecanum base (no base_model=): the refusal names the
+    mode the user gave (contact composes as coordinates, but the user did not ask for that)."""
+    from mmrbd.scenarios.mecanum import MECANUM_URDF
+
+    with pytest.raises(ModelError, match=rf"wheels='{mode}' needs a differential drive base, "
+                                         r"got Mecanum; use wheels='locked'"):
+        mmrbd.load_robot(base=MECANUM_URDF, geometry=False, wheels=mode)
