@@ -5,8 +5,8 @@ A controller is any callable ``(t, q, nu) -> tau`` and may have ``reset()`` and 
 Reusable pieces: :class:`GPIObserver` (extended-state observer of an integrator chain),
 :class:`ChainTracker` (linear tracking law), :class:`Clutch`, :class:`LinearKalmanFilter`.
 Paper controllers: :class:`GPIFlatController` (Morales et al.), :class:`RigatosFlatController`
-(Rigatos et al.), :class:`DongXuRobust` (Dong and Xu, any arm on a differential drive), and the
-baseline :class:`ComputedTorque`.
+(Rigatos et al.), :class:`DongXuRobust` (Dong and Xu, any arm on a differential drive or a
+car-like base, :class:`CarLikeChain`), and the baseline :class:`ComputedTorque`.
 Defaults for any robot: :func:`build_controller` (gains from the robot's inertia, robust bounds
 in physical terms; :mod:`.gains`).
 """

@@ -195,7 +195,8 @@ class DongXuConfig:
     """The options of :class:`DongXuRobust` (each also accepted as a keyword of it).
 
     Attributes:
-        chain: :class:`ThetaChain` (default, about the world origin) or :class:`XChain`.
+        chain: on a differential drive :class:`ThetaChain` (default, about the world origin) or
+            :class:`XChain`; on a car-like base :class:`CarLikeChain` of that base (default).
         form: "paper" (default): one ρ-term and one χ1-term sharing δ, exactly the paper's law;
             "split": one ρ-term per uncertain body and one χ-term per axis, each with its own δ
             (module docstring). The paper's form is the split form with a single group.
@@ -250,7 +251,8 @@ _OPTIONS = tuple(f.name for f in dataclasses.fields(DongXuConfig))
 
 
 class DongXuRobust:
-    """The robust law on a nominal ``model`` (any arm on a differential drive).
+    """The robust law on a nominal ``model``: any arm on a differential drive (chain s = 3) or
+    a car-like base (s = 4; chains of any length s ≥ 3 through :mod:`.chain_tracking`).
 
     Args:
         model: the controller's nominal robot (its inertial parameters are a0).

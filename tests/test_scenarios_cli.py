@@ -44,6 +44,22 @@ def test_list_scenarios():
     assert "dongxu-ct-nominal" in names
 
 
+def test_readme_controllers_table_lists_exactly_the_registered_scenarios():
+    """The scenarios column of the README's controllers table ("The papers in the code") names
+    every registered scenario, and every hyphenated name in it is one (no stale names; the
+    options in that column have no hyphen)."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("Controllers (`mmrbd.controllers`, folder `controllers/`):")
+    table = text[start: text.index("\n\n", text.index("|---|", start))]
+    rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
+    listed = {name for row in rows for name in re.findall(r"`([^`]+)`", row.split(" | ")[-1])}
+    registered = {s.name for s in mmrbd.list_scenarios()}
+    assert registered - listed == set()
+    assert {n for n in listed if "-" in n} - registered == set()
+
+
 def test_cli_run_writes_result_and_metrics(tmp_path, capsys):
     rc = main(["run", "rigatos-ct-nominal", "--duration", "0.5", "--out", str(tmp_path),
                "--no-progress"])
