@@ -60,7 +60,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
@@ -74,7 +74,13 @@ from mmrbd._checks import (
     as_positive,
     call_checked,
 )
-from mmrbd.bases import CarLike, DifferentialDrive
+from mmrbd.bases import (
+    CarLike,
+    DifferentialDrive,
+    DifferentialDriveCasters,
+    DifferentialDriveWheels,
+)
+from mmrbd.contact import ContactDrive
 from mmrbd.errors import ConfigurationError, ControllerError, ModelError, UnknownNameError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.regressor import (
@@ -150,8 +156,9 @@ class DongXuGains:
             if self.k1 != 1.0:
                 raise ConfigurationError(f"DongXuGains takes k (k_1, …, k_{{s−2}}) or k1, not "
                                          f"both: got k={self.k!r} and k1={self.k1!r}")
-            try:  # ChainGains checks k: a sequence of numbers, each k_i > 0
-                ks = ChainGains(self.k, self.mu1, self.mu2, self.mu3).k
+            try:  # ChainGains checks k as given (not tuple(k): a str would pass as digits)
+                ks = ChainGains(cast("tuple[float, ...]", self.k), self.mu1, self.mu2,
+                                self.mu3).k
             except ConfigurationError as exc:
                 raise ConfigurationError(f"DongXuGains.k: {exc}") from None
             object.__setattr__(self, "k", ks)
@@ -250,6 +257,53 @@ class DongXuConfig:
 _OPTIONS = tuple(f.name for f in dataclasses.fields(DongXuConfig))
 
 
+def _check_model(model: Robot) -> None:
+    """The controller's nominal model: a Robot on a differential-drive or car-like base with
+    rolling (locked) wheels, and a fully actuated arm."""
+    as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
+    base = model.base_model
+    moving = {DifferentialDriveWheels: "wheels='coordinates'", ContactDrive: "wheels='contact'",
+              DifferentialDriveCasters: "casters='kinematic'"}
+    for kind, mode in moving.items():
+        if isinstance(base, kind):
+            raise ModelError(
+                f"DongXuRobust's model is the rolling one with wheels and casters locked (q = "
+                f"[x, y, θ, arm…]); got a {type(base).__name__} base ({mode}): load the "
+                f"controller's model with wheels='locked', casters='locked' (the plant may "
+                f"keep {mode})")
+    if not isinstance(base, (DifferentialDrive, CarLike)):
+        raise ModelError(f"DongXuRobust needs a differential-drive or car-like base, got "
+                         f"{base!r}")
+    if model.passive:
+        raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
+                         f"{list(model.passive)}")
+
+
+def _chain_and_gains(model: Robot, cfg: DongXuConfig
+                     ) -> tuple[ChainedForm, DongXuGains, ChainTracking]:
+    """The chain (default: ThetaChain, or CarLikeChain on a car-like base) checked against the
+    robot's base, the gains, and the chain layer (η_I, η̇_I, ṗ, Λ_I, V_I) with k_1 … k_{s−2}."""
+    base = model.base_model
+    car = isinstance(base, CarLike)
+    chain = cfg.chain
+    if chain is None:
+        chain = CarLikeChain(base) if isinstance(base, CarLike) else ThetaChain()
+    if chain.n_base != base.nq or (car and not (isinstance(chain, CarLikeChain)
+                                                and chain.base == base)):
+        raise ModelError(f"DongXuRobust takes, on this {type(base).__name__} base, "
+                         + ("CarLikeChain(robot.base_model) (s = 4)" if car else
+                            "the differential drive's s = 3 chain (ThetaChain, XChain)")
+                         + f"; got {type(chain).__name__} with {chain.n_base} base "
+                         f"coordinates")
+    g = cfg.gains or DongXuGains()
+    nb = chain.n_base
+    ks = (g.k1,) if g.k is None else tuple(g.k)
+    if len(ks) != nb - 2:
+        raise ModelError(f"the {chain.name} chain has length s = {nb} and needs s − 2 "
+                         f"= {nb - 2} gains k_1 … k_{nb - 2} (DongXuGains.k), got {len(ks)}")
+    return chain, g, ChainTracking(ChainGains(ks, g.mu1, g.mu2, g.mu3))
+
+
 class DongXuRobust:
     """The robust law on a nominal ``model``: any arm on a differential drive (chain s = 3) or
     a car-like base (s = 4; chains of any length s ≥ 3 through :mod:`.chain_tracking`).
@@ -274,33 +328,17 @@ class DongXuRobust:
                                      f"options are {list(_OPTIONS)}")
         cfg = dataclasses.replace(config or DongXuConfig(), **options)
         self.config = cfg
-        as_instance("model", model, Robot, "an mmrbd.Robot (from mmrbd.load_robot)")
-        if not isinstance(model.base_model, (DifferentialDrive, CarLike)):
-            raise ModelError(f"DongXuRobust needs a differential-drive or car-like base, got "
-                             f"{model.base_model!r}")
-        if model.passive:
-            raise ModelError(f"DongXuRobust needs a fully actuated arm; passive joints: "
-                             f"{list(model.passive)}")
+        _check_model(model)
         dt = as_positive("dt", dt)
         self._check_options(model, cfg)
         call_checked("reference", reference, (0.0,), RefSample.shapes(model.nq, model.n_reduced))
-        self.model = model
-        self.reference = reference
-        dt = float(dt)
-        self.chain = self._chain_for(model, cfg.chain)
+        self.model, self.reference = model, reference
+        self.chain, self.g, self._tracking = _chain_and_gains(model, cfg)
         self.n_base = nb = self.chain.n_base  # base coordinates: 3, or 4 with the steering
         self.form = cfg.form
         self.delta = cfg.delta or RobustnessBound()
-        self.g = cfg.gains or DongXuGains()
         self.step_guard = bool(cfg.step_guard)
-        self.n2 = model.nv - self.n_base
-        g = self.g  # Dong–Xu's chain layer: η_I, η̇_I, ṗ, Λ_I, V_I (chain_tracking)
-        ks = (g.k1,) if g.k is None else tuple(g.k)
-        if len(ks) != nb - 2:
-            raise ModelError(f"the {self.chain.name} chain has length s = {nb} and needs s − 2 "
-                             f"= {nb - 2} gains k_1 … k_{nb - 2} (DongXuGains.k), got {len(ks)}")
-        self._tracking = ChainTracking(ChainGains(ks, g.mu1, g.mu2, g.mu3))
-        self.m = model.n_reduced
+        self.n2, self.m = model.nv - nb, model.n_reduced
         self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
         self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
         self.bodies = inertial_bodies(model)
@@ -308,8 +346,8 @@ class DongXuRobust:
         self.terms = cfg.terms or self._build_terms(cfg)
         self.rho = self.terms.rho
         self.c1, self.c2 = self.terms.disturbance.c1, self.terms.disturbance.c2
-        self.guard = make_guard(cfg.guard, dt, float(cfg.sampling_margin), cfg.guard_period,
-                                self.Kp)
+        self.guard = make_guard(cfg.guard, float(dt), float(cfg.sampling_margin),
+                                cfg.guard_period, self.Kp)
         self._ws = model.workspace()
         self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
         self._B = model.input_matrix(model.neutral())
@@ -439,23 +477,6 @@ class DongXuRobust:
         return np.zeros(1)
 
     # ------------------------------------------------------------------ the law
-    @staticmethod
-    def _chain_for(model: Robot, chain: ChainedForm | None) -> ChainedForm:
-        """The chain (default: ThetaChain, or CarLikeChain on a car-like base), checked
-        against the robot's base."""
-        base = model.base_model
-        car = isinstance(base, CarLike)
-        if chain is None:
-            chain = CarLikeChain(base) if isinstance(base, CarLike) else ThetaChain()
-        if chain.n_base != base.nq or (car and not (isinstance(chain, CarLikeChain)
-                                                    and chain.base == base)):
-            raise ModelError(f"DongXuRobust takes, on this {type(base).__name__} base, "
-                             + ("CarLikeChain(robot.base_model) (s = 4)" if car else
-                                "the differential drive's s = 3 chain (ThetaChain, XChain)")
-                             + f"; got {type(chain).__name__} with {chain.n_base} base "
-                             f"coordinates")
-        return chain
-
     def _chain_block(self, t: float, q: FloatArray, nu: FloatArray, p: float
                      ) -> tuple[Any, ...]:
         """The chain's tracking part at (t, q, ν) with internal state p: (reference sample,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from mmrbd.controllers.robust_terms import (
     ParameterTerms,
     RobustTerms,
 )
+from mmrbd.paper_robots import urdf_path
 from mmrbd.regressor import inertial_bodies, parameter_vector, slotine_li_regressor
 
 from .conftest import random_state
@@ -213,6 +215,23 @@ def test_robustness_bound_forms():
 def test_needs_differential_drive(rigatos):
     with pytest.raises(mmrbd.ModelError, match="differential-drive"):
         DongXuRobust(rigatos, _ref(), 1e-3)
+
+
+@pytest.mark.parametrize(("load", "mode"), [
+    (dict(base=urdf_path("dongxu_base.urdf"), wheels="coordinates"), "wheels='coordinates'"),
+    (dict(base=urdf_path("dongxu_base.urdf"), wheels="contact"), "wheels='contact'"),
+    (dict(base=Path(__file__).resolve().parents[1] / "examples/robots/caster_base.urdf",
+          casters="kinematic"), "casters='kinematic'"),
+])
+def test_moving_wheel_or_caster_coordinates_are_refused_naming_the_locked_model(load, mode):
+    """The controller's model is the rolling one with q = [x, y, θ, arm…]: a base whose wheels or
+    casters are coordinates is refused by name, saying to load the model with them locked (not
+    "the s = 3 chain … got ThetaChain with 5 base coordinates")."""
+    robot = mmrbd.load_robot(geometry=False, **load)
+    with pytest.raises(mmrbd.ModelError, match=rf"got a {type(robot.base_model).__name__} base "
+                                              rf"\({mode}\): load the controller's model "
+                                              r"with wheels='locked', casters='locked'"):
+        DongXuRobust(robot, _ref(), 1e-3)
 
 
 def test_theta_chain_origin_is_a_translation():
