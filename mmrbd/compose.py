@@ -59,8 +59,9 @@ from .bases import (
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES", "ComposedUrdf", "compose",
-           "mecanum_from_urdf", "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
+__all__ = ["AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES",
+           "ComposedUrdf", "axle_misalignment", "compose", "mecanum_from_urdf", "recognise_base",
+           "recognise_mecanum", "urdf_wheel_radius"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
@@ -69,6 +70,11 @@ _WORLD = "mmrbd_world"
 #: valid values of ``wheels=`` ("contact" composes as "coordinates": :func:`mmrbd.load_robot`
 #: then turns the wheel-coordinate base into the contact one)
 WHEEL_MODES = ("locked", "coordinates", "contact")
+#: the largest angle [rad] between a drive wheel's URDF axle and the model's axle (the base's
+#: ±y) that is taken as that axle. The base models have no axle direction: an axle off by α is
+#: modelled as along ±y, and check_robot's wheel check (limit 1e-9) measures ≈ α, so the
+#: tolerance is 10× below it (π/2 to 11 digits, as in TIAGo's URDF, is 5e-12 rad off)
+AXLE_TOLERANCE = 1e-10
 #: valid values of ``casters=``
 CASTER_MODES = ("locked", "kinematic")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
@@ -128,6 +134,24 @@ def _origin(joint: yourdfpy.Joint) -> np.ndarray:
 def _axis(joint: yourdfpy.Joint) -> np.ndarray:
     a = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
     return a / np.linalg.norm(a)
+
+
+def axle_misalignment(axis: Any, direction: Any = (0.0, 1.0, 0.0)) -> float:
+    """The angle [rad] in [0, π/2] between the lines of ``axis`` (3,) and ``direction`` (3,) (the
+    sign of either does not count): ≤ :data:`AXLE_TOLERANCE` is "along ±direction"."""
+    a, d = np.asarray(axis, float), np.asarray(direction, float)
+    return float(math.atan2(np.linalg.norm(np.cross(a, d)), abs(float(a @ d))))
+
+
+def _check_axle(label: str, joint: str, axis: np.ndarray, frame: str, what: str) -> None:
+    """ModelError unless ``axis`` (in ``frame``, the base's) is along ±y within
+    :data:`AXLE_TOLERANCE`; the message names the joint, the axle and its angle off ±y."""
+    off = axle_misalignment(axis)
+    if off > AXLE_TOLERANCE:
+        raise ModelError(f"{label}: wheel joint {joint!r} has axle direction {axis.round(3)} in "
+                         f"the frame of {frame!r}, {off:.3g} rad ({math.degrees(off):.3g}°) off "
+                         f"±y; {what} needs the axle along the base's y axis (x forward) within "
+                         f"{AXLE_TOLERANCE:g} rad (an rpy of π/2 needs about 12 digits)")
 
 
 def _rigid_group(robot: yourdfpy.Robot, link: str) -> dict[str, np.ndarray]:
@@ -209,13 +233,12 @@ def recognise_base(robot: yourdfpy.Robot, label: str) -> tuple[DifferentialDrive
             f"{label}: cannot recognise the base: found {len(pairs)} pairs of coaxial continuous "
             f"joints on the root body {root!r} (continuous joints there: {names}); {hint}"
         )
-    (j1, p1, a1), (j2, p2, _a2) = pairs[0]
-    if abs(a1[1]) < 0.99:
-        raise ModelError(
-            f"{label}: wheel joints {j1.name!r}, {j2.name!r} have axle direction {a1.round(3)} in "
-            f"the frame of {root!r}; a differential drive's axle must be its y axis "
-            f"(x forward); {hint}"
-        )
+    (j1, p1, a1), (j2, p2, a2) = pairs[0]
+    try:
+        for j, a in ((j1, a1), (j2, a2)):
+            _check_axle(label, j.name, a, root, "a differential drive")
+    except ModelError as exc:
+        raise ModelError(f"{exc}; {hint}") from None
     if p1[1] > p2[1]:
         (j1, p1), (j2, p2) = (j2, p2), (j1, p1)
     r1, r2 = _wheel_radius(links[j1.child]), _wheel_radius(links[j2.child])
@@ -289,34 +312,13 @@ def recognise_mecanum(robot: yourdfpy.Robot, label: str,
         raise ModelError(f"{label}: a mecanum base needs 4 continuous wheel joints on the root "
                          f"body {root!r}, found {len(found)}: {[j.name for j, _, _ in found]}; "
                          f"{hint}")
-    for j, _, a in found:
-        if abs(a[1]) < 0.99:
-            raise ModelError(f"{label}: mecanum wheel joint {j.name!r} has axle direction "
-                             f"{a.round(3)} in the frame of {root!r}; a mecanum wheel's axle "
-                             f"must be the base's y axis (x forward); {hint}")
-    a_half, b_half = (float(np.mean([abs(p[k]) for _, p, _ in found])) for k in (0, 1))
-    # front-left, front-right, rear-right, rear-left: the quadrants of (±a, ±b)
-    quadrant = {(1.0, 1.0): 0, (1.0, -1.0): 1, (-1.0, -1.0): 2, (-1.0, 1.0): 3}
-    order: list[Any] = [None] * 4
-    for w in found:
-        k = quadrant.get((float(np.sign(w[1][0])), float(np.sign(w[1][1]))))
-        if k is not None and order[k] is None:
-            order[k] = w
-    tol = 1e-6 * max(1.0, a_half, b_half)
-    if any(w is None for w in order) or any(
-            abs(abs(p[0]) - a_half) > tol or abs(abs(p[1]) - b_half) > tol for _, p, _ in found):
-        centres = {j.name: (round(float(p[0]), 6), round(float(p[1]), 6)) for j, p, _ in found}
-        raise ModelError(f"{label}: the wheel centres {centres} (m, frame of {root!r}) are not "
-                         f"a rectangle (±a, ±b) centred on its origin, one wheel in each "
-                         f"quadrant; {hint}")
-    found_r = [urdf_wheel_radius(robot, j.name) for j, _, _ in order]
-    radii = [x for x in found_r if x is not None]
-    if len(radii) != 4:
-        raise ModelError(f"{label}: the wheel links {[j.child for j, _, _ in order]} need "
-                         f"cylinder or sphere geometry to read the wheel radius from; {hint}")
-    r = radii[0]
-    if any(abs(x - r) > 1e-6 * r for x in radii):
-        raise ModelError(f"{label}: the mecanum wheels have different radii {radii} m; {hint}")
+    try:
+        for j, _, a in found:
+            _check_axle(label, j.name, a, root, "a mecanum wheel")
+        order, a_half, b_half = _mecanum_quadrants(found, label, root)
+        r = _common_radius(robot, [j for j, _, _ in order], label)
+    except ModelError as exc:
+        raise ModelError(f"{exc}; {hint}") from None
     names = tuple(j.name for j, _, _ in order)
     if all(a[1] > 0 for _, _, a in order):
         return Mecanum(wheel_radius=r, half_length=a_half, half_width=b_half,
@@ -325,6 +327,46 @@ def recognise_mecanum(robot: yourdfpy.Robot, label: str,
     return Mecanum(wheel_radius=r, wheels=tuple(
         OmniWheel(c, sg * roller_angle, 0.0 if a[1] > 0 else math.pi, j.name)
         for c, sg, (j, _, a) in zip(corners, (-1.0, 1.0, -1.0, 1.0), order)))
+
+
+_Wheel = tuple[yourdfpy.Joint, np.ndarray, np.ndarray]
+
+
+def _mecanum_quadrants(found: list[_Wheel], label: str, root: str
+                       ) -> tuple[list[_Wheel], float, float]:
+    """The four (joint, centre, axis) in the order front-left, front-right, rear-right,
+    rear-left (the quadrants of (±a, ±b)), and a, b [m]; ModelError unless the centres are a
+    rectangle (±a, ±b) centred on the root link's origin, one wheel in each quadrant."""
+    a_half, b_half = (float(np.mean([abs(p[k]) for _, p, _ in found])) for k in (0, 1))
+    quadrant = {(1.0, 1.0): 0, (1.0, -1.0): 1, (-1.0, -1.0): 2, (-1.0, 1.0): 3}
+    order: list[_Wheel | None] = [None] * 4
+    for w in found:
+        k = quadrant.get((float(np.sign(w[1][0])), float(np.sign(w[1][1]))))
+        if k is not None and order[k] is None:
+            order[k] = w
+    tol = 1e-6 * max(1.0, a_half, b_half)
+    placed = [w for w in order if w is not None]
+    if len(placed) != 4 or any(
+            abs(abs(p[0]) - a_half) > tol or abs(abs(p[1]) - b_half) > tol for _, p, _ in found):
+        centres = {j.name: (round(float(p[0]), 6), round(float(p[1]), 6)) for j, p, _ in found}
+        raise ModelError(f"{label}: the wheel centres {centres} (m, frame of {root!r}) are not "
+                         f"a rectangle (±a, ±b) centred on its origin, one wheel in each "
+                         f"quadrant")
+    return placed, a_half, b_half
+
+
+def _common_radius(robot: yourdfpy.Robot, joints: list[yourdfpy.Joint], label: str) -> float:
+    """R [m] of the wheel links' cylinders or spheres; ModelError if one has none or the radii
+    differ (relative 1e-6)."""
+    found_r = [urdf_wheel_radius(robot, j.name) for j in joints]
+    radii = [x for x in found_r if x is not None]
+    if len(radii) != len(joints):
+        raise ModelError(f"{label}: the wheel links {[j.child for j in joints]} need "
+                         f"cylinder or sphere geometry to read the wheel radius from")
+    r = radii[0]
+    if any(abs(x - r) > 1e-6 * r for x in radii):
+        raise ModelError(f"{label}: the mecanum wheels have different radii {radii} m")
+    return r
 
 
 def mecanum_from_urdf(urdf: Any, roller_angle: float = math.pi / 4, *,
@@ -726,9 +768,7 @@ def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,
                                    candidates)
         j = by_name[name]
         a = (group[j.parent] @ _origin(j))[:3, :3] @ _axis(j)
-        if abs(a[1]) < 0.99:
-            raise ModelError(f"{label}: wheel joint {name!r} has axle direction {a.round(3)} "
-                             f"in the base frame; wheels={mode!r} needs it along ±y")
+        _check_axle(label, name, a, root_link(robot), f"wheels={mode!r}")
         signs.append(1.0 if a[1] > 0 else -1.0)
     return DifferentialDriveWheels(
         wheel_radius=base_model.wheel_radius, half_track=base_model.half_track,

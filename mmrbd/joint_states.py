@@ -47,6 +47,7 @@ import numpy as np
 
 from ._checks import FloatArray, as_array
 from .bases import DifferentialDrive, DifferentialDriveWheels, Mecanum
+from .compose import AXLE_TOLERANCE, axle_misalignment
 from .errors import ConfigurationError, UnknownNameError
 from .robot import Robot
 
@@ -144,10 +145,10 @@ def _rate_wheels(robot: Robot, locked: tuple[str, ...]
     names = tuple(base.wheel_names)
     if not all(w in locked for w in names):
         return (), ()
-    along = [float(locked_axis(robot, w)[:2] @ np.array(left)) for w, left in zip(names, lefts)]
-    if not all(abs(a) > 0.99 for a in along):
-        return (), ()
-    return names, tuple(math.copysign(1.0, a) for a in along)
+    axes = [(locked_axis(robot, w), (*left, 0.0)) for w, left in zip(names, lefts)]
+    if any(axle_misalignment(a, left) > AXLE_TOLERANCE for a, left in axes):
+        return (), ()  # a URDF axle that is not the model's: its rate is not known from ν
+    return names, tuple(math.copysign(1.0, float(a @ left)) for a, left in axes)
 
 
 def _rolling(robot: Robot, q: FloatArray) -> FloatArray:

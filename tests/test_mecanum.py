@@ -357,3 +357,35 @@ def test_scenario_file_recognises_the_mecanum_base(tmp_path):
 
     with pytest.raises(mmrbd.ConfigurationError, match=r"no base URDF to recognise it from"):
         base_model_from_spec({"kind": "mecanum"})  # called without a URDF
+
+
+def _axis(deg: float) -> str:
+    """An <axis> in the base's xy plane, ``deg`` degrees off +y towards +x."""
+    return f'<axis xyz="{math.sin(math.radians(deg))!r} {math.cos(math.radians(deg))!r} 0"/>'
+
+
+@pytest.mark.parametrize("deg", [5.0, math.degrees(1e-8)])
+def test_an_axle_a_little_off_y_is_refused_naming_the_wheel_and_the_angle(deg):
+    """An axle 5° off ±y was taken as ±y (0.99 on the cosine: up to 8°), and check_robot then
+    failed the model at ~1e8 × its limit; now it is refused by name, and so is one 1e-8 rad off
+    (check_robot measures ≈ 1e-8 > its 1e-9 limit: test_an_axle_within_the_tolerance…)."""
+    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(deg))
+    match = (rf"wheel joint 'wheel_rear_left' has axle direction .* {math.radians(deg):.3g} rad "
+             rf"\({deg:.3g}°\) off ±y; a mecanum wheel needs the axle along the base's y axis")
+    with pytest.raises(mmrbd.ModelError, match=match):
+        mmrbd.mecanum_from_urdf(xml)
+
+
+def test_an_axle_within_the_tolerance_is_the_model_axle():
+    """1e-11 rad off: taken as ±y (AXLE_TOLERANCE = 1e-10 rad) and check_robot's wheel check
+    passes; the same check measures ≈ the angle, so 1e-8 rad would fail it."""
+    from mmrbd.compose import AXLE_TOLERANCE, axle_misalignment
+
+    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(math.degrees(1e-11)))
+    robot = mmrbd.load_robot(base=xml, geometry=False)
+    assert robot.base_model == _base()
+    assert axle_misalignment(locked_axis(robot, "wheel_rear_left")) < AXLE_TOLERANCE
+    (wheels,) = [c for c in mmrbd.check_robot(robot).checks if c.name.startswith("base model")]
+    assert wheels.passed, wheels
+    assert axle_misalignment([1.0, -1.0, 0.0]) == pytest.approx(math.pi / 4, rel=1e-15)
+    assert axle_misalignment([0.0, -2.0, 0.0]) == 0.0

@@ -21,6 +21,7 @@ import pytest
 import mmrbd
 from mmrbd.controllers import CirclePath, SinusoidJoints, UnicycleReference
 from mmrbd.controllers.gains import build_controller
+from mmrbd.joint_states import joint_names, joint_velocities
 from mmrbd.paper_robots import urdf_path
 
 MY_BASE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "my_base.urdf"
@@ -366,3 +367,36 @@ def test_bad_wheels_arguments(erd):
                          lock=("wheel_left",))
     with pytest.raises(mmrbd.ModelError, match="wheel_signs"):
         mmrbd.DifferentialDriveWheels(0.1, 0.25, wheel_signs=(1.0, 0.5))
+
+
+def _skewed_drive(deg: float) -> str:
+    """The Dong–Xu base with both wheels on one axle turned ``deg`` about z (still coaxial:
+    centres ±0.25 m along the turned axle)."""
+    s, c = math.sin(math.radians(deg)), math.cos(math.radians(deg))
+    xml = DONGXU_BASE.read_text()
+    for sign in (-1.0, 1.0):  # right, left
+        old = f'<origin xyz="0 {sign * 0.25:g} 0" rpy="0 0 0"/>\n    <axis xyz="0 1 0"/>'
+        assert xml.count(old) == 1
+        xml = xml.replace(old, f'<origin xyz="{-sign * 0.25 * s!r} {sign * 0.25 * c!r} 0" '
+                               f'rpy="0 0 0"/>\n    <axis xyz="{-s!r} {c!r} 0"/>')
+    return xml
+
+
+def test_a_differential_drive_axle_a_little_off_y_is_refused():
+    """5° off ±y was taken as ±y (0.99 on the cosine) and the lateral-slip check failed; the
+    recognised and the wheel-coordinate bases now refuse it naming the wheel and the angle, and
+    an explicit base's wheel rates are then not reported (joint_states)."""
+    xml = _skewed_drive(5.0)
+    angle = r"0.0873 rad \(5°\) off ±y"
+    with pytest.raises(mmrbd.ModelError, match=rf"'wheel_right' has .* {angle}; a differential "
+                                               r"drive needs .*; pass base_model="):
+        mmrbd.load_robot(base=xml, geometry=False)
+    dd = mmrbd.DifferentialDrive(wheel_radius=0.1, half_track=0.25,
+                                 wheel_names=("wheel_right", "wheel_left"))
+    with pytest.raises(mmrbd.ModelError, match=rf"'wheel_right' has .* {angle}; "
+                                               r"wheels='coordinates' needs"):
+        mmrbd.load_robot(base=xml, geometry=False, base_model=dd, wheels="coordinates")
+    locked = mmrbd.load_robot(base=xml, geometry=False, base_model=dd)  # R, b, O agree
+    assert joint_names(locked).wheels == ()
+    assert "wheel_right" not in joint_velocities(locked, locked.neutral(), [1.0, 0.0])
+    assert mmrbd.load_robot(base=_skewed_drive(0.0), geometry=False).base_model == dd
