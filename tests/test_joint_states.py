@@ -15,6 +15,7 @@ import mmrbd
 from mmrbd.paper_robots import urdf_path
 
 from .conftest import random_state
+from .helpers import edit_joint, h0_modern_robotics, oracle_wheel_rates, panda_xml, urdf_mimic
 
 UR5 = "ur_description/urdf/ur5_robot.urdf"
 TIAGO = "tiago_description/robots/tiago.urdf"
@@ -369,25 +370,10 @@ def test_wheel_coordinates_refusals(ur5_coords):
 # ---------------------------------------------------------------- enforced mimic joints
 
 
-def _mimic_rules(xml: str) -> dict[str, tuple[str, float, float]]:
-    """follower → (leader, multiplier, offset) read from the URDF text with ElementTree."""
-    out = {}
-    for j in ET.fromstring(xml).iter("joint"):
-        m = j.find("mimic")
-        if m is not None:
-            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", "1")),
-                                  float(m.get("offset", "0")))
-    return out
-
-
 @pytest.fixture(scope="module")
 def panda_mimic(erd) -> tuple[mmrbd.Robot, str]:
     """Panda on the Dong–Xu base, finger 2 mimicking finger 1 with ×0.5 + 0.01, enforced."""
-    xml = (erd / "panda_description/urdf/panda.urdf").read_text()
-    old = '<mimic joint="panda_finger_joint1"/>'
-    assert xml.count(old) == 1
-    xml = xml.replace(old, '<mimic joint="panda_finger_joint1" multiplier="0.5" '
-                           'offset="0.01"/>')
+    xml = panda_xml(erd, 0.5, 0.01)
     robot = mmrbd.load_robot(base=urdf_path("dongxu_base.urdf"), arm=xml, mount="arm_mount",
                              geometry=False, mimic=True)
     return robot, xml
@@ -395,7 +381,7 @@ def panda_mimic(erd) -> tuple[mmrbd.Robot, str]:
 
 def test_enforced_mimic_follower_from_its_leader(panda_mimic):
     robot, xml = panda_mimic
-    ((follower, (leader, mult, offset)),) = _mimic_rules(xml).items()
+    ((follower, (leader, mult, offset)),) = urdf_mimic(xml).items()
     assert (follower, leader, mult, offset) == ("panda_finger_joint2", "panda_finger_joint1",
                                                 0.5, 0.01)
     rng = np.random.default_rng(7)
@@ -447,9 +433,7 @@ def mecanum() -> mmrbd.Robot:
 def test_mecanum_wheel_rates_are_modern_robotics_and_give_the_twist_back(mecanum):
     """φ̇ = H(0) (ω, v_x, v_y) (Modern Robotics (13.10), typed in test_mecanum) with the body
     twist from the world rates; the URDF's axes are +y, so the joint rates are φ̇ as they are."""
-    from .test_mecanum import _h0_modern_robotics
-
-    H0 = _h0_modern_robotics(0.1, 0.25, 0.25)
+    H0 = h0_modern_robotics(0.1, 0.25, 0.25)
     rng = np.random.default_rng(8)
     for _ in range(5):
         q, nu = random_state(mecanum, rng)
@@ -465,3 +449,22 @@ def test_mecanum_wheel_rates_are_modern_robotics_and_give_the_twist_back(mecanum
     bad["wheel_front_left"] += 1.0  # 4 rates, 3 DoF: one roller would have to slip
     with pytest.raises(mmrbd.ConfigurationError, match="no rigid motion of the base"):
         mecanum.nu_from_joint_velocities(q, bad)
+
+
+def test_flipped_mecanum_axle_rates_are_pinocchios_wheel_spin():
+    """The rear-left joint's axis along −y (recognised as heading π): every wheel's reported rate
+    about its own URDF axis is the spin that rolls its centre as Pinocchio moves it
+    (oracle_wheel_rates: R φ̇ = v·d + tan γ v·(z × d), d = axis × z), so the flipped wheel's
+    rate has the opposite sign of the standard layout's, and the rates give ν back."""
+    xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', '<axis xyz="0 -1 0"/>')
+    robot = mmrbd.load_robot(base=xml, base_model=mmrbd.mecanum_from_urdf(xml), geometry=False)
+    assert [w.heading for w in robot.base_model.wheels] == [0.0, 0.0, 0.0, np.pi]
+    names = robot.base_model.wheel_names
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        q, nu = random_state(robot, rng)
+        vel = robot.joint_velocities(q, nu)
+        np.testing.assert_allclose([vel[w] for w in names],
+                                   oracle_wheel_rates(robot, q, robot.velocity(q, nu)),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(robot.nu_from_joint_velocities(q, vel), nu, atol=1e-12)

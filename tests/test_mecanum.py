@@ -16,6 +16,8 @@ from mmrbd.allocation import InputAllocator
 from mmrbd.joint_states import locked_axis
 from mmrbd.scenarios.mecanum import MECANUM_URDF, mecanum_base_model
 
+from .helpers import edit_joint, h0_modern_robotics, oracle_wheel_rates
+
 ROOT = Path(__file__).resolve().parents[1]
 URDF = MECANUM_URDF
 ARM = ROOT / "urdf" / "dongxu_arm.urdf"
@@ -43,22 +45,15 @@ def mec_arm() -> mmrbd.Robot:
                             geometry=False)
 
 
-def _h0_modern_robotics(r: float, ell: float, w: float) -> np.ndarray:
-    """Modern Robotics (13.10): u = H(0) [ω_bz, v_bx, v_by] for wheels 1..4 at (ℓ, w), (ℓ, −w),
-    (−ℓ, −w), (−ℓ, w) with γ = −45°, 45°, −45°, 45° (typed from the book)."""
-    s = ell + w
-    return np.array([[-s, 1, -1], [s, 1, 1], [s, 1, -1], [-s, 1, 1]], dtype=float) / r
-
-
 def test_wheel_rates_at_zero_heading_are_modern_robotics_h0():
     W = _base().wheel_rate_matrix(np.zeros(3))  # columns (ẋ, ẏ, θ̇) = (v_x, v_y, ω) at θ = 0
-    np.testing.assert_allclose(W, _h0_modern_robotics(R, A, B_HALF)[:, [1, 2, 0]], atol=1e-14)
+    np.testing.assert_allclose(W, h0_modern_robotics(R, A, B_HALF)[:, [1, 2, 0]], atol=1e-14)
 
 
 def test_wheel_rates_turn_with_the_heading():
     rng = np.random.default_rng(1)
     base = _base()
-    H0 = _h0_modern_robotics(R, A, B_HALF)
+    H0 = h0_modern_robotics(R, A, B_HALF)
     for th in rng.uniform(-np.pi, np.pi, 5):
         c, s = math.cos(th), math.sin(th)
         rot = np.array([[1, 0, 0], [0, c, s], [0, -s, c]])  # (θ̇, ẋ, ẏ) → (ω, v_x, v_y)
@@ -73,7 +68,7 @@ def test_input_matrix_is_the_transpose_by_virtual_work():
         qb = rng.uniform(-3, 3, 3)
         tau, qd = rng.standard_normal(4), rng.standard_normal(3)
         # power at the wheels τ·φ̇ = power on the chassis (B τ)·q̇
-        phid = _h0_modern_robotics(R, A, B_HALF) @ np.array([
+        phid = h0_modern_robotics(R, A, B_HALF) @ np.array([
             qd[2], math.cos(qb[2]) * qd[0] + math.sin(qb[2]) * qd[1],
             -math.sin(qb[2]) * qd[0] + math.cos(qb[2]) * qd[1]])
         assert tau @ phid == pytest.approx((base.input_matrix(qb) @ tau) @ qd, rel=1e-12)
@@ -97,35 +92,13 @@ def test_known_wheel_patterns_give_pure_motions(pattern, expected):
                                atol=1e-13)
 
 
-def _oracle_wheel_rates(robot: mmrbd.Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """φ̇_i from Pinocchio's wheel-centre velocities and the URDF wheel axes: the contact rolls
-    along d = axis × z at speed R φ̇ and slides freely along the rollers, so
-    R φ̇ = v·d + tan γ v·(z × d) (Modern Robotics (13.5) in the wheel's own frame)."""
-    import pinocchio as pin
-
-    base = robot.base_model
-    data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, q, qd)
-    pin.updateFramePlacements(robot.model, data)
-    c, s = math.cos(q[2]), math.sin(q[2])
-    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    out = []
-    for w in base.wheels:
-        fid = robot.frame_id(w.name)
-        v = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
-        d = rot @ np.cross(locked_axis(robot, w.name), [0.0, 0.0, 1.0])
-        n = np.cross([0.0, 0.0, 1.0], d)
-        out.append((v @ d + math.tan(w.roller_angle) * (v @ n)) / base.wheel_radius)
-    return np.array(out)
-
-
 def test_input_matrix_matches_the_urdf_wheels(mec):
     """The base model's geometry against the URDF: B's columns are the wheel rates Pinocchio's
     kinematics gives at each URDF wheel centre (checks positions, signs and axes)."""
     rng = np.random.default_rng(3)
     for _ in range(5):
         q, qd = rng.uniform(-3, 3, 3), rng.standard_normal(3)
-        np.testing.assert_allclose(mec.input_matrix(q).T @ qd, _oracle_wheel_rates(mec, q, qd),
+        np.testing.assert_allclose(mec.input_matrix(q).T @ qd, oracle_wheel_rates(mec, q, qd),
                                    atol=1e-12)
 
 
@@ -160,7 +133,7 @@ def test_forced_run_energy_equals_wheel_work(mec_arm):
         qd = robot.velocity(q, nu)
         return 0.5 * qd @ robot.mass_matrix(q) @ qd + robot.potential_energy(q)
 
-    rates = np.array([_oracle_wheel_rates(robot, qk, robot.velocity(qk, nuk))
+    rates = np.array([oracle_wheel_rates(robot, qk, robot.velocity(qk, nuk))
                       for qk, nuk in zip(res.q, res.nu)])
     # τ is held over each step: the trapezoid on a step takes that step's τ at both ends
     work = float(np.sum(0.5 * np.diff(res.t) * np.einsum(
@@ -247,16 +220,6 @@ def test_scenario_file_and_cli_name_the_mecanum_base(tmp_path):
 
 
 # ---------------------------------------------------------------- recognised from the URDF
-def _joint_block(xml: str, name: str) -> str:
-    start = xml.index(f'<joint name="{name}"')
-    return xml[start: xml.index("</joint>", start) + len("</joint>")]
-
-
-def _edit_joint(name: str, old: str, new: str) -> str:
-    xml = URDF.read_text()
-    block = _joint_block(xml, name)
-    assert block.count(old) == 1
-    return xml.replace(block, block.replace(old, new))
 
 
 def _urdf_geometry(xml: str) -> tuple[float, dict[str, tuple[float, float]]]:
@@ -299,7 +262,7 @@ def test_a_wheel_axis_along_minus_y_turns_its_column():
     """The rear-left joint's axis flipped: a positive joint rate now rolls backwards, so its
     column of B is the standard one negated (the others unchanged), and B still matches the
     wheel rates from Pinocchio's wheel-centre velocities about the URDF axes."""
-    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', '<axis xyz="0 -1 0"/>')
+    xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', '<axis xyz="0 -1 0"/>')
     base = mmrbd.mecanum_from_urdf(xml)
     robot = mmrbd.load_robot(base=xml, base_model=base, geometry=False)
     sign = np.array([1.0, 1.0, 1.0, -1.0])
@@ -309,7 +272,7 @@ def test_a_wheel_axis_along_minus_y_turns_its_column():
         np.testing.assert_allclose(base.input_matrix(q), _base().input_matrix(q) * sign,
                                    rtol=0, atol=1e-12)
         np.testing.assert_allclose(robot.input_matrix(q).T @ qd,
-                                   _oracle_wheel_rates(robot, q, qd), atol=1e-12)
+                                   oracle_wheel_rates(robot, q, qd), atol=1e-12)
 
 
 @pytest.mark.parametrize(("edit", "match"), [
@@ -326,7 +289,7 @@ def test_a_wheel_axis_along_minus_y_turns_its_column():
 ])
 def test_mecanum_recognition_refuses_other_geometry(edit, match):
     with pytest.raises(mmrbd.ModelError, match=match):
-        mmrbd.mecanum_from_urdf(_edit_joint(*edit))
+        mmrbd.mecanum_from_urdf(edit_joint(*edit))
 
 
 def test_different_radii_and_no_hint_are_refused():
@@ -369,7 +332,7 @@ def test_an_axle_a_little_off_y_is_refused_naming_the_wheel_and_the_angle(deg):
     """An axle 5° off ±y was taken as ±y (0.99 on the cosine: up to 8°), and check_robot then
     failed the model at ~1e8 × its limit; now it is refused by name, and so is one 1e-8 rad off
     (check_robot measures ≈ 1e-8 > its 1e-9 limit: test_an_axle_within_the_tolerance…)."""
-    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(deg))
+    xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(deg))
     match = (rf"wheel joint 'wheel_rear_left' has axle direction .* {math.radians(deg):.3g} rad "
              rf"\({deg:.3g}°\) off ±y; a mecanum wheel needs the axle along the base's y axis")
     with pytest.raises(mmrbd.ModelError, match=match):
@@ -381,7 +344,7 @@ def test_an_axle_within_the_tolerance_is_the_model_axle():
     passes; the same check measures ≈ the angle, so 1e-8 rad would fail it."""
     from mmrbd.compose import AXLE_TOLERANCE, axle_misalignment
 
-    xml = _edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(math.degrees(1e-11)))
+    xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(math.degrees(1e-11)))
     robot = mmrbd.load_robot(base=xml, geometry=False)
     assert robot.base_model == _base()
     assert axle_misalignment(locked_axis(robot, "wheel_rear_left")) < AXLE_TOLERANCE

@@ -12,7 +12,6 @@ G and nonLinearEffects, a KKT solution with the mimic row written here, and ener
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
@@ -21,44 +20,25 @@ import pytest
 import mmrbd
 from mmrbd.paper_robots import urdf_path
 
+from .helpers import panda_xml, urdf_mimic
+
 BASE = urdf_path("dongxu_base.urdf")
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
-
-
-def _panda_xml(erd, multiplier: float | None = None, offset: float | None = None) -> str:
-    xml = (erd / "panda_description/urdf/panda.urdf").read_text()
-    if multiplier is None:
-        return xml
-    old = '<mimic joint="panda_finger_joint1"/>'
-    assert xml.count(old) == 1
-    return xml.replace(old, f'<mimic joint="panda_finger_joint1" multiplier="{multiplier}" '
-                            f'offset="{offset}"/>')
 
 
 @pytest.fixture(scope="module", params=["urdf", "rewritten"])
 def case(request, erd):
     """(robot with mimic enforced, arm XML)."""
-    xml = _panda_xml(erd) if request.param == "urdf" else _panda_xml(erd, 0.5, 0.01)
+    xml = panda_xml(erd) if request.param == "urdf" else panda_xml(erd, 0.5, 0.01)
     robot = mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False, mimic=True)
     return robot, xml
-
-
-def _urdf_mimic(xml: str) -> dict[str, tuple[str, float, float]]:
-    """follower → (leader, multiplier, offset), read from the URDF text."""
-    out = {}
-    for j in ET.fromstring(xml).findall("joint"):
-        m = j.find("mimic")
-        if m is not None:
-            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", "1")),
-                                  float(m.get("offset", "0")))
-    return out
 
 
 def _substitution(robot: mmrbd.Robot, xml: str, q: np.ndarray) -> np.ndarray:
     """T (nv, m) by hand: the unicycle rows for (x, y, θ), the identity on the free joints, and
     the follower's row = multiplier × its leader's."""
     names = list(robot.velocity_names)
-    mimic = _urdf_mimic(xml)
+    mimic = urdf_mimic(xml)
     free = [n for n in names[3:] if n not in mimic]
     T = np.zeros((len(names), 2 + len(free)))
     T[0, 0], T[1, 0], T[2, 1] = math.cos(q[2]), math.sin(q[2]), 1.0
@@ -77,7 +57,7 @@ def _state(robot: mmrbd.Robot, rng: np.random.Generator) -> tuple[np.ndarray, np
 
 def test_layout(case):
     robot, xml = case
-    (f, (lead, m, off)), = _urdf_mimic(xml).items()
+    (f, (lead, m, off)), = urdf_mimic(xml).items()
     assert f in robot.velocity_names and f not in robot.reduced_names
     assert f not in robot.input_names and lead in robot.input_names
     assert robot.n_reduced == robot.nv - 1 - 1  # one no-slip and one mimic constraint
@@ -108,7 +88,7 @@ def test_reduced_acceleration_matches_kkt(case):
     robot, xml = case
     model, data = robot.model, robot.model.createData()
     names = list(robot.velocity_names)
-    (f, (lead, m, _)), = _urdf_mimic(xml).items()
+    (f, (lead, m, _)), = urdf_mimic(xml).items()
     rng = np.random.default_rng(2)
     for _ in range(3):
         q, nu = _state(robot, rng)
@@ -131,7 +111,7 @@ def test_reduced_acceleration_matches_kkt(case):
 
 def test_simulation_follower_tracks_leader_and_energy(case):
     robot, xml = case
-    (f, (lead, m, off)), = _urdf_mimic(xml).items()
+    (f, (lead, m, off)), = urdf_mimic(xml).items()
     i_f, i_l = robot.velocity_names.index(f), robot.velocity_names.index(lead)
     q0 = robot.neutral()
     q0[3:10] = [0.2, -0.4, 0.1, -1.8, 0.3, 1.6, 0.5]
@@ -158,7 +138,7 @@ def test_simulation_follower_tracks_leader_and_energy(case):
 
 
 def test_default_and_locked_fingers_unchanged(erd):
-    xml = _panda_xml(erd)
+    xml = panda_xml(erd)
     free = mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False)
     assert FINGERS[1] in free.reduced_names and free.composed.mimic == ()
     locked = mmrbd.load_robot(base=BASE, arm=xml, mount="arm_mount", geometry=False,
@@ -176,7 +156,7 @@ def test_default_and_locked_fingers_unchanged(erd):
 def test_joint_states_round_trip(case):
     """ROS joint names both ways with the follower out of ν: its rate is m × the leader's."""
     robot, xml = case
-    (f, (lead, m, _)), = _urdf_mimic(xml).items()
+    (f, (lead, m, _)), = urdf_mimic(xml).items()
     rng = np.random.default_rng(3)
     q, nu = _state(robot, rng)
     np.testing.assert_array_equal(
