@@ -38,6 +38,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -59,7 +60,7 @@ from .bases import (
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES",
+__all__ = ["AXLE_EXACT", "AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES",
            "ComposedUrdf", "axle_misalignment", "compose", "mecanum_from_urdf", "recognise_base",
            "recognise_mecanum", "urdf_wheel_radius"]
 
@@ -71,10 +72,14 @@ _WORLD = "mmrbd_world"
 #: then turns the wheel-coordinate base into the contact one)
 WHEEL_MODES = ("locked", "coordinates", "contact")
 #: the largest angle [rad] between a drive wheel's URDF axle and the model's axle (the base's
-#: ±y) that is taken as that axle. The base models have no axle direction: an axle off by α is
-#: modelled as along ±y, and check_robot's wheel check (limit 1e-9) measures ≈ α, so the
-#: tolerance is 10× below it (π/2 to 11 digits, as in TIAGo's URDF, is 5e-12 rad off)
-AXLE_TOLERANCE = 1e-10
+#: ±y) that is taken as that axle. URDFs write π/2 as 1.5708 (3.7e-6 rad off) or 1.57
+#: (8e-4 rad off, e.g. TurtleBot3): those load, modelled with the axle exactly along ±y, with a
+#: warning above AXLE_EXACT (check_robot's wheel check, limit 1e-9, then measures ≈ the angle
+#: and says so); a wheel visibly tilted (0.11° or more) is refused by name
+AXLE_TOLERANCE = 2e-3
+#: below this angle [rad] the URDF's axle is the model's to round-off (π/2 to 11 digits, as in
+#: TIAGo's URDF, is 5e-12 rad off): no warning
+AXLE_EXACT = 1e-10
 #: valid values of ``casters=``
 CASTER_MODES = ("locked", "kinematic")
 _UNBOUNDED = 1e6  # written into the URDF for unbounded joints, replaced by ±inf in the model
@@ -147,11 +152,15 @@ def _check_axle(label: str, joint: str, axis: np.ndarray, frame: str, what: str)
     """ModelError unless ``axis`` (in ``frame``, the base's) is along ±y within
     :data:`AXLE_TOLERANCE`; the message names the joint, the axle and its angle off ±y."""
     off = axle_misalignment(axis)
+    where = (f"{label}: wheel joint {joint!r} has axle direction {axis.round(3)} in the frame "
+             f"of {frame!r}, {off:.3g} rad ({math.degrees(off):.3g}°) off ±y")
     if off > AXLE_TOLERANCE:
-        raise ModelError(f"{label}: wheel joint {joint!r} has axle direction {axis.round(3)} in "
-                         f"the frame of {frame!r}, {off:.3g} rad ({math.degrees(off):.3g}°) off "
-                         f"±y; {what} needs the axle along the base's y axis (x forward) within "
-                         f"{AXLE_TOLERANCE:g} rad (an rpy of π/2 needs about 12 digits)")
+        raise ModelError(f"{where}; {what} needs the axle along the base's y axis (x forward) "
+                         f"within {AXLE_TOLERANCE:g} rad")
+    if off > AXLE_EXACT:
+        warnings.warn(f"{where}: modelled as exactly along ±y (write π/2 to 11 digits in the "
+                      f"URDF to make the two agree; check_robot's wheel check measures the "
+                      f"difference)", stacklevel=3)
 
 
 def _rigid_group(robot: yourdfpy.Robot, link: str) -> dict[str, np.ndarray]:

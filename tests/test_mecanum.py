@@ -6,6 +6,7 @@ with four wheels on three DoF, and a holonomic reference tracked through the whe
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -327,11 +328,10 @@ def _axis(deg: float) -> str:
     return f'<axis xyz="{math.sin(math.radians(deg))!r} {math.cos(math.radians(deg))!r} 0"/>'
 
 
-@pytest.mark.parametrize("deg", [5.0, math.degrees(1e-8)])
-def test_an_axle_a_little_off_y_is_refused_naming_the_wheel_and_the_angle(deg):
+@pytest.mark.parametrize("deg", [5.0, 0.2])
+def test_an_axle_visibly_off_y_is_refused_naming_the_wheel_and_the_angle(deg):
     """An axle 5° off ±y was taken as ±y (0.99 on the cosine: up to 8°), and check_robot then
-    failed the model at ~1e8 × its limit; now it is refused by name, and so is one 1e-8 rad off
-    (check_robot measures ≈ 1e-8 > its 1e-9 limit: test_an_axle_within_the_tolerance…)."""
+    failed the model at ~1e8 × its limit; now one 0.2° (3.5e-3 rad) off is refused by name."""
     xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(deg))
     match = (rf"wheel joint 'wheel_rear_left' has axle direction .* {math.radians(deg):.3g} rad "
              rf"\({deg:.3g}°\) off ±y; a mecanum wheel needs the axle along the base's y axis")
@@ -340,15 +340,25 @@ def test_an_axle_a_little_off_y_is_refused_naming_the_wheel_and_the_angle(deg):
 
 
 def test_an_axle_within_the_tolerance_is_the_model_axle():
-    """1e-11 rad off: taken as ±y (AXLE_TOLERANCE = 1e-10 rad) and check_robot's wheel check
-    passes; the same check measures ≈ the angle, so 1e-8 rad would fail it."""
+    """1e-11 rad off: taken as ±y silently, and check_robot's wheel check passes; 8e-4 rad off
+    (π/2 written as 1.57) loads as ±y with a warning naming the wheel, and the same check,
+    which measures ≈ the angle, then fails."""
     from mmrbd.compose import AXLE_TOLERANCE, axle_misalignment
 
     xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(math.degrees(1e-11)))
-    robot = mmrbd.load_robot(base=xml, geometry=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = mmrbd.load_robot(base=xml, geometry=False)
     assert robot.base_model == _base()
     assert axle_misalignment(locked_axis(robot, "wheel_rear_left")) < AXLE_TOLERANCE
     (wheels,) = [c for c in mmrbd.check_robot(robot).checks if c.name.startswith("base model")]
     assert wheels.passed, wheels
+    xml = edit_joint("wheel_rear_left", '<axis xyz="0 1 0"/>', _axis(math.degrees(8e-4)))
+    with pytest.warns(UserWarning, match=r"'wheel_rear_left' .* 0.0008 rad .* modelled as "
+                                         r"exactly along ±y"):
+        robot = mmrbd.load_robot(base=xml, geometry=False)
+    assert robot.base_model == _base()
+    (wheels,) = [c for c in mmrbd.check_robot(robot).checks if c.name.startswith("base model")]
+    assert not wheels.passed and wheels.value > 1e-5, wheels
     assert axle_misalignment([1.0, -1.0, 0.0]) == pytest.approx(math.pi / 4, rel=1e-15)
     assert axle_misalignment([0.0, -2.0, 0.0]) == 0.0
