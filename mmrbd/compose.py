@@ -60,9 +60,9 @@ from .bases import (
 from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
-__all__ = ["AXLE_EXACT", "AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT", "WHEEL_MODES",
-           "ComposedUrdf", "axle_misalignment", "compose", "mecanum_from_urdf", "recognise_base",
-           "recognise_mecanum", "urdf_wheel_radius"]
+__all__ = ["AXLE_EXACT", "AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT",
+           "WHEEL_MODES", "ComposedUrdf", "axle_misalignment", "compose", "mecanum_from_urdf",
+           "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
