@@ -64,11 +64,15 @@ class CirclePath:
         as_array("CirclePath.start", self.start, (2,))
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        x, y, x1, y1, x2, y2, x3, y3 = self._floats(t)
+        return np.array([x, y]), np.array([x1, y1]), np.array([x2, y2]), np.array([x3, y3])
+
+    def _floats(self, t: float) -> tuple[float, ...]:
+        """(x, y, ẋ, ẏ, ẍ, ÿ, x⃛, y⃛) at t as Python floats (UnicycleReference's hot path)."""
         r, w = self.radius, self.rate
         s, c = math.sin(w * t), math.cos(w * t)
-        p = np.array([self.start[0] + r * s, self.start[1] + r * (1.0 - c)])
-        return (p, np.array([r * w * c, r * w * s]), np.array([-r * w * w * s, r * w * w * c]),
-                np.array([-r * w**3 * c, -r * w**3 * s]))
+        return (self.start[0] + r * s, self.start[1] + r * (1.0 - c), r * w * c, r * w * s,
+                -r * w * w * s, r * w * w * c, -r * w**3 * c, -r * w**3 * s)
 
     def heading(self, t: float) -> float:
         """Continuous tangent heading [rad] (π added when travelling backwards)."""
@@ -280,13 +284,28 @@ class SinusoidJoints:
                 as_array(f"SinusoidJoints.{name} (one value per arm joint)", val, (n,))
         o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
-        object.__setattr__(self, "_arrays", (o, a, w, ph, a * w, -a * w * w))
+        arrays = (o, a, w, ph, a * w, -a * w * w)
+        object.__setattr__(self, "_arrays", arrays)
+        object.__setattr__(self, "_rows", list(zip(*(np.broadcast_to(x, (n,)).tolist()
+                                                       for x in arrays))))
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         o, a, w, ph, aw, aww = self._arrays  # type: ignore[attr-defined]
         arg = w * t + ph
         s = np.sin(arg)
         return o + a * s, aw * np.cos(arg), aww * s
+
+    def _lists(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`__call__` as lists of Python floats, the same operations entry by entry
+        (UnicycleReference's hot path: a few joints cost less in floats than in ufuncs)."""
+        q, qd, qdd = [], [], []
+        for o, a, w, ph, aw, aww in self._rows:  # type: ignore[attr-defined]
+            arg = w * t + ph
+            s = math.sin(arg)
+            q.append(o + a * s)
+            qd.append(aw * math.cos(arg))
+            qdd.append(aww * s)
+        return q, qd, qdd
 
 
 @dataclass
@@ -299,6 +318,8 @@ class UnicycleReference:
     _last_heading: float | None = field(default=None, init=False, repr=False)
     #: the last (t, sample): a controller and the scenario's outputs ask for the same t
     _memo: tuple[float, RefSample] | None = field(default=None, init=False, repr=False)
+    #: (path, its heading method or None), looked up once per path
+    _heading_of: tuple[Any, Any] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         as_callable("UnicycleReference.path", self.path, "(t) -> (p, ṗ, p̈, p⃛)")
@@ -318,36 +339,53 @@ class UnicycleReference:
         return sample
 
     def _sample(self, t: float) -> RefSample:
-        p, pd, pdd, pddd = self.path(t)
-        # Python floats: this runs every control step, and numpy scalars cost more per operation
-        x1, y1, x2, y2 = float(pd[0]), float(pd[1]), float(pdd[0]), float(pdd[1])
+        path, arm = self.path, self.arm
+        if type(path) is CirclePath:  # floats throughout (this runs every control step)
+            x, y, x1, y1, x2, y2, x3, y3 = path._floats(t)
+        else:  # Python floats: numpy scalars cost more per operation
+            p, pd, pdd, pddd = path(t)
+            x, y, x1, y1 = float(p[0]), float(p[1]), float(pd[0]), float(pd[1])
+            x2, y2, x3, y3 = float(pdd[0]), float(pdd[1]), float(pddd[0]), float(pddd[1])
         v = math.hypot(x1, y1)
         if v < self.min_speed:
             raise ControllerError(
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
                 "undefined at rest (the flat parameterisation needs v* ≠ 0)"
             )
-        heading = getattr(self.path, "tangent_heading", None) or getattr(self.path, "heading", None)
-        if callable(heading):
-            th = float(heading(t))
-        else:
-            th = math.atan2(y1, x1)
-            if self._last_heading is not None:
-                th += 2 * math.pi * round((self._last_heading - th) / (2 * math.pi))
-            self._last_heading = th
+        th = self._heading(t, x1, y1)
         cross = x1 * y2 - y1 * x2
         dot = x1 * x2 + y1 * y2
         w = cross / v**2
         vd = dot / v
         # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
-        crossd = x1 * float(pddd[1]) - y1 * float(pddd[0])
+        crossd = x1 * y3 - y1 * x3
         wd = crossd / v**2 - 2.0 * cross * dot / v**4
-        qa, qad, qadd = self.arm(t)
+        if type(arm) is SinusoidJoints:
+            qa, qad, qadd = arm._lists(t)
+            return RefSample(q=np.array([x, y, th, *qa]), nu=np.array([v, w, *qad]),
+                             nudot=np.array([vd, wd, *qadd]))
+        qa, qad, qadd = arm(t)
         return RefSample(
-            q=np.concatenate(((float(p[0]), float(p[1]), th), qa)),
+            q=np.concatenate(((x, y, th), qa)),
             nu=np.concatenate(((v, w), qad)),
             nudot=np.concatenate(((vd, wd), qadd)),
         )
+
+    def _heading(self, t: float, x1: float, y1: float) -> float:
+        """θ*(t): the path's own continuous heading if it has one, else atan2(ẏ*, ẋ*) on the
+        branch nearest the previous evaluation."""
+        path = self.path
+        if self._heading_of is None or self._heading_of[0] is not path:
+            fn = getattr(path, "tangent_heading", None) or getattr(path, "heading", None)
+            self._heading_of = (path, fn if callable(fn) else None)
+        fn = self._heading_of[1]
+        if fn is not None:
+            return float(fn(t))
+        th = math.atan2(y1, x1)
+        if self._last_heading is not None:
+            th += 2 * math.pi * round((self._last_heading - th) / (2 * math.pi))
+        self._last_heading = th
+        return th
 
 
 @dataclass
