@@ -54,11 +54,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from mmrbd._checks import FloatArray, as_positive
+from mmrbd._checks import FloatArray, as_array, as_positive, as_positive_int, as_scalar
 from mmrbd.errors import ConfigurationError, ModelError
 
 __all__ = ["ChainError", "ChainGains", "ChainTracking", "psi_matrix"]
@@ -100,12 +100,16 @@ def psi_matrix(k: Sequence[float], s: int) -> FloatArray:
     """Ψ (s, s) of Dong–Xu Sec. 3 from k = (k_1, …, k_{s−3}, …) (entries past k_{s−3} unused):
     ψ_ii = 1, ψ_ij = k_{i−3} ψ_{i−2,j} + ψ_{i−1,j−1} for i ≥ 4, j ≥ 2 (k_0 = 1), zero above
     the diagonal, in column 1 below it, and where i − j is odd."""
+    s = as_positive_int("psi_matrix's s (the chain length)", s)
     if s < 3:
         raise ModelError(f"a chain needs length s ≥ 3, got s = {s}")
+    if isinstance(k, (str, bytes)) or not isinstance(k, (Sequence, np.ndarray)):
+        raise ConfigurationError(f"psi_matrix's k must be a sequence (k_1, …) of numbers > 0, "
+                                 f"got {k!r}")
     if len(k) < s - 3:
         raise ModelError(f"Ψ of a chain of length s = {s} needs k_1 … k_{s - 3}, got "
                          f"{len(k)} gains")
-    kk = (1.0, *(float(v) for v in k))  # kk[i] = k_i, k_0 = 1
+    kk = (1.0, *(as_positive(f"psi_matrix's k[{i}] (k_{i + 1})", v) for i, v in enumerate(k)))
     P = np.eye(s)
     for i in range(4, s + 1):  # 1-based indices as in the paper
         for j in range(2, i):
@@ -159,18 +163,57 @@ class ChainTracking:
                                        for i in range(1, min(j, s - 2) + 1) if P[j, i] != 0.0])
                    for j in range(1, s)]
         self._w = [row for row in self._w if row[2]]
+        self._evaluate = self._evaluate_s3 if s == 3 else self._evaluate_general
 
     def evaluate(self, z: FloatArray, u: FloatArray, zs: FloatArray, us: FloatArray,
                  uds: FloatArray, p: float) -> ChainError:
         """The layer at chain state z (s,), measured u (2,), reference z* (s,), u* (2,),
-        u̇* (2,) and internal state p."""
+        u̇* (2,) and internal state p (arrays or sequences of numbers; checked).
+
+        Raises:
+            ModelError: a vector of the wrong length. ConfigurationError: not numbers, or
+                NaN/inf.
+        """
+        s = self.s
+        vals = [_vector(name, val, n).tolist() for name, val, n in (
+            ("z", z, s), ("u", u, 2), ("z*", zs, s), ("u*", us, 2), ("u̇*", uds, 2))]
+        e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, V = self.evaluate_floats(
+            *vals, as_scalar("p", p))
+        return ChainError(np.array(e), np.array([eta1, eta2]), np.array([etad1, etad2]), pdot,
+                          np.array([lam1, lam2]), V)
+
+    def evaluate_floats(self, z: list[float], u: list[float], zs: list[float],
+                        us: list[float], uds: list[float], p: float) -> tuple[Any, ...]:
+        """:meth:`evaluate` on lists of Python floats, unchecked (a controller's hot path:
+        pass lengths s, 2, s, 2, 2): (e (s,) list, η1, η2, η̇1, η̇2, ṗ, Λ1, Λ2, V_I) floats."""
+        return self._evaluate(z, u, zs, us, uds, p)
+
+    def _evaluate_s3(self, zl: list[float], u: list[float], zsl: list[float], us: list[float],
+                     uds: list[float], p: float) -> tuple[Any, ...]:
+        """s = 3 (Ψ = I, W_2 = z3, W_3 = 0, T = 0): the general formulas' operations in
+        their order, without the loops (tests/test_reference_fast_paths.py checks equality)."""
+        g = self.gains
+        (z1, z2, z3), (zs1, zs2, zs3) = zl, zsl
+        (u1, u2), (us1, us2), (uds1, uds2) = u, us, uds
+        e1, e2, e3 = z1 - zs1, z2 - zs2, z3 - zs3
+        ed2, ed3 = z3 * u1 - zs3 * us1, u2 - us2
+        k1, mu1, mu3 = g.k[0], g.mu1, g.mu3
+        eta2 = us2 - mu3 * e3 - k1 * us1 * e2
+        eta2d = uds2 - mu3 * ed3 - k1 * (uds1 * e2 + us1 * ed2)
+        S = e2 * z3
+        pdot = -g.mu2 * p - mu1 * e1 - S
+        V = p * p + mu1 * e1 ** 2
+        V += e2 ** 2
+        V += e3 ** 2 / k1
+        return ([e1, e2, e3], us1 + p, eta2, uds1 + pdot, eta2d, pdot, mu1 * e1 + S, e3 / k1,
+                0.5 * V)
+
+    def _evaluate_general(self, zl: list[float], u: list[float], zsl: list[float],
+                          us: list[float], uds: list[float], p: float) -> tuple[Any, ...]:
+        """Any s: Ψ's, T's and W's non-zero terms only (module docstring)."""
         g, s = self.gains, self.s
-        zl, zsl = z.tolist(), zs.tolist()
-        if len(zl) != s or len(zsl) != s:
-            raise ModelError(f"z and z* must have the chain's length s = {s}, got "
-                             f"{len(zl)} and {len(zsl)}")
-        (u1, u2), (us1, us2), (uds1, uds2) = u.tolist(), us.tolist(), uds.tolist()
-        x = [a - b for a, b in zip(zl, zsl)]  # lengths checked above
+        (u1, u2), (us1, us2), (uds1, uds2) = u, us, uds
+        x = [a - b for a, b in zip(zl, zsl)]
         xd = [u1 - us1]  # ẋ
         for i in range(2, s):
             xd.append(zl[i] * u1 - zsl[i] * us1)
@@ -205,6 +248,18 @@ class ChainTracking:
         prods = self._prod
         for j in range(1, s):
             V += e[j] ** 2 / prods[j]
-        return ChainError(np.array(e), np.array([us1 + p, eta2]),
-                          np.array([uds1 + pdot, eta2d]), pdot,
-                          np.array([mu1 * e1 + S, es / prods[s - 1]]), 0.5 * V)
+        return (e, us1 + p, eta2, uds1 + pdot, eta2d, pdot, mu1 * e1 + S, es / prods[s - 1],
+                0.5 * V)
+
+
+def _vector(name: str, value: Any, n: int) -> FloatArray:
+    """``value`` as a finite float vector of length n (ModelError for another length)."""
+    try:
+        shape = np.shape(value)
+    except ValueError:  # ragged
+        shape = None
+    if shape != (n,):
+        what = "the chain's length s" if name.startswith("z") else "length"
+        raise ModelError(f"ChainTracking.evaluate: {name} must be a vector of {what} = {n}, "
+                         f"got shape {shape}")
+    return as_array(f"ChainTracking.evaluate's {name}", value, (n,))

@@ -467,16 +467,17 @@ class DongXuRobust:
                 f"{chain.name} chain needs u1* bounded away from zero (ω* ≠ 0 for z1 = θ, "
                 f"ẋ* ≠ 0 for z1 = x)"
             )
-        ce = self._tracking.evaluate(z, uI, zs, us, uds, p)  # η_I, η̇_I, ṗ, Λ_I, V_I
+        e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, VI = self._tracking.evaluate_floats(
+            z.tolist(), uI.tolist(), zs.tolist(), us.tolist(), uds.tolist(), p)  # η_I … V_I
         eII = q[nb:] - rq[nb:]
-        m = self.m
-        eta, eta_dot, Lam, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-        eta[:2], eta_dot[:2], Lam[:2], u[:2] = ce.eta, ce.eta_dot, ce.Lam, uI
-        np.subtract(rnu[2:], self.K_II * eII, out=eta[2:])
-        np.subtract(rnud[2:], self.K_II * (nu[2:] - rnu[2:]), out=eta_dot[2:])
-        Lam[2:], u[2:] = eII, nu[2:]
-        v2 = 2.0 * ce.V + eII @ eII
-        return ref, ce.e, eta, eta_dot, Lam, u, ce.pdot, OmI, OmdI, v2
+        rnu2 = rnu[2:]
+        K = self.K_II
+        eta = np.array([eta1, eta2, *(rnu2 - K * eII).tolist()])
+        eta_dot = np.array([etad1, etad2, *(rnud[2:] - K * (nu[2:] - rnu2)).tolist()])
+        Lam = np.array([lam1, lam2, *eII.tolist()])
+        u = np.concatenate((uI, nu[2:]))
+        v2 = 2.0 * VI + eII @ eII
+        return ref, np.array(e), eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2
 
     def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray,
                  sampled: bool = False) -> tuple[FloatArray, FloatArray]:

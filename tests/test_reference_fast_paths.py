@@ -69,3 +69,57 @@ def test_sinusoid_lists_equal_arrays_and_closed_form():
         np.testing.assert_allclose(lists[0], np.array(off) + np.array(amp) * np.sin(arg))
         np.testing.assert_allclose(lists[1], np.array(amp) * np.array(freq) * np.cos(arg))
         np.testing.assert_allclose(lists[2], -np.array(amp) * np.array(freq) ** 2 * np.sin(arg))
+
+
+def test_chain_s3_fast_path_equals_general_path():
+    """s = 3: the loop-free formulas are the general ones' operations, so equal bit for bit."""
+    from mmrbd.controllers.chain_tracking import ChainGains, ChainTracking
+
+    ct = ChainTracking(ChainGains(k=(1.7,), mu1=4.0, mu2=3.0, mu3=2.5))
+    assert ct._evaluate == ct._evaluate_s3
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        z, zs = rng.normal(size=3).tolist(), rng.normal(size=3).tolist()
+        u, us, uds = (rng.normal(size=2).tolist() for _ in range(3))
+        p = float(rng.normal())
+        fast = ct._evaluate_s3(z, u, zs, us, uds, p)
+        slow = ct._evaluate_general(z, u, zs, us, uds, p)
+        assert fast == slow
+
+
+def test_chain_evaluate_accepts_lists_and_checks_its_inputs():
+    import mmrbd
+    from mmrbd.controllers.chain_tracking import ChainGains, ChainTracking
+
+    ct = ChainTracking(ChainGains(k=(1.0,)))
+    lists = ([0.1, 0.2, 0.3], [1.0, 0.5], [0.0, 0.1, 0.2], [0.8, 0.4], [0.0, 0.1], 0.05)
+    r, ra = ct.evaluate(*lists), ct.evaluate(*(np.asarray(v) for v in lists))
+    for x, y in zip(r, ra):
+        np.testing.assert_array_equal(x, y)
+    with pytest.raises(mmrbd.ModelError, match="z must be a vector of the chain's length s = 3"):
+        ct.evaluate([0.1, 0.2], *lists[1:])
+    with pytest.raises(mmrbd.ModelError, match="u must be a vector of length = 2"):
+        ct.evaluate(lists[0], [1.0, 0.5, 0.0], *lists[2:])
+    with pytest.raises(mmrbd.ModelError, match=r"z\* must"):
+        ct.evaluate(lists[0], lists[1], [[0.0, 1.0], [2.0]], *lists[3:])
+    with pytest.raises(mmrbd.ConfigurationError, match="numbers"):
+        ct.evaluate(lists[0], ["a", "b"], *lists[2:])
+    with pytest.raises(mmrbd.ConfigurationError, match="non-finite"):
+        ct.evaluate([0.1, np.nan, 0.3], *lists[1:])
+    with pytest.raises(mmrbd.ConfigurationError, match="p must be a real number"):
+        ct.evaluate(*lists[:5], "x")
+
+
+def test_psi_matrix_rejects_bad_arguments_with_mmrbd_errors():
+    import mmrbd
+    from mmrbd.controllers.chain_tracking import psi_matrix
+
+    with pytest.raises(mmrbd.ConfigurationError, match="integer"):
+        psi_matrix((1.0, 2.0), 4.5)
+    with pytest.raises(mmrbd.ConfigurationError, match="k"):
+        psi_matrix("a", 4)
+    with pytest.raises(mmrbd.ConfigurationError, match=r"k\[0\] \(k_1\)"):
+        psi_matrix(("a",), 4)
+    with pytest.raises(mmrbd.ConfigurationError, match="> 0"):
+        psi_matrix((-1.0, 2.0), 5)
+    np.testing.assert_array_equal(psi_matrix((2.0,), 4.0), psi_matrix((2.0,), 4))
