@@ -35,6 +35,7 @@ class MeasurementNoise:
         self.nu_std = _std("nu_std", nu_std)
         self.seed = as_positive_int("seed", seed, minimum=0)
         self.rng = np.random.default_rng(seed)
+        self._checked: tuple[tuple[int, ...], tuple[int, ...]] | None = None
 
     def reset(self) -> None:
         self.rng = np.random.default_rng(self.seed)
@@ -42,12 +43,16 @@ class MeasurementNoise:
             self.controller.reset()
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> Any:
-        for name, std, x in (("q_std", self.q_std, q), ("nu_std", self.nu_std, nu)):
-            if std.ndim and std.shape != np.shape(x):
-                raise ShapeError(f"MeasurementNoise.{name} (scalar or one per entry)",
-                                 np.shape(x), std.shape)
-        qm = q + self.q_std * self.rng.standard_normal(q.shape)
-        num = nu + self.nu_std * self.rng.standard_normal(nu.shape)
+        shapes = (q.shape, nu.shape)
+        if shapes != self._checked:  # the first call (or a plant of other sizes): once
+            for name, std, x in (("q_std", self.q_std, q), ("nu_std", self.nu_std, nu)):
+                if std.ndim and std.shape != np.shape(x):
+                    raise ShapeError(f"MeasurementNoise.{name} (scalar or one per entry)",
+                                     np.shape(x), std.shape)
+            self._checked = shapes
+        rng = self.rng
+        qm = q + self.q_std * rng.standard_normal(shapes[0])
+        num = nu + self.nu_std * rng.standard_normal(shapes[1])
         return self.controller(t, qm, num)
 
     def log(self) -> dict[str, Any]:

@@ -123,3 +123,36 @@ def test_psi_matrix_rejects_bad_arguments_with_mmrbd_errors():
     with pytest.raises(mmrbd.ConfigurationError, match="> 0"):
         psi_matrix((-1.0, 2.0), 5)
     np.testing.assert_array_equal(psi_matrix((2.0,), 4.0), psi_matrix((2.0,), 4))
+
+
+def test_heading_branch_equals_wrap_angle_form():
+    from mmrbd.angles import wrap_angle
+    from mmrbd.scenarios.core import _heading_branch
+
+    rng = np.random.default_rng(7)
+    for scale in (1.0, 10.0, 1e3):
+        for _ in range(2000):
+            q_ref, q = rng.normal(size=6) * scale, rng.normal(size=6) * scale
+            out = _heading_branch(q_ref, q)
+            want = q_ref.copy()
+            want[2] = q[2] + wrap_angle(q_ref[2] - q[2])
+            np.testing.assert_array_equal(out, want)
+            assert abs(out[2] - q[2]) <= math.pi + 1e-9 * scale
+            k = (out[2] - q_ref[2]) / (2 * math.pi)  # θ* moved by whole turns only
+            assert abs(k - round(k)) < 1e-9 * scale
+
+
+def test_measurement_noise_checks_shapes_once_per_shape():
+    import mmrbd
+    from mmrbd.sensors import MeasurementNoise
+
+    seen = []
+    noisy = MeasurementNoise(lambda t, q, nu: seen.append((q, nu)), [0.1, 0.2, 0.0], 0.5, seed=4)
+    noisy(0.0, np.zeros(3), np.zeros(2))
+    noisy(0.0, np.zeros(3), np.zeros(2))
+    rng = np.random.default_rng(4)  # the same stream: q noise, then ν noise, per call
+    for q, nu in seen:
+        np.testing.assert_array_equal(q, np.array([0.1, 0.2, 0.0]) * rng.standard_normal(3))
+        np.testing.assert_array_equal(nu, 0.5 * rng.standard_normal(2))
+    with pytest.raises(mmrbd.ShapeError, match="q_std"):  # a new shape is checked again
+        noisy(0.0, np.zeros(4), np.zeros(2))

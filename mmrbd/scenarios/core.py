@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..angles import wrap_angle
 from ..paper_robots import load_paper_robot
 from .registry import ScenarioSetup, register
 
 
 def _heading_branch(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Express the reference heading on the robot's branch (θ* + 2πk nearest θ)."""
+    """Express the reference heading on the robot's branch (θ* + 2πk nearest θ): θ +
+    :func:`mmrbd.angles.wrap_angle` (θ* − θ), in Python floats (it runs every step)."""
     out = np.array(q_ref, dtype=float)
-    out[2] = q[2] + wrap_angle(q_ref[2] - q[2])
+    th = float(q[2])  # Python floats: wrap_angle's arithmetic without the 0-d arrays
+    out[2] = th + ((float(q_ref[2]) - th + math.pi) % (2.0 * math.pi) - math.pi)
     return out
 
 
