@@ -470,12 +470,14 @@ class DongXuRobust:
         e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, VI = self._tracking.evaluate_floats(
             z.tolist(), uI.tolist(), zs.tolist(), us.tolist(), uds.tolist(), p)  # η_I … V_I
         eII = q[nb:] - rq[nb:]
-        rnu2 = rnu[2:]
-        K = self.K_II
-        eta = np.array([eta1, eta2, *(rnu2 - K * eII).tolist()])
-        eta_dot = np.array([etad1, etad2, *(rnud[2:] - K * (nu[2:] - rnu2)).tolist()])
-        Lam = np.array([lam1, lam2, *eII.tolist()])
-        u = np.concatenate((uI, nu[2:]))
+        # the arm rows entry by entry in Python floats (the same operations as numpy's)
+        el, rl, rdl, nl = eII.tolist(), rnu[2:].tolist(), rnud[2:].tolist(), nu[2:].tolist()
+        K = self.K_II.tolist()
+        eta = np.array([eta1, eta2, *[r - k * x for r, k, x in zip(rl, K, el)]])
+        eta_dot = np.array([etad1, etad2,
+                            *[rd - k * (n - r) for rd, k, n, r in zip(rdl, K, nl, rl)]])
+        Lam = np.array([lam1, lam2, *el])
+        u = np.array([*uI.tolist(), *nl])
         v2 = 2.0 * VI + eII @ eII
         return ref, np.array(e), eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2
 
