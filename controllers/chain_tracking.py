@@ -175,10 +175,10 @@ class ChainTracking:
                 NaN/inf.
         """
         s = self.s
-        vals = [_vector(name, val, n).tolist() for name, val, n in (
-            ("z", z, s), ("u", u, 2), ("z*", zs, s), ("u*", us, 2), ("u̇*", uds, 2))]
+        zl, ul, zsl, usl, udsl = (_vector(name, val, n).tolist() for name, val, n in (
+            ("z", z, s), ("u", u, 2), ("z*", zs, s), ("u*", us, 2), ("u̇*", uds, 2)))
         e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, V = self.evaluate_floats(
-            *vals, as_scalar("p", p))
+            zl, ul, zsl, usl, udsl, as_scalar("p", p))
         return ChainError(np.array(e), np.array([eta1, eta2]), np.array([etad1, etad2]), pdot,
                           np.array([lam1, lam2]), V)
 

@@ -361,9 +361,9 @@ class UnicycleReference:
         crossd = x1 * y3 - y1 * x3
         wd = crossd / v**2 - 2.0 * cross * dot / v**4
         if type(arm) is SinusoidJoints:
-            qa, qad, qadd = arm._lists(t)
-            return RefSample(q=np.array([x, y, th, *qa]), nu=np.array([v, w, *qad]),
-                             nudot=np.array([vd, wd, *qadd]))
+            la, lad, ladd = arm._lists(t)
+            return RefSample(q=np.array([x, y, th, *la]), nu=np.array([v, w, *lad]),
+                             nudot=np.array([vd, wd, *ladd]))
         qa, qad, qadd = arm(t)
         return RefSample(
             q=np.concatenate(((x, y, th), qa)),
