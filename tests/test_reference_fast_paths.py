@@ -1,0 +1,158 @@
+"""Oracles for the float fast paths of the references (controllers/references.py) and of the
+chain layer (controllers/chain_tracking.py): each equals the general path it short-cuts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
+
+TIMES = (0.0, 0.013, 0.37, 1.9, 7.25, 31.4)
+
+
+class _Wrapped:
+    """A path of no known type (the general code path) with the circle's own heading."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __call__(self, t):
+        return self.path(t)
+
+    def heading(self, t):
+        return self.path.heading(t)
+
+
+def _general(path, arm):
+    """The same reference through the general code path (callables of no known type)."""
+    return UnicycleReference(_Wrapped(path), lambda t: arm(t))
+
+
+@pytest.mark.parametrize("radius, rate", [(2.0, 0.2), (-1.5, 0.7), (3.0, -0.4)])
+def test_unicycle_reference_circle_sinusoid_fast_path_equals_general(radius, rate):
+    path = CirclePath(radius=radius, rate=rate, start=(0.3, -0.2))
+    arm = SinusoidJoints([0.0, -0.5, 0.8], [0.5, 0.3, 0.3], [0.5, 0.4, 0.6], [0.1, 0.0, -1.0])
+    fast, slow = UnicycleReference(path, arm), _general(path, arm)
+    for t in TIMES:
+        a, b = fast(t), slow(t)
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-15)
+    # and the heading against the closed form θ* = rate t (+π backwards)
+    for t in TIMES:
+        th = rate * t + (0.0 if radius * rate >= 0 else math.pi)
+        assert fast(t).q[2] == pytest.approx(th, abs=1e-12)
+
+
+def test_circle_floats_match_closed_form():
+    r, w, x0, y0 = 1.7, 0.45, 0.2, -0.4
+    path = CirclePath(radius=r, rate=w, start=(x0, y0))
+    for t in TIMES:
+        p, pd, pdd, pddd = path(t)
+        s, c = math.sin(w * t), math.cos(w * t)
+        np.testing.assert_allclose(p, [x0 + r * s, y0 + r - r * c], atol=1e-14)
+        np.testing.assert_allclose(pd, [r * w * c, r * w * s], atol=1e-14)
+        np.testing.assert_allclose(pdd, [-r * w**2 * s, r * w**2 * c], atol=1e-14)
+        np.testing.assert_allclose(pddd, [-r * w**3 * c, -r * w**3 * s], atol=1e-14)
+
+
+def test_sinusoid_lists_equal_arrays_and_closed_form():
+    off, amp, freq, ph = [0.1, -0.5], [0.5, 0.3], [0.5, 1.4], [0.0, 0.3]
+    arm = SinusoidJoints(off, amp, freq, ph)
+    for t in TIMES:
+        lists, arrays = arm._lists(t), arm(t)
+        for x, y in zip(lists, arrays):
+            np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-15)
+        arg = np.array(freq) * t + np.array(ph)
+        np.testing.assert_allclose(lists[0], np.array(off) + np.array(amp) * np.sin(arg))
+        np.testing.assert_allclose(lists[1], np.array(amp) * np.array(freq) * np.cos(arg))
+        np.testing.assert_allclose(lists[2], -np.array(amp) * np.array(freq) ** 2 * np.sin(arg))
+
+
+def test_chain_s3_fast_path_equals_general_path():
+    """s = 3: the loop-free formulas are the general ones' operations, so equal bit for bit."""
+    from mmrbd.controllers.chain_tracking import ChainGains, ChainTracking
+
+    ct = ChainTracking(ChainGains(k=(1.7,), mu1=4.0, mu2=3.0, mu3=2.5))
+    assert ct._evaluate == ct._evaluate_s3
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        z, zs = rng.normal(size=3).tolist(), rng.normal(size=3).tolist()
+        u, us, uds = (rng.normal(size=2).tolist() for _ in range(3))
+        p = float(rng.normal())
+        fast = ct._evaluate_s3(z, u, zs, us, uds, p)
+        slow = ct._evaluate_general(z, u, zs, us, uds, p)
+        assert fast == slow
+
+
+def test_chain_evaluate_accepts_lists_and_checks_its_inputs():
+    import mmrbd
+    from mmrbd.controllers.chain_tracking import ChainGains, ChainTracking
+
+    ct = ChainTracking(ChainGains(k=(1.0,)))
+    lists = ([0.1, 0.2, 0.3], [1.0, 0.5], [0.0, 0.1, 0.2], [0.8, 0.4], [0.0, 0.1], 0.05)
+    r, ra = ct.evaluate(*lists), ct.evaluate(*(np.asarray(v) for v in lists))
+    for x, y in zip(r, ra):
+        np.testing.assert_array_equal(x, y)
+    with pytest.raises(mmrbd.ModelError, match="z must be a vector of the chain's length s = 3"):
+        ct.evaluate([0.1, 0.2], *lists[1:])
+    with pytest.raises(mmrbd.ModelError, match="u must be a vector of length = 2"):
+        ct.evaluate(lists[0], [1.0, 0.5, 0.0], *lists[2:])
+    with pytest.raises(mmrbd.ModelError, match=r"z\* must"):
+        ct.evaluate(lists[0], lists[1], [[0.0, 1.0], [2.0]], *lists[3:])
+    with pytest.raises(mmrbd.ConfigurationError, match="numbers"):
+        ct.evaluate(lists[0], ["a", "b"], *lists[2:])
+    with pytest.raises(mmrbd.ConfigurationError, match="non-finite"):
+        ct.evaluate([0.1, np.nan, 0.3], *lists[1:])
+    with pytest.raises(mmrbd.ConfigurationError, match="p must be a real number"):
+        ct.evaluate(*lists[:5], "x")
+
+
+def test_psi_matrix_rejects_bad_arguments_with_mmrbd_errors():
+    import mmrbd
+    from mmrbd.controllers.chain_tracking import psi_matrix
+
+    with pytest.raises(mmrbd.ConfigurationError, match="integer"):
+        psi_matrix((1.0, 2.0), 4.5)
+    with pytest.raises(mmrbd.ConfigurationError, match="k"):
+        psi_matrix("a", 4)
+    with pytest.raises(mmrbd.ConfigurationError, match=r"k\[0\] \(k_1\)"):
+        psi_matrix(("a",), 4)
+    with pytest.raises(mmrbd.ConfigurationError, match="> 0"):
+        psi_matrix((-1.0, 2.0), 5)
+    np.testing.assert_array_equal(psi_matrix((2.0,), 4.0), psi_matrix((2.0,), 4))
+
+
+def test_heading_branch_equals_wrap_angle_form():
+    from mmrbd.angles import wrap_angle
+    from mmrbd.scenarios.core import _heading_branch
+
+    rng = np.random.default_rng(7)
+    for scale in (1.0, 10.0, 1e3):
+        for _ in range(2000):
+            q_ref, q = rng.normal(size=6) * scale, rng.normal(size=6) * scale
+            out = _heading_branch(q_ref, q)
+            want = q_ref.copy()
+            want[2] = q[2] + wrap_angle(q_ref[2] - q[2])
+            np.testing.assert_array_equal(out, want)
+            assert abs(out[2] - q[2]) <= math.pi + 1e-9 * scale
+            k = (out[2] - q_ref[2]) / (2 * math.pi)  # θ* moved by whole turns only
+            assert abs(k - round(k)) < 1e-9 * scale
+
+
+def test_measurement_noise_checks_shapes_once_per_shape():
+    import mmrbd
+    from mmrbd.sensors import MeasurementNoise
+
+    seen = []
+    noisy = MeasurementNoise(lambda t, q, nu: seen.append((q, nu)), [0.1, 0.2, 0.0], 0.5, seed=4)
+    noisy(0.0, np.zeros(3), np.zeros(2))
+    noisy(0.0, np.zeros(3), np.zeros(2))
+    rng = np.random.default_rng(4)  # the same stream: q noise, then ν noise, per call
+    for q, nu in seen:
+        np.testing.assert_array_equal(q, np.array([0.1, 0.2, 0.0]) * rng.standard_normal(3))
+        np.testing.assert_array_equal(nu, 0.5 * rng.standard_normal(2))
+    with pytest.raises(mmrbd.ShapeError, match="q_std"):  # a new shape is checked again
+        noisy(0.0, np.zeros(4), np.zeros(2))
