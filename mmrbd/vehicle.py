@@ -62,7 +62,7 @@ import numpy as np
 from ._checks import FloatArray, as_array, as_callable, as_nonnegative, as_positive, as_positive_int
 from .allocation import allocate
 from .bases import Holonomic
-from .errors import ConfigurationError
+from .errors import ConfigurationError, ShapeError
 
 __all__ = [
     "FourWheelSteered",
@@ -211,12 +211,21 @@ def friction_polygon(f_max: Sequence[float] | FloatArray, sides: int = 16
 
 def wheel_commands(w: Any) -> tuple[FloatArray, FloatArray]:
     """Drive force F_i [N] (signed) and steering angle δ_i ∈ (−π/2, π/2] [rad] of each wheel from
-    the tyre forces w = [f_x1, f_y1, …]: f_i = F_i (cos δ_i, sin δ_i). δ_i = 0 where f_i = 0."""
-    f = np.asarray(w, dtype=float).reshape(-1, 2)
+    the tyre forces w = [f_x1, f_y1, …]: f_i = F_i (cos δ_i, sin δ_i). δ_i = 0 where f_i = 0.
+    A force pointing backwards (atan2 outside (−π/2, π/2]) is folded: δ_i ± π and F_i < 0, so
+    F_i (cos δ_i, sin δ_i) rebuilds f_i exactly (up to rounding), also next to δ = −π/2."""
+    try:
+        shape = np.shape(w)
+    except ValueError:   # ragged: as_array reports it
+        shape = (-1,)
+    arr = as_array("w (tyre forces [f_x1, f_y1, …] [N])", w, shape)
+    if arr.ndim != 1 or arr.size % 2:
+        raise ShapeError("w (tyre forces [f_x1, f_y1, …] [N], an even length)",
+                         (2 * max(arr.size // 2, 1),), arr.shape)
+    f = arr.reshape(-1, 2)
     delta = np.arctan2(f[:, 1], f[:, 0])
     back = (delta > math.pi / 2) | (delta <= -math.pi / 2)
     delta = np.where(back, delta - np.sign(delta) * math.pi, delta)
-    delta = np.where(np.isclose(delta, -math.pi / 2), math.pi / 2, delta)
     F = np.hypot(f[:, 0], f[:, 1]) * np.where(back, -1.0, 1.0)
     return F, delta
 

@@ -100,9 +100,16 @@ def test_wheel_commands_recover_drive_force_and_steering():
     w[6:] = [-20.0, 0.0]  # pure braking: F < 0, δ = 0
     F, d = wheel_commands(w)
     np.testing.assert_allclose(np.column_stack([F * np.cos(d), F * np.sin(d)]).ravel(), w,
-                               atol=1e-12)
+                               rtol=0, atol=1e-12)
     assert np.all((d > -math.pi / 2) & (d <= math.pi / 2))
     assert F[3] == pytest.approx(-20.0) and d[3] == 0.0
+    # next to δ = −π/2 (within 1.6e-5 rad, where np.isclose used to snap δ to +π/2 without
+    # negating F), straight down, and straight up: the rebuilt force is the input's
+    w = np.array([1e-6, -1.0, -1e-6, -1.0, 0.0, -1.0, 0.0, 2.0])
+    F, d = wheel_commands(w)
+    np.testing.assert_allclose(np.column_stack([F * np.cos(d), F * np.sin(d)]).ravel(), w,
+                               rtol=0, atol=1e-15)
+    assert np.all((d > -math.pi / 2) & (d <= math.pi / 2))
 
 
 def _allocator(steer_rate=math.inf):
