@@ -59,7 +59,16 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._checks import FloatArray, as_array, as_callable, as_nonnegative, as_positive, as_positive_int
+from ._checks import (
+    FloatArray,
+    as_array,
+    as_callable,
+    as_matrix,
+    as_nonnegative,
+    as_positive,
+    as_positive_int,
+    as_scalar,
+)
 from .allocation import allocate
 from .bases import Holonomic
 from .errors import ConfigurationError, ShapeError
@@ -95,7 +104,7 @@ class FourWheelSteered(Holonomic):
     _Bw: FloatArray = field(init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
-        pos = as_array("positions", self.positions, (len(self.positions), 2))
+        pos = as_matrix("positions (wheel centres (x_i, y_i) [m])", self.positions, cols=2)
         names = tuple(self.wheel_names)
         if len(pos) < 2 or len(names) != len(pos) or len(set(names)) != len(names):
             raise ConfigurationError(f"need ≥ 2 wheels and one distinct name each; got "
@@ -162,9 +171,11 @@ class VehicleConfig:
     base: FourWheelSteered = field(default_factory=FourWheelSteered)
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.steer_rate, (int, float)) and self.steer_rate > 0):
-            raise ConfigurationError(f"steer_rate must be > 0 [rad/s] (math.inf for no limit), "
-                                     f"got {self.steer_rate!r}")
+        rate = as_scalar("steer_rate", self.steer_rate, finite=False) if not isinstance(
+            self.steer_rate, (bool, np.bool_, str, bytes)) else math.nan
+        if not rate > 0:   # also NaN and the refused kinds
+            raise ConfigurationError(f"steer_rate must be a number > 0 [rad/s] (math.inf for no "
+                                     f"limit), got {self.steer_rate!r}")
         for name in ("mass", "mu", "wheel_radius", "motor_torque", "g"):
             as_positive(name, getattr(self, name))
         if as_positive_int("sides", self.sides) < 4:
@@ -331,9 +342,11 @@ class WheelAllocation:
 
     def step(self, psi: float, demand: FloatArray) -> WheelStep:
         """Allocate the world demand (F_X, F_Y, T_Z) at heading ψ [rad]; advances δ_i."""
+        psi = as_scalar("psi (heading [rad])", psi)
+        demand = as_array("demand (F_X, F_Y, T_Z) [N, N, N m]", demand, (3,))
         c, s = math.cos(psi), math.sin(psi)
         Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # blkdiag(R(ψ)ᵀ, 1)
-        tb = Rt @ np.asarray(demand, dtype=float)
+        tb = Rt @ demand
         G, h = self.constraints(tb)
         A, b = self.least_squares(tb)
         a = allocate(A, b, np.full(A.shape[1], np.inf), self.eps, self.solver, G=G, h=h)
@@ -353,9 +366,9 @@ class WheelAllocation:
         return WheelStep(a.tau, realised, sat, lim & moving, force, self.steer.copy())
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        u = np.asarray(self.controller(t, q, nu), dtype=float)
+        u = self.controller_output(self.controller(t, q, nu))
         demand = u[:3]
-        st = self.step(float(q[2]), demand)
+        st = self.step(as_scalar("q[2] (heading ψ [rad])", q[2]), demand)
         told = getattr(self.controller, "input_applied", None)
         if told is not None:
             told(np.concatenate((st.realised, u[3:])))
@@ -366,6 +379,20 @@ class WheelAllocation:
                      "steer_limited": st.steer_limited.astype(float),
                      "wheel_force": st.force, "wheel_steer": st.steer}
         return np.concatenate((st.w, u[3:]))
+
+    @staticmethod
+    def controller_output(u: Any) -> FloatArray:
+        """The wrapped controller's return as a finite (3 + n_arm,) array, or an mmrbd error
+        naming it (a wrong length would otherwise fail deep inside the allocation)."""
+        name = "controller(t, q, nu) (the wrapped controller's [F_X, F_Y, T_Z, arm torques…])"
+        try:
+            shape = np.shape(u)
+        except ValueError:   # ragged: as_array reports it
+            shape = (-1,)
+        arr = as_array(name, u, shape)
+        if arr.ndim != 1 or arr.size < 3:
+            raise ShapeError(name, (3,), arr.shape)
+        return arr
 
     def log(self) -> dict[str, FloatArray]:
         return dict(self._log)

@@ -4,6 +4,7 @@ wheel-level QP allocation under friction-circle polygons, and the rigatos-N-vehi
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -39,7 +40,7 @@ def test_body_wrench_matrix_against_cross_products():
     for _ in range(20):
         w = rng.normal(0, 50, 8)
         np.testing.assert_allclose(base.body_wrench_matrix() @ w,
-                                   _wrench_by_cross_products(RNG_POSITIONS, w), atol=1e-12)
+                                   _wrench_by_cross_products(RNG_POSITIONS, w), rtol=0, atol=1e-12)
 
 
 def test_world_input_matrix_by_virtual_work_of_the_contact_points():
@@ -132,7 +133,7 @@ def test_allocation_without_active_limit_reproduces_the_demand():
         tb = np.r_[c * demand[0] + s * demand[1], -s * demand[0] + c * demand[1], demand[2]]
         A, b = al.Lam @ al.Bw, al.Lam @ tb
         np.testing.assert_allclose(st.w, np.linalg.solve(A.T @ A + al.eps * np.eye(8),
-                                                         A.T @ b), atol=1e-9)
+                                                         A.T @ b), rtol=0, atol=1e-9)
 
 
 def test_allocation_of_a_pure_push_beyond_the_limits_puts_every_wheel_at_its_vertex():
@@ -186,7 +187,7 @@ def test_steering_turns_at_most_its_rate_and_each_force_lies_along_its_wheel():
         u = np.column_stack([np.cos(st.steer), np.sin(st.steer)])
         f = st.w.reshape(4, 2)
         np.testing.assert_allclose(f[:, 0] * u[:, 1] - f[:, 1] * u[:, 0], 0.0, atol=1e-7)
-        np.testing.assert_allclose(np.sum(f * u, axis=1), st.force, atol=1e-9)
+        np.testing.assert_allclose(np.sum(f * u, axis=1), st.force, rtol=0, atol=1e-9)
         prev = st.steer
 
 
@@ -308,11 +309,11 @@ def test_input_applied_feeds_the_filter_the_realised_virtual_input(rigatos):
     twin(0.0, q, np.zeros(5))  # the same correction and prediction with v …
     kf = twin.kf
     x_corr = np.linalg.solve(kf.A, kf.x - kf.B @ v)  # … undone, then predicted with v_a
-    np.testing.assert_allclose(ctrl.kf.x, kf.A @ x_corr + kf.B @ va, atol=1e-10)
+    np.testing.assert_allclose(ctrl.kf.x, kf.A @ x_corr + kf.B @ va, rtol=0, atol=1e-10)
     same = RigatosFlatController(p, ref, 1e-3)
     u2 = same(0.0, q, np.zeros(5))
     same.input_applied(u2)  # the command itself was applied: nothing changes
-    np.testing.assert_allclose(same.kf.x, kf.x, atol=1e-12)
+    np.testing.assert_allclose(same.kf.x, kf.x, rtol=0, atol=1e-12)
 
 
 def test_input_applied_before_a_call_is_an_error(rigatos):
@@ -341,7 +342,7 @@ def test_wheel_allocation_tells_the_controller_the_realised_inputs():
     al = WheelAllocation(rec, VehicleConfig(mass=46.5), 1e-3)
     out = al(0.0, np.array([0.0, 0.0, 0.4, 0.0, 0.0]), np.zeros(5))
     np.testing.assert_allclose(out[8:], [1.5, -0.5])
-    np.testing.assert_allclose(rec.told[0][:3], al.log()["u_realised"], atol=1e-12)
+    np.testing.assert_allclose(rec.told[0][:3], al.log()["u_realised"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(rec.told[0][3:], [1.5, -0.5])
     assert np.linalg.norm(rec.told[0][:2]) == pytest.approx(4 * 10.0 / 0.12, rel=1e-3)
 
@@ -354,3 +355,24 @@ def test_low_friction_saturates_without_observer_wind_up():
     assert res.meta["alloc_saturated_fraction"] > 0.02
     rms = res.meta["rms_after_5s"]
     assert max(rms.values()) <= 10e-3, rms
+
+
+_VEHICLE_BAD_INPUT = [
+    (lambda: wheel_commands([1.0, 2.0, 3.0]), ShapeError, "even length"),
+    (lambda: wheel_commands("1, 2"), ConfigurationError, "w (tyre forces"),
+    (lambda: FourWheelSteered(positions=3), ShapeError, "positions"),
+    (lambda: VehicleConfig(mass=46.5, steer_rate=True), ConfigurationError, "steer_rate"),
+    (lambda: _allocator().step(0.0, [1.0, 2.0]), ShapeError, "demand"),
+    (lambda: _allocator().step(0.0, [1.0, np.nan, 0.0]), ConfigurationError, "demand"),
+    (lambda: _allocator().step(np.nan, [1.0, 0.0, 0.0]), ConfigurationError, "psi"),
+    (lambda: WheelAllocation(lambda t, q, nu: np.zeros(2), VehicleConfig(mass=46.5), 1e-3)(
+        0.0, np.zeros(5), np.zeros(5)), ShapeError, "controller(t, q, nu)"),
+    (lambda: _allocator()(0.0, np.r_[0.0, 0.0, np.nan, 0.0, 0.0], np.zeros(5)),
+     ConfigurationError, "q[2]"),
+]
+
+
+@pytest.mark.parametrize("make, error, words", _VEHICLE_BAD_INPUT)
+def test_vehicle_bad_input_raises_mmrbd_errors_naming_the_argument(make, error, words):
+    with pytest.raises(error, match=re.escape(words)):
+        make()
