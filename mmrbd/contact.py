@@ -75,7 +75,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import FloatArray, as_positive
+from ._checks import FloatArray, as_array, as_nonnegative, as_positive
 from .bases import BaseModel
 from .errors import ConfigurationError, ModelError
 
@@ -113,12 +113,8 @@ class ContactParameters:
         if f > 1.0:
             raise ConfigurationError(f"contact drive_load must be in (0, 1], received {f}")
         s(self, "drive_load", f)
-        h = self.implicit_horizon
-        if not isinstance(h, (int, float)) or isinstance(h, bool) or not math.isfinite(h) \
-                or h < 0:
-            raise ConfigurationError(f"contact implicit_horizon must be a finite number ≥ 0 "
-                                     f"[s], received {h!r}")
-        s(self, "implicit_horizon", float(h))
+        s(self, "implicit_horizon",
+          as_nonnegative("contact implicit_horizon [s]", self.implicit_horizon))
 
 
 @dataclass(frozen=True)
@@ -147,9 +143,15 @@ class ContactDrive(BaseModel):
         s = object.__setattr__
         s(self, "wheel_radius", as_positive("wheel_radius", self.wheel_radius))
         s(self, "half_track", as_positive("half_track", self.half_track))
-        loads = tuple(as_positive("normal load", n) for n in self.normal_loads)
-        signs = tuple(float(x) for x in self.wheel_signs)
-        if len(loads) != 2 or len(signs) != 2 or any(x not in (1.0, -1.0) for x in signs):
+        loads = tuple(float(n) for n in as_array(
+            "normal_loads (N_r, N_l) [N]", self.normal_loads, (2,)))
+        signs = tuple(float(x) for x in as_array(
+            "wheel_signs (s_r, s_l), each ±1", self.wheel_signs, (2,)))
+        names = self.wheel_names
+        if isinstance(names, str) or len(tuple(names)) != 2 or not all(
+                isinstance(n, str) for n in names):
+            raise ModelError(f"ContactDrive needs two wheel_names (right, left), got {names!r}")
+        if any(n <= 0 for n in loads) or any(x not in (1.0, -1.0) for x in signs):
             raise ModelError(f"ContactDrive needs two normal loads > 0 and two wheel signs ±1, "
                              f"got {self.normal_loads} and {self.wheel_signs}")
         if not isinstance(self.params, ContactParameters):

@@ -11,6 +11,7 @@ step 40× smaller (the integrator); the static normal loads against the masses i
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -19,6 +20,7 @@ import pytest
 
 import mmrbd
 from mmrbd.contact import (
+    ContactDrive,
     ContactParameters,
     contact_base,
     contact_report,
@@ -26,7 +28,7 @@ from mmrbd.contact import (
     rolling_state,
     with_friction,
 )
-from mmrbd.errors import ConfigurationError, ModelError
+from mmrbd.errors import ConfigurationError, ModelError, ShapeError
 from mmrbd.paper_robots import urdf_path
 
 BASE: dict[str, Any] = dict(base=urdf_path("dongxu_base.urdf"), geometry=False)
@@ -64,7 +66,7 @@ def test_rolling_state_is_the_ideal_models_state() -> None:
     q, nu = rng.normal(size=rolling.nq), rng.normal(size=rolling.n_reduced)
     q_i, nu_i = rolling_state(robot, q, rolling.velocity(q, nu))  # a rolling motion
     np.testing.assert_allclose(q_i, np.r_[q[:3], q[5:]])
-    np.testing.assert_allclose(nu_i, nu, atol=1e-12)
+    np.testing.assert_allclose(nu_i, nu, rtol=0, atol=1e-12)
 
 
 def test_layout_is_free_base_plus_wheel_coordinates() -> None:
@@ -75,7 +77,7 @@ def test_layout_is_free_base_plus_wheel_coordinates() -> None:
     np.testing.assert_array_equal(robot.null_space(robot.neutral()), np.eye(robot.nv))
     # the same bodies: M is the rolling plant's unconstrained M
     q = np.random.default_rng(0).normal(size=robot.nq)
-    np.testing.assert_allclose(robot.mass_matrix(q), rolling.mass_matrix(q), atol=1e-12)
+    np.testing.assert_allclose(robot.mass_matrix(q), rolling.mass_matrix(q), rtol=0, atol=1e-12)
 
 
 def test_slip_is_the_contact_point_velocity_from_pinocchio() -> None:
@@ -267,3 +269,25 @@ def test_a_recognised_non_differential_base_names_the_wheels_mode_asked_for(mode
     with pytest.raises(ModelError, match=rf"wheels='{mode}' needs a differential drive base, "
                                          r"got Mecanum; use wheels='locked'"):
         mmrbd.load_robot(base=MECANUM_URDF, geometry=False, wheels=mode)
+
+
+@pytest.mark.parametrize("kwargs, error, words", [
+    ({"normal_loads": 5.0}, ShapeError, "normal_loads"),
+    ({"normal_loads": (5.0, -1.0)}, ModelError, "normal loads > 0"),
+    ({"wheel_signs": ("a", "b")}, ConfigurationError, "wheel_signs"),
+    ({"wheel_signs": (1.0, 0.5)}, ModelError, "wheel signs ±1"),
+    ({"wheel_names": ("r", "l", "c")}, ModelError, "two wheel_names"),
+    ({"wheel_names": "rl"}, ModelError, "two wheel_names"),
+])
+def test_contact_drive_bad_input_names_the_argument(kwargs, error, words):
+    args = {"wheel_radius": 0.1, "half_track": 0.2, "normal_loads": (50.0, 50.0), **kwargs}
+    with pytest.raises(error, match=re.escape(words)):
+        ContactDrive(**args)
+
+
+def test_implicit_horizon_takes_any_real_number_type():
+    assert ContactParameters(implicit_horizon=np.float32(1e-3)).implicit_horizon == \
+        pytest.approx(1e-3, rel=1e-7)
+    for bad in (-1e-3, math.nan, True, "1e-3"):
+        with pytest.raises(ConfigurationError, match="implicit_horizon"):
+            ContactParameters(implicit_horizon=bad)
