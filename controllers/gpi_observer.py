@@ -23,7 +23,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from mmrbd._checks import FloatArray, as_array, as_positive, as_positive_int
-from mmrbd.errors import ConfigurationError
+from mmrbd.errors import ConfigurationError, ShapeError
 
 from .polynomials import coefficients_from_roots, repeated_root
 
@@ -162,7 +162,16 @@ class GPIObserverBank:
 
     def reset(self, y0: Sequence[float], derivatives: Sequence[Sequence[float]]) -> None:
         """Start channel i at output y0[i] with known derivatives[i] (see GPIObserver.reset)."""
-        for o, rows, y, d in zip(self.channels, self._blocks, y0, derivatives):
+        k = len(self.channels)
+        y0 = as_array(f"y0 (one output per channel, {k})", y0, (k,))
+        try:
+            nd = -1 if isinstance(derivatives, (str, bytes)) else len(derivatives)
+        except TypeError:
+            nd = -1
+        if nd != k:
+            raise ShapeError(f"derivatives (one sequence of derivatives per channel, {k})",
+                             (k,), (nd,))
+        for o, rows, y, d in zip(self.channels, self._blocks, y0, derivatives, strict=True):
             o.reset(y, d)
             self.z[rows] = o.z
         self._y_prev[:] = y0

@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from mmrbd._checks import FloatArray, as_gains, as_nonnegative
+from mmrbd._checks import FloatArray, as_array, as_gains, as_nonnegative
 from mmrbd.errors import ConfigurationError, ControllerError, UnknownNameError
 from mmrbd.regressor import SlotineLiRegressor, link_bodies
 
@@ -76,9 +76,14 @@ def boundary_layer(s: Any, k: Any, phi: Any) -> FloatArray:
 
     Lipschitz in s with constant max_i k_i/φ_i; equal to ±k_i outside the layer |s_i| ≥ φ_i.
     """
-    s, k, phi = (np.asarray(x, dtype=float) for x in (s, k, phi))
-    if np.any(~(phi > 0)) or np.any(~np.isfinite(phi)):
-        raise ConfigurationError(f"boundary layer phi must be finite and > 0, got {phi!r}")
+    if isinstance(s, (str, bytes)) or np.ndim(s) != 1:
+        raise ConfigurationError(f"boundary layer s must be a vector (m,) of numbers, "
+                                 f"received {s!r:.80}")
+    s = as_array("boundary layer s", s, (len(s),))
+    k = as_gains("boundary layer k", k, len(s))
+    phi = as_gains("boundary layer phi", phi, len(s))
+    if np.any(phi <= 0):
+        raise ConfigurationError(f"boundary layer phi must be finite and > 0, got {phi.tolist()}")
     return np.asarray(k * np.clip(s / phi, -1.0, 1.0))
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import mmrbd
+from mmrbd.errors import ShapeError
 from mmrbd.controllers.clutch import Clutch
 from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank
 from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
@@ -169,8 +170,10 @@ def test_output_feedback_rebuilds_theta_and_v_from_the_observers():
     L = {key: np.asarray(val)[k] for key, val in res.logs.items()}
     th, v = L["theta_used"], L["v_used"]
     # the controller's θ, v are the observers' (logged at the same step)
-    np.testing.assert_allclose(th, np.arctan2(L["y_hat"][:, 1], L["x_hat"][:, 1]), atol=1e-12)
-    np.testing.assert_allclose(v, np.hypot(L["y_hat"][:, 1], L["x_hat"][:, 1]), atol=1e-12)
+    # (rtol=0: the measured q[2] differs from atan2(ẏ̂, ẋ̂) by only ≈ 1e-7 rad here)
+    xd, yd = L["x_hat"][:, 1], L["y_hat"][:, 1]
+    np.testing.assert_allclose(th, np.arctan2(yd, xd), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, np.hypot(yd, xd), rtol=0, atol=1e-12)
     # ... and they converge to the plant's (heading in the second quadrant: ẋ < 0 < ẏ)
     assert np.all((res.q[k, 2] > math.pi / 2 + 0.1) & (res.q[k, 2] < math.pi)) and np.all(v > 0.9)
     assert np.abs(_wrapped(th - res.q[k, 2])).max() < 1e-5      # rad
@@ -225,3 +228,14 @@ def test_torques_realise_the_virtual_inputs_on_the_nominal_model(gpi, seed):
     assert np.abs(virtual).min() > 1e-3
     nud = mmrbd.reduced_acceleration(gpi, q, nu, tau)
     np.testing.assert_allclose(nud[:3], virtual, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("y0, derivatives, words", [
+    ([0.0], [[0.0, 0.0], [0.0, 0.0]], "y0"),
+    ([0.0, 0.0], [[0.0, 0.0]], "derivatives"),
+    ([0.0, 0.0, 0.0], [[0.0, 0.0]] * 3, "y0"),
+])
+def test_observer_bank_reset_refuses_a_wrong_number_of_channels(y0, derivatives, words):
+    bank = GPIObserverBank([GPIObserver(3, 5, 1e-3, rate=15.0) for _ in range(2)])
+    with pytest.raises(ShapeError, match=words):
+        bank.reset(y0, derivatives)

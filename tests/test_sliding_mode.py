@@ -9,7 +9,7 @@ import scipy.linalg
 from mmrbd.controllers.dongxu import chained_dynamics
 from mmrbd.controllers.gains import rho_bodies
 from mmrbd.controllers.sliding_mode import SlidingMode, boundary_layer, sliding_mode_scenario
-from mmrbd.errors import ConfigurationError, MmrbdError, UnknownNameError
+from mmrbd.errors import ConfigurationError, MmrbdError, ShapeError, UnknownNameError
 from mmrbd.reduced import reduced_acceleration
 from mmrbd.regressor import (
     inertial_bodies,
@@ -93,7 +93,7 @@ def test_switching_gain_is_the_tight_bound_on_the_model_error(exact):
     Y2 = Om.T @ slotine_li_regressor(nominal, q, qdot, Om @ eta, Omd @ eta + Om @ eta_dot)
     M2, C2, G2, _ = chained_dynamics(nominal, chain, q, nu)
     a0 = parameter_vector(nominal)
-    np.testing.assert_allclose(Y2 @ a0, M2 @ eta_dot + C2 @ eta + G2, atol=1e-9)
+    np.testing.assert_allclose(Y2 @ a0, M2 @ eta_dot + C2 @ eta + G2, rtol=0, atol=1e-9)
     carried, rho = link_bodies(nominal), {}
     for link, r in rho_bodies(nominal, 0.2).items():
         rho[carried[link]] = rho.get(carried[link], 0.0) + r
@@ -178,3 +178,16 @@ def test_closed_loop_converges_and_rejects_friction_better_than_ct():
     assert arm[-1] < 0.1 * arm[0]
     assert arm[-200:].max() < 0.7 * arm_ct[-200:].max()
     assert res.meta["controller"] == "sliding-mode" and "saturation" in res.meta
+
+
+@pytest.mark.parametrize("s, k, phi, error, words", [
+    ([1.0, 2.0], [1.0, 2.0, 3.0], 0.1, ShapeError, "boundary layer k"),
+    ([1.0, 2.0], 1.0, [0.1, 0.1, 0.1], ShapeError, "boundary layer phi"),
+    ("12", 1.0, 0.1, ConfigurationError, "boundary layer s"),
+    ([1.0, 2.0], "1", 0.1, ConfigurationError, "boundary layer k"),
+    ([1.0, 2.0], 1.0, 0.0, ConfigurationError, "boundary layer phi"),
+    ([1.0, np.nan], 1.0, 0.1, ConfigurationError, "boundary layer s"),
+])
+def test_boundary_layer_bad_input_names_the_argument(s, k, phi, error, words):
+    with pytest.raises(error, match=words):
+        boundary_layer(s, k, phi)
