@@ -141,14 +141,20 @@ class LinearKalmanFilter:
 
     @property
     def P(self) -> FloatArray:
-        """The covariance (n, n) (assembled from the channels' blocks on the fast path)."""
+        """The covariance (n, n). On the batched fast path it is assembled from the channels'
+        blocks on each get and returned read-only (an element write would be lost: assign a
+        whole new matrix, ``kf.P = P``, instead)."""
         if self._Pb is not None:
             assert self._ch is not None
-            return self._ch.full(self._Pb, self.A.shape[0])
+            full = self._ch.full(self._Pb, self.A.shape[0])
+            full.setflags(write=False)
+            return full
         return self._P
 
     @P.setter
     def P(self, P: FloatArray) -> None:
+        n = self.A.shape[0]
+        P = as_array("P (the covariance)", P, (n, n))
         self._Pb = None if self._ch is None else self._ch.blocks(P)
         if self._Pb is None:
             self._ch = None  # P couples the channels: the dense recursion from now on

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mmrbd.controllers.kalman import LinearKalmanFilter, discretize
-from mmrbd.errors import ControllerError
+from mmrbd.errors import ConfigurationError, ControllerError, ShapeError
 
 
 def _textbook(A, B, C, Q, R, x, P, zs, us):
@@ -128,3 +128,23 @@ def test_singular_innovation_is_a_controller_error():
     assert f.channels == 4
     with pytest.raises(ControllerError, match="singular"):
         f.correct(np.zeros(4))
+
+
+def test_fast_path_covariance_is_read_only_and_whole_assignment_is_checked():
+    """On the batched path kf.P is assembled on every get: an element write would be lost, so
+    the array is read-only; assigning a whole matrix works (and is shape-checked)."""
+    rng = np.random.default_rng(7)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    n = A.shape[0]
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0)
+    assert f.channels == 4
+    with pytest.raises(ValueError, match="read-only"):
+        f.P[0, 0] = 5.0
+    P1 = 2.0 * P0
+    f.P = P1
+    np.testing.assert_array_equal(f.P, P1)
+    assert f.channels == 4
+    with pytest.raises(ShapeError, match="P"):
+        f.P = np.eye(n + 1)
+    with pytest.raises(ConfigurationError, match="P"):
+        f.P = np.full((n, n), np.nan)
