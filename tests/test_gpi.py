@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import mmrbd
-from mmrbd.errors import ShapeError
+from mmrbd.errors import ConfigurationError, ShapeError
 from mmrbd.controllers.clutch import Clutch
 from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank
 from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
@@ -239,3 +239,11 @@ def test_observer_bank_reset_refuses_a_wrong_number_of_channels(y0, derivatives,
     bank = GPIObserverBank([GPIObserver(3, 5, 1e-3, rate=15.0) for _ in range(2)])
     with pytest.raises(ShapeError, match=words):
         bank.reset(y0, derivatives)
+
+
+@pytest.mark.parametrize("kwargs, words", [({"noise": -0.01}, "noise"),
+                                           ({"velocity_noise": -0.01}, "velocity_noise"),
+                                           ({"noise": "0.1"}, "noise")])
+def test_negative_noise_is_refused_by_name(kwargs, words):
+    with pytest.raises(ConfigurationError, match=f"^{words} "):
+        mmrbd.run_scenario("gpi", duration=0.01, progress=False, **kwargs)

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from .._checks import as_nonnegative
 from ..paper_robots import load_paper_robot
 from ..sensors import MeasurementNoise
 from .registry import ScenarioSetup, register
@@ -38,7 +39,9 @@ def _setup(duration: float, dt: float, noise: float, velocity_noise: float | Non
     plant = nominal.with_parameters(masses=masses) if masses else nominal
     ref = circle_and_sinusoid(radius=15.0, w1=0.1, amplitude=math.pi / 2, w2=0.06)
     ctrl = GPIFlatController(nominal, ref, dt, feedback=feedback)
-    nu_std = noise if velocity_noise is None else velocity_noise
+    noise = as_nonnegative("noise (σ of the measured coordinates [m, rad])", noise)
+    nu_std = noise if velocity_noise is None else as_nonnegative(
+        "velocity_noise (σ of the measured velocities [m/s, rad/s])", velocity_noise)
     controller = ctrl if noise == 0 and nu_std == 0 else MeasurementNoise(
         ctrl, q_std=[noise] * 5, nu_std=[nu_std] * 4, seed=NOISE_SEED)
     q0 = np.array([14.0, -0.5, math.pi / 2 + 0.2, 0.3, 0.0])
