@@ -67,6 +67,7 @@ from . import reduced as _reduced
 from ._checks import FloatArray
 from .bases import DifferentialDrive, DifferentialDriveCasters, DifferentialDriveWheels, Mecanum
 from .compose import urdf_wheel_radius
+from .contact import ContactDrive
 from .errors import ConfigurationError, SimulationError
 from .joint_states import joint_names, locked_axis
 from .robot import PassiveJoint, Robot, Workspace
@@ -452,7 +453,11 @@ def _reduced_kkt(robot: Robot, states: list[_State]) -> tuple[float, str]:
         e = qdd - qdd_ref
         err, ref = float(e @ M @ e), float(qdd_ref @ M @ qdd_ref)
         worst = max(worst, math.sqrt(max(err, 0.0) / max(ref, 1e-300)))
-    return worst, "mmrbd.reduced_acceleration vs [[M, Jᵀ], [J, 0]] with Pinocchio's M, h"
+    what = "mmrbd.reduced_acceleration vs [[M, Jᵀ], [J, 0]] with Pinocchio's M, h"
+    if isinstance(robot.base_model, ContactDrive):
+        what += (" (wheels=\"contact\": both without the ground friction, which only "
+                 "simulate applies)")
+    return worst, what
 
 
 def _multiplier(robot: Robot, states: list[_State]) -> tuple[float, str]:
@@ -492,7 +497,11 @@ def _drift(plant: Robot, q0: FloatArray, nu0: FloatArray, duration: float,
 def _energy(robot: Robot, seed: int, duration: float, dt: float) -> tuple[float, str]:
     """Relative energy drift. A run over the limit, or one that diverges, is repeated once at
     dt/4 (RK4's energy error then falls ~256×, a non-conservative model term does not), and that
-    run is reported."""
+    run is reported. Not checked on a wheels="contact" robot: its ground friction (applied by
+    simulate) dissipates energy by design (tests/test_contact.py checks the friction work)."""
+    if isinstance(robot.base_model, ContactDrive):
+        return 0.0, ("not checked: wheels=\"contact\" ground friction dissipates energy "
+                     "(simulate applies it; mmrbd.contact_report gives the slip)")
     plant = conservative(robot)
     rng = np.random.default_rng(seed + 1)
     q0 = sample_configuration(plant, rng)

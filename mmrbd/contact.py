@@ -65,6 +65,11 @@ passes between rolling and sliding (first order there). ``implicit_horizon = 0``
 
 Reported per wheel (:func:`contact_report`, :func:`contact_state`): the slip velocities
 s_long, s_lat [m/s] and the friction forces F_long, F_lat [N] (on the wheel, along t and n).
+
+Only :func:`mmrbd.simulate` applies the ground friction. The model functions on the robot
+(``robot.reduced``, :func:`mmrbd.reduced_acceleration`, :func:`mmrbd.constraint_force`) see a
+frictionless base, and :func:`mmrbd.check_robot` says so in its KKT check and skips its
+energy-conservation check (the friction dissipates by design).
 """
 
 from __future__ import annotations

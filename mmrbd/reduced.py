@@ -268,6 +268,9 @@ def reduced_acceleration(
 
     One CRBA and one RNEA: Sᵀ RNEA(q, Sν, Ṡν) = Sᵀ M Ṡ ν + Sᵀ C S ν + Sᵀ G; damper and springs
     included. ``ws`` is accepted for compatibility and unused.
+
+    A ``wheels="contact"`` robot is treated as frictionless here: its ground friction is
+    applied only by :func:`mmrbd.simulate` (include it by passing its generalised force as f).
     """
     q, nu, tau = robot.check_q(q), robot.check_nu(nu), robot.check_tau(tau)
     f = None if f is None else as_array("f", f, (robot.nv,))

@@ -291,3 +291,14 @@ def test_implicit_horizon_takes_any_real_number_type():
     for bad in (-1e-3, math.nan, True, "1e-3"):
         with pytest.raises(ConfigurationError, match="implicit_horizon"):
             ContactParameters(implicit_horizon=bad)
+
+
+def test_check_robot_says_the_ground_friction_is_left_out() -> None:
+    """check_robot's model checks see a frictionless base (only simulate applies the friction):
+    the KKT check says so, the energy check (friction dissipates by design) is skipped with a
+    note instead of failing."""
+    report = mmrbd.check_robot(_load("dongxu", "contact"), samples=2)
+    assert report.ok, report.format()
+    checks = {c.name: c for c in report.checks}
+    assert "without the ground friction" in checks["reduced ν̇ = KKT solution"].detail
+    assert checks["energy conserved, unforced"].detail.startswith("not checked: wheels=")
