@@ -163,7 +163,7 @@ class GPIObserverBank:
     def reset(self, y0: Sequence[float], derivatives: Sequence[Sequence[float]]) -> None:
         """Start channel i at output y0[i] with known derivatives[i] (see GPIObserver.reset)."""
         k = len(self.channels)
-        y0 = as_array(f"y0 (one output per channel, {k})", y0, (k,))
+        y = as_array(f"y0 (one output per channel, {k})", y0, (k,))
         try:
             nd = -1 if isinstance(derivatives, (str, bytes)) else len(derivatives)
         except TypeError:
@@ -171,10 +171,10 @@ class GPIObserverBank:
         if nd != k:
             raise ShapeError(f"derivatives (one sequence of derivatives per channel, {k})",
                              (k,), (nd,))
-        for o, rows, y, d in zip(self.channels, self._blocks, y0, derivatives, strict=True):
-            o.reset(y, d)
+        for o, rows, yi, d in zip(self.channels, self._blocks, y, derivatives, strict=True):
+            o.reset(yi, d)
             self.z[rows] = o.z
-        self._y_prev[:] = y0
+        self._y_prev[:] = y
         self._share()
 
     def update(self, y: Sequence[float], bu: Sequence[float]) -> FloatArray:

@@ -397,7 +397,8 @@ def test_caster_joint_names_positions_and_rates(kin_any):
         want = _relative_rates(kin_any, data, q, qd, axes)
         for name in axes:
             assert rates[name] == pytest.approx(want[name], rel=1e-9, abs=1e-12), name
-        np.testing.assert_allclose(kin_any.nu_from_joint_velocities(q, rates), nu, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kin_any.nu_from_joint_velocities(q, rates), nu, rtol=0,
+                                   atol=1e-12)
         drive_only = {k: v for k, v in rates.items() if k not in axes}
         np.testing.assert_allclose(kin_any.nu_from_joint_velocities(q, drive_only), nu,
                                    rtol=0, atol=1e-12)

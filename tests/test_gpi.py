@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import mmrbd
-from mmrbd.errors import ConfigurationError, ShapeError
 from mmrbd.controllers.clutch import Clutch
 from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank
 from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
 from mmrbd.controllers.polynomials import coefficients_from_roots, repeated_root
 from mmrbd.controllers.tracking import ChainTracker
+from mmrbd.errors import ConfigurationError, ShapeError
 
 
 @pytest.mark.parametrize("n,p", [(3, 5), (4, 5), (2, 2)])
