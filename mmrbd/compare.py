@@ -21,8 +21,9 @@ Rules (each is code here, not a convention):
 5. **Baselines.** Computed torque (the robust law with ρ = χ = 0, swept over ``kp_scale``),
    Slotine–Li adaptive control (:mod:`mmrbd.controllers.adaptive`, swept over γ) and
    boundary-layer sliding mode (:mod:`mmrbd.controllers.sliding_mode`, swept over
-   ``kp_scale`` and the layer φ), all on the same reduced model, the same reference and the
-   same limits; :data:`BASELINE_SWEEPS` names each one's swept option and values.
+   ``kp_scale``; ``bench/compare_dongxu.py`` also sweeps its layer φ), all on the same reduced
+   model, the same reference and the same limits; :data:`BASELINE_SWEEPS` names each one's
+   swept option and values.
 
 Rows are plain dicts (JSON-serialisable); :func:`markdown_table` prints them.
 """

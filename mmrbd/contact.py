@@ -286,16 +286,13 @@ def with_friction(robot: Any, **changes: Any) -> Any:
     recomputed from the robot's masses (so also after :meth:`mmrbd.Robot.with_parameters`)."""
     from dataclasses import fields
 
-    from .robot import Robot
-
     base = contact_base(robot)
     valid = [f.name for f in fields(ContactParameters)]
     bad = [k for k in changes if k not in valid]
     if bad:
         raise ConfigurationError(f"with_friction: unknown parameter {bad[0]!r}; valid: {valid}")
     new = contact_drive(robot.model, base, replace(base.params, **changes))
-    return Robot(robot.model, new, robot.composed, robot.visual_model, robot.collision_model,
-                 robot.passive, robot.params, robot.name)
+    return replace(robot, base_model=new)
 
 
 def contact_drive(model: Any, dd: Any, params: ContactParameters) -> ContactDrive:

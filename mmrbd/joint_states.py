@@ -14,9 +14,9 @@ Which names appear:
 * **Caster rates** (``casters="kinematic"``): a caster's swivel and wheel rates are fixed by ν
   (its wheel rolls without slipping: q̇ = S ν, :class:`~mmrbd.bases.DifferentialDriveCasters`).
   ``joint_velocities`` reports them from S(q) ν; on input they are optional and, when given,
-  must agree with S(q) ν at the given q (relative 1e-9, the tolerance of the wheel rates and
-  mimic followers) or a ConfigurationError names the caster joint and by how much: leave them
-  out when they come from a sensor that is not exact.
+  must agree with S(q) ν at the given q (|given − S(q) ν| ≤ 1e-9 (1 + |S(q) ν|), the
+  tolerance of the wheel rates and mimic followers) or a ConfigurationError names the caster
+  joint and by how much: leave them out when they come from a sensor that is not exact.
 * **Mimic joints** (URDF ``<mimic>``), follower f of leader l, q_f = multiplier × q_l + offset:
 
   - not enforced (``mimic=False``, the default): the follower is an independent coordinate of q
@@ -26,7 +26,8 @@ Which names appear:
   - enforced (``mimic=True``): the follower is computed from its leader, both ways: reported as
     ``multiplier × q_l + offset`` (= q_f for a q on the constraint, :meth:`Robot.apply_mimic`)
     and rate ``multiplier × q̇_l``; on input it may be left out, and a follower that is given
-    must agree with its leader's value (relative 1e-9) or a ConfigurationError says by how much.
+    must agree with its leader's value (to 1e-9 (1 + |value|)) or a ConfigurationError says
+    by how much.
 * **Wheel rates**: the drive wheels' joint rates follow from ν for a differential drive and a
   :class:`~mmrbd.bases.Mecanum` base whose ``wheel_names`` are URDF wheel joints (locked, or
   coordinates with ``wheels="coordinates"``) with axles across their driving direction. Rates
@@ -56,7 +57,7 @@ import numpy as np
 from ._checks import FloatArray, as_array
 from .bases import DifferentialDrive, DifferentialDriveCasters, DifferentialDriveWheels, Mecanum
 from .compose import AXLE_TOLERANCE, axle_misalignment
-from .errors import ConfigurationError, UnknownNameError
+from .errors import ConfigurationError, ModelError, UnknownNameError
 from .robot import Robot
 
 __all__ = [
@@ -69,7 +70,7 @@ __all__ = [
     "q_from_joint_positions",
 ]
 
-_AGREE = 1e-9  # relative tolerance between values that must agree (twist vs wheels, mimic)
+_AGREE = 1e-9  # values that must agree (twist vs wheels, mimic): |a − b| ≤ _AGREE (1 + |b|)
 
 
 @dataclass(frozen=True)
@@ -148,7 +149,10 @@ def _caster_joints(robot: Robot) -> tuple[str, ...]:
     if not isinstance(base, DifferentialDriveCasters):
         return ()
     names = tuple(n for c in base.casters for n in (c.swivel_name, c.wheel_name))
-    assert names == tuple(base.coordinate_names[3:])
+    if names != tuple(base.coordinate_names[3:]):
+        raise ModelError(f"the casters' joints {names} are not the base's caster coordinates "
+                         f"{tuple(base.coordinate_names[3:])} (a DifferentialDriveCasters "
+                         "built out of order)")
     return names
 
 
