@@ -65,6 +65,11 @@ passes between rolling and sliding (first order there). ``implicit_horizon = 0``
 
 Reported per wheel (:func:`contact_report`, :func:`contact_state`): the slip velocities
 s_long, s_lat [m/s] and the friction forces F_long, F_lat [N] (on the wheel, along t and n).
+
+Only :func:`mmrbd.simulate` applies the ground friction. The model functions on the robot
+(``robot.reduced``, :func:`mmrbd.reduced_acceleration`, :func:`mmrbd.constraint_force`) see a
+frictionless base, and :func:`mmrbd.check_robot` says so in its KKT check and skips its
+energy-conservation check (the friction dissipates by design).
 """
 
 from __future__ import annotations
@@ -75,7 +80,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import FloatArray, as_positive
+from ._checks import FloatArray, as_array, as_nonnegative, as_positive
 from .bases import BaseModel
 from .errors import ConfigurationError, ModelError
 
@@ -113,12 +118,8 @@ class ContactParameters:
         if f > 1.0:
             raise ConfigurationError(f"contact drive_load must be in (0, 1], received {f}")
         s(self, "drive_load", f)
-        h = self.implicit_horizon
-        if not isinstance(h, (int, float)) or isinstance(h, bool) or not math.isfinite(h) \
-                or h < 0:
-            raise ConfigurationError(f"contact implicit_horizon must be a finite number ≥ 0 "
-                                     f"[s], received {h!r}")
-        s(self, "implicit_horizon", float(h))
+        s(self, "implicit_horizon",
+          as_nonnegative("contact implicit_horizon [s]", self.implicit_horizon))
 
 
 @dataclass(frozen=True)
@@ -147,9 +148,15 @@ class ContactDrive(BaseModel):
         s = object.__setattr__
         s(self, "wheel_radius", as_positive("wheel_radius", self.wheel_radius))
         s(self, "half_track", as_positive("half_track", self.half_track))
-        loads = tuple(as_positive("normal load", n) for n in self.normal_loads)
-        signs = tuple(float(x) for x in self.wheel_signs)
-        if len(loads) != 2 or len(signs) != 2 or any(x not in (1.0, -1.0) for x in signs):
+        loads = tuple(float(n) for n in as_array(
+            "normal_loads (N_r, N_l) [N]", self.normal_loads, (2,)))
+        signs = tuple(float(x) for x in as_array(
+            "wheel_signs (s_r, s_l), each ±1", self.wheel_signs, (2,)))
+        names = self.wheel_names
+        if isinstance(names, str) or len(tuple(names)) != 2 or not all(
+                isinstance(n, str) for n in names):
+            raise ModelError(f"ContactDrive needs two wheel_names (right, left), got {names!r}")
+        if any(n <= 0 for n in loads) or any(x not in (1.0, -1.0) for x in signs):
             raise ModelError(f"ContactDrive needs two normal loads > 0 and two wheel signs ±1, "
                              f"got {self.normal_loads} and {self.wheel_signs}")
         if not isinstance(self.params, ContactParameters):
@@ -279,16 +286,13 @@ def with_friction(robot: Any, **changes: Any) -> Any:
     recomputed from the robot's masses (so also after :meth:`mmrbd.Robot.with_parameters`)."""
     from dataclasses import fields
 
-    from .robot import Robot
-
     base = contact_base(robot)
     valid = [f.name for f in fields(ContactParameters)]
     bad = [k for k in changes if k not in valid]
     if bad:
         raise ConfigurationError(f"with_friction: unknown parameter {bad[0]!r}; valid: {valid}")
     new = contact_drive(robot.model, base, replace(base.params, **changes))
-    return Robot(robot.model, new, robot.composed, robot.visual_model, robot.collision_model,
-                 robot.passive, robot.params, robot.name)
+    return replace(robot, base_model=new)
 
 
 def contact_drive(model: Any, dd: Any, params: ContactParameters) -> ContactDrive:
