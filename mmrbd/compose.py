@@ -39,7 +39,7 @@ import copy
 import math
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -786,27 +786,36 @@ def _wheel_coordinates(robot: yourdfpy.Robot, base_model: BaseModel,
     )
 
 
+def _attach_to_carriers(
+    robot: yourdfpy.Robot, axle_midpoint: tuple[float, float], joint_names: Sequence[str],
+    carrier: Callable[[int], tuple[str, str]],
+) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
+    """Re-attach each joint of ``joint_names`` (same pose) to a massless carrier link fixed to
+    the θ link; ``carrier(k)`` names the k-th carrier (link, fixed joint). Pinocchio visits a
+    link's children in joint-name order: carrier joints named ``mmrbd_base_<0-9…>`` sort
+    before ``mmrbd_base_phi``/``mmrbd_base_root``, so their joints come right after θ in q.
+    Returns the carrier links and fixed joints to add."""
+    group = _rigid_group(robot, root_link(robot))
+    ox, oy = axle_midpoint
+    by_name = {j.name: j for j in robot.joints}
+    links, joints = [], []
+    for k, name in enumerate(joint_names):
+        link_name, joint_name = carrier(k)
+        links.append(yourdfpy.Link(name=link_name))
+        joints.append(yourdfpy.Joint(name=joint_name, type="fixed", parent="mmrbd_theta_link",
+                                     child=link_name))
+        j = by_name[name]
+        j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
+        j.parent = link_name
+    return links, joints
+
+
 def _attach_wheels_to_carriers(
     robot: yourdfpy.Robot, dd: DifferentialDriveWheels
 ) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
-    """Re-attach each wheel joint (same pose) to a massless carrier link fixed to the θ link.
-
-    Pinocchio visits a link's children in joint-name order: the carriers' fixed joints
-    (``mmrbd_base_0…``, ``mmrbd_base_1…``) sort before ``mmrbd_base_phi``/``mmrbd_base_root``,
-    so q = [x, y, θ, φ_right, φ_left, …]. Returns the carrier links and fixed joints to add."""
-    group = _rigid_group(robot, root_link(robot))
-    ox, oy = dd.axle_midpoint
-    by_name = {j.name: j for j in robot.joints}
-    links, joints = [], []
-    for k, name in enumerate(dd.wheel_names):
-        carrier = f"mmrbd_wheel_carrier_{k}"
-        links.append(yourdfpy.Link(name=carrier))
-        joints.append(yourdfpy.Joint(name=f"mmrbd_base_{k}wheel_carrier", type="fixed",
-                                     parent="mmrbd_theta_link", child=carrier))
-        j = by_name[name]
-        j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
-        j.parent = carrier
-    return links, joints
+    """The wheel joints on carriers: q = [x, y, θ, φ_right, φ_left, …]."""
+    return _attach_to_carriers(robot, dd.axle_midpoint, dd.wheel_names, lambda k: (
+        f"mmrbd_wheel_carrier_{k}", f"mmrbd_base_{k}wheel_carrier"))
 
 
 def _caster_model(robot: yourdfpy.Robot, base_model: BaseModel,
@@ -875,22 +884,10 @@ def _swivel_caster(robot: yourdfpy.Robot, swivel: yourdfpy.Joint, T: np.ndarray,
 def _attach_casters_to_carriers(
     robot: yourdfpy.Robot, base: DifferentialDriveCasters
 ) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
-    """Re-attach each caster's swivel joint (same pose) to a massless carrier link fixed to the
-    θ link, as :func:`_attach_wheels_to_carriers` does: ``mmrbd_base_caster…`` sorts before
-    ``mmrbd_base_phi``/``mmrbd_base_root``, so q = [x, y, θ, β_1, ψ_1, …]."""
-    group = _rigid_group(robot, root_link(robot))
-    ox, oy = base.axle_midpoint
-    by_name = {j.name: j for j in robot.joints}
-    links, joints = [], []
-    for k, c in enumerate(base.casters):
-        carrier = f"mmrbd_caster_carrier_{k}"
-        links.append(yourdfpy.Link(name=carrier))
-        joints.append(yourdfpy.Joint(name=f"mmrbd_base_caster{k:03d}_carrier", type="fixed",
-                                     parent="mmrbd_theta_link", child=carrier))
-        j = by_name[c.swivel_name]
-        j.origin = _tf((-ox, -oy, 0.0)) @ group[j.parent] @ _origin(j)
-        j.parent = carrier
-    return links, joints
+    """Each caster's swivel joint on a carrier: q = [x, y, θ, β_1, ψ_1, …]."""
+    swivels = [c.swivel_name for c in base.casters]
+    return _attach_to_carriers(robot, base.axle_midpoint, swivels, lambda k: (
+        f"mmrbd_caster_carrier_{k}", f"mmrbd_base_caster{k:03d}_carrier"))
 
 
 def _check_moving_links(robot: yourdfpy.Robot, label: str, exclude: Iterable[str]) -> None:
