@@ -156,19 +156,11 @@ def adaptive_scenario(ct_scenario: str, gamma: float, *, saturate: bool = False,
     ``meta["gamma"]`` records γ. Returns the :class:`~mmrbd.SimulationResult`."""
     from mmrbd.scenarios.runner import build_setup, run_scenario
 
-    from .saturation import Saturated
+    from .saturation import install_law
 
     setup = build_setup(ct_scenario, saturate=False, **options)
     law: Any = SlotineLiAdaptive(setup.controller, gamma, ball=ball)
-    if saturate:
-        law = Saturated(law, setup.plant.input_limits, setup.plant.input_names)
-        sat = law
-
-        def post(result: Any) -> None:
-            result.meta["saturation"] = sat.saturation_summary(float(result.t[-1]))
-
-        setup.post = post
-    setup.controller = law
+    install_law(setup, law, saturate)
     setup.meta = {**setup.meta, "gamma": float(gamma), "controller": "slotine-li-adaptive",
                   "saturate": bool(saturate)}
     return run_scenario(setup, progress=False)

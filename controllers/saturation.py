@@ -22,7 +22,7 @@ import numpy as np
 from mmrbd._checks import FloatArray
 from mmrbd.errors import ConfigurationError
 
-__all__ = ["Saturated"]
+__all__ = ["Saturated", "install_law"]
 
 
 class Saturated:
@@ -107,3 +107,17 @@ class Saturated:
                     "saturated_time_s": float(sat[i]),
                     "peak_commanded": float(self.peak_commanded[i])}
                 for i, n in enumerate(self.input_names)}
+
+
+def install_law(setup: Any, law: Any, saturate: bool) -> None:
+    """Make ``law`` the controller of the scenario ``setup``; with ``saturate`` wrapped in
+    :class:`Saturated` at the plant's effort limits, the run's saturation summary written to
+    ``result.meta["saturation"]`` by the setup's ``post``."""
+    if saturate:
+        law = sat = Saturated(law, setup.plant.input_limits, setup.plant.input_names)
+
+        def post(result: Any) -> None:
+            result.meta["saturation"] = sat.saturation_summary(float(result.t[-1]))
+
+        setup.post = post
+    setup.controller = law

@@ -216,22 +216,14 @@ def sliding_mode_scenario(scenario: str, *, phi: float = 0.01, rho_fraction: flo
     from mmrbd.scenarios.runner import build_setup, run_scenario
 
     from .gains import rho_bodies
-    from .saturation import Saturated
+    from .saturation import install_law
 
     stated = build_setup(scenario, bounds="a-priori", rho_fraction=rho_fraction, **options).meta
     setup = build_setup(f"{scenario}-ct", saturate=False, **options)
     inner = setup.controller
     law: Any = SlidingMode(inner, rho_bodies(inner.model, rho_fraction), stated["c1"],
                            stated["c2"], phi=phi, sampling_margin=sampling_margin)
-    if saturate:
-        law = Saturated(law, setup.plant.input_limits, setup.plant.input_names)
-        sat = law
-
-        def post(result: Any) -> None:
-            result.meta["saturation"] = sat.saturation_summary(float(result.t[-1]))
-
-        setup.post = post
-    setup.controller = law
+    install_law(setup, law, saturate)
     setup.meta = {**setup.meta, "controller": "sliding-mode", "phi": float(phi),
                   "rho_fraction": float(rho_fraction), "c1": stated["c1"], "c2": stated["c2"],
                   "saturate": bool(saturate)}
