@@ -26,10 +26,7 @@ from mmrbd._checks import FloatArray, as_array, as_nonnegative
 from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
 from mmrbd.errors import ControllerError, ModelError
 
-__all__ = ["CarLikeChain", "ChainedForm", "MapsFloats", "ThetaChain", "XChain", "solve2"]
-
-#: (z, u, Ω_I rows, Ω̇_I rows) of :meth:`ChainedForm.maps_floats`, in Python floats
-MapsFloats = tuple[list[float], list[float], list[list[float]], list[list[float]]]
+__all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain", "solve2"]
 
 
 def solve2(A: FloatArray, b: FloatArray) -> FloatArray:
@@ -125,18 +122,6 @@ class ChainedForm(ABC):
         ud = solve2(P, nuI_dot - self.phi2_dot(qI, nuI) @ u)
         return self.z(qI), u, ud
 
-    def maps_floats(self, qI: FloatArray, nuI: FloatArray) -> MapsFloats:
-        """:meth:`maps` as Python floats: z (n_base,), u (2,) as lists, Ω_I and Ω̇_I as lists of
-        n_base rows of 2 (a controller's hot path works on them entry by entry)."""
-        z, u, Om, Omd = self.maps(qI, nuI)
-        return z.tolist(), u.tolist(), Om.tolist(), Omd.tolist()
-
-    def reference_floats(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
-                         ) -> tuple[list[float], list[float], list[float]]:
-        """:meth:`reference` as lists of Python floats."""
-        z, u, ud = self.reference(qI, nuI, nuI_dot)
-        return z.tolist(), u.tolist(), ud.tolist()
-
 
 @dataclass(frozen=True)
 class ThetaChain(ChainedForm):
@@ -191,29 +176,21 @@ class ThetaChain(ChainedForm):
              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """u = [ω, v − z2 ω], Ω_I = [[c z2, c], [s z2, s], [1, 0]],
         Ω̇_I = ω [[z3 c − z2 s, −s], [z3 s + z2 c, c], [0, 0]]  (c, s = cos θ, sin θ)."""
-        z, u, Om, Omd = self.maps_floats(qI, nuI)
-        return np.array(z), np.array(u), np.array(Om), np.array(Omd)
-
-    def maps_floats(self, qI: FloatArray, nuI: FloatArray) -> MapsFloats:
-        """:meth:`maps` in Python floats (the closed forms above)."""
         th, c, s, z2, z3 = self._trig(qI)
         v, w = float(nuI[0]), float(nuI[1])
-        return ([th, z2, z3], [w, v - z2 * w], [[c * z2, c], [s * z2, s], [1.0, 0.0]],
-                [[w * (z3 * c - z2 * s), -s * w], [w * (z3 * s + z2 * c), c * w], [0.0, 0.0]])
+        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
+                np.array([[c * z2, c], [s * z2, s], [1.0, 0.0]]),
+                np.array([[w * (z3 * c - z2 * s), -s * w], [w * (z3 * s + z2 * c), c * w],
+                          [0.0, 0.0]]))
 
     def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """u* = [ω*, v* − z2* ω*], u̇* = φ2⁻¹ (ν̇* − φ̇2 u*) = [ω̇*, v̇* − z3* ω*² − z2* ω̇*]."""
-        z, u, ud = self.reference_floats(qI, nuI, nuI_dot)
-        return np.array(z), np.array(u), np.array(ud)
-
-    def reference_floats(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
-                         ) -> tuple[list[float], list[float], list[float]]:
-        """:meth:`reference` in Python floats (the closed forms above)."""
         th, _, _, z2, z3 = self._trig(qI)
         v, w = float(nuI[0]), float(nuI[1])
         vd, wd = float(nuI_dot[0]), float(nuI_dot[1])
-        return [th, z2, z3], [w, v - z2 * w], [wd, vd - z3 * w * w - z2 * wd]
+        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
+                np.array([wd, vd - z3 * w * w - z2 * wd]))
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,6 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-from pinocchio import crba as _crba
 from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import (
@@ -356,9 +355,9 @@ class DongXuRobust:
         self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
         self._no_columns = np.zeros((self.m, 0))
         self._no_deltas = np.zeros(0)
-        self._Om = np.zeros((model.nv, self.m))  # Ω, its base block refilled each step
+        self._Om, self._Omd = np.zeros((model.nv, self.m)), np.zeros((model.nv, self.m))
         ChainedBasis(self.chain, model.nv).fill(model.neutral(), np.zeros(self.m), self._Om,
-                                                np.zeros((model.nv, self.m)))
+                                                self._Omd)
         self.reset()
 
     @property
@@ -481,19 +480,17 @@ class DongXuRobust:
     def _chain_block(self, t: float, q: FloatArray, nu: FloatArray, p: float
                      ) -> tuple[Any, ...]:
         """The chain's tracking part at (t, q, ν) with internal state p: (reference sample,
-        e (s,), the rows [u, η, η̇, Λ] (4, m), ṗ, Ω_I, Ω̇_I as nested lists of floats, and the
-        chain's share of 2V, 2 V_I + e_IIᵀ e_II), from :class:`ChainTracking` (any chain
-        length s); the arm rows entry by entry in Python floats (the same operations as
-        numpy's), stacked by one ``np.array``."""
+        e (s,), η, η̇, Λ, u (m,), ṗ, Ω_I, Ω̇_I, and the chain's share of 2V,
+        2 V_I + e_IIᵀ e_II), from :class:`ChainTracking` (any chain length s)."""
         chain, nb = self.chain, self.n_base
         qI, nuI = q[:nb], nu[:2]
         chain.check(qI)
         ref = self.reference(t)
         rq, rnu, rnud = ref.q, ref.nu, ref.nudot
         chain.check(rq[:nb])
-        z, uI, OmI, OmdI = chain.maps_floats(qI, nuI)
-        zs, us, uds = chain.reference_floats(rq[:nb], rnu[:2], rnud[:2])
-        us1 = us[0]
+        z, uI, OmI, OmdI = chain.maps(qI, nuI)
+        zs, us, uds = chain.reference(rq[:nb], rnu[:2], rnud[:2])
+        us1 = float(us[0])
         if abs(us1) < self._min_rate:
             raise ControllerError(
                 f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
@@ -501,29 +498,18 @@ class DongXuRobust:
                 f"ẋ* ≠ 0 for z1 = x)"
             )
         e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, VI = self._tracking.evaluate_floats(
-            z, uI, zs, us, uds, p)  # η_I … V_I
-        el = [a - b for a, b in zip(q[nb:].tolist(), rq[nb:].tolist())]  # e_II
-        rl, rdl, nl = rnu[2:].tolist(), rnud[2:].tolist(), nu[2:].tolist()
+            z.tolist(), uI.tolist(), zs.tolist(), us.tolist(), uds.tolist(), p)  # η_I … V_I
+        eII = q[nb:] - rq[nb:]
+        # the arm rows entry by entry in Python floats (the same operations as numpy's)
+        el, rl, rdl, nl = eII.tolist(), rnu[2:].tolist(), rnud[2:].tolist(), nu[2:].tolist()
         K = self.K_II.tolist()
-        rows = np.array([[*uI, *nl],
-                         [eta1, eta2, *[r - k * x for r, k, x in zip(rl, K, el)]],
-                         [etad1, etad2, *[rd - k * (n - r) for rd, k, n, r in zip(rdl, K, nl, rl)]],
-                         [lam1, lam2, *el]])
-        eII = rows[3, 2:]
-        return (ref, np.array(e), rows, pdot, OmI, OmdI,
-                2.0 * VI + eII @ eII)
-
-    def _base_products(self, OmI: list[list[float]], OmdI: list[list[float]],
-                       rows: FloatArray) -> FloatArray:
-        """[q̇, ξ, ξ̇] (3, nv) = [Ω u, Ω η, Ω̇ η + Ω η̇] from Ω = diag(Ω_I, I): the base rows
-        in Python floats (a row of Ω_I has two entries: the same two products and sum as
-        numpy's Ω @ u), the arm rows copied."""
-        u, eta, etad = rows[0].tolist(), rows[1].tolist(), rows[2].tolist()
-        u0, u1, h0, h1, d0, d1 = u[0], u[1], eta[0], eta[1], etad[0], etad[1]
-        qd = [a * u0 + b * u1 for a, b in OmI]
-        xi = [a * h0 + b * h1 for a, b in OmI]
-        xid = [(c * h0 + d * h1) + (a * d0 + b * d1) for (a, b), (c, d) in zip(OmI, OmdI)]
-        return np.array([qd + u[2:], xi + eta[2:], xid + etad[2:]])
+        eta = np.array([eta1, eta2, *[r - k * x for r, k, x in zip(rl, K, el)]])
+        eta_dot = np.array([etad1, etad2,
+                            *[rd - k * (n - r) for rd, k, n, r in zip(rdl, K, nl, rl)]])
+        Lam = np.array([lam1, lam2, *el])
+        u = np.array([*uI.tolist(), *nl])
+        v2 = 2.0 * VI + eII @ eII
+        return ref, np.array(e), eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2
 
     def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray,
                  sampled: bool = False) -> tuple[FloatArray, FloatArray]:
@@ -538,12 +524,13 @@ class DongXuRobust:
             raise ControllerError("non-finite state given to the controller (the integration "
                                   "diverged: step too large for the gains?)")
         p = float(xc[0])
-        ref, e, rows, pdot, OmI, OmdI, v2 = self._chain_block(t, q, nu, p)
-        u, eta, eta_dot, Lam = rows
-        Om = self._Om  # Ω = diag(Ω_I, I): only the base block changes
+        ref, e, eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2 = self._chain_block(t, q, nu, p)
+        Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
         nb = self.n_base
         Om[:nb, :2] = OmI
-        qdot, xi, xi_dot = self._base_products(OmI, OmdI, rows)
+        Omd[:nb, :2] = OmdI
+        qdot = Om @ u
+        xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
         if terms.needs_regressor:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
             Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
             rhs = Y2 @ self.a0
@@ -553,7 +540,7 @@ class DongXuRobust:
         model.base_model.fill_input_matrix(q[:nb], self._B)  # arm block constant
         B2 = Om.T @ self._B
         ut = u - eta
-        M2 = Om.T @ _crba(model.model, self._ws.data, q) @ Om
+        M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
         delta = self.delta(t)
         if terms.empty:  # certainty equivalence: no terms, no guard
             deltas, delta_c = self._no_deltas, 0.0
