@@ -86,9 +86,14 @@ class ParameterTerms:
         self._block = np.array([g.start // 10 for g in groups], dtype=np.intp)
         self._all_blocks = bool(np.array_equal(self._block, np.arange(n_columns // 10)))
         self._Yg = np.zeros((0, 0, 10))
+        self._Y2 = np.zeros((0, n_columns))
+        #: ρ of each column's group (tiled groups only), (p,)
+        self._rho_columns = (np.repeat(self.rho, n_columns // self.n) if self._tiled
+                             else np.zeros(0))
 
     def bind(self, Y2: FloatArray) -> None:
         """This step's Y2 (m, p): Y2k (n, m, w) as a view of it where possible."""
+        self._Y2 = Y2
         if not self.n:
             self._Yg = np.zeros((0, Y2.shape[0], 10))
         elif self._whole:
@@ -99,11 +104,20 @@ class ParameterTerms:
             self._Yg = Y2.reshape(Y2.shape[0], -1, 10)[:, self._block, :].transpose(1, 0, 2)
 
     @property
+    def _tiled(self) -> bool:
+        """The groups tile Y2's columns in order (the paper's one group, or every body in the
+        split form): then the per-group sums are reshapes of whole-Y2 products."""
+        return self.n > 0 and (self._whole or self._all_blocks)
+
+    @property
     def live(self) -> int:
         return self.n
 
     def trace(self) -> float:
         """trace(Σ_k G_k) = Σ_k ρ_k ‖Y2k‖_F² (the held guard's trigger)."""
+        if self._tiled:  # Σ_ij ρ(j) Y2_ij², ρ(j) the bound of column j's group: two calls
+            Y2 = self._Y2
+            return float(np.vdot(Y2, Y2 * self._rho_columns))
         Yg = self._Yg
         return float(self.rho @ (Yg * Yg).sum(axis=(1, 2)))
 
@@ -118,6 +132,11 @@ class ParameterTerms:
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
         """Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, for δ per term ``deltas`` (n,)."""
+        if self._tiled:  # w = Y2ᵀ ũ at once; Σ_k c_k Y2k w_k = Y2 (c_k w_k)_k, one gemv each
+            Y2 = self._Y2
+            W = (ut @ Y2).reshape(self.n, -1)  # (n, w): w_k = Y2kᵀ ũ
+            coef = self.rho / (np.sqrt((W * W).sum(axis=1)) + deltas)
+            return np.asarray(Y2 @ (W * coef[:, None]).ravel())
         Yg = self._Yg
         W = ut @ Yg  # (n, w): w_k = Y2kᵀ ũ
         coef = self.rho / (np.sqrt((W * W).sum(axis=1)) + deltas)

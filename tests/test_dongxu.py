@@ -361,6 +361,36 @@ def test_robust_terms_against_their_formulas(dongxu, form):
         np.testing.assert_allclose(terms.disturbance.chi_norm(), np.linalg.norm(chi), rtol=1e-12)
 
 
+@pytest.mark.parametrize("subset", [None, (0, 2), (3, 1)])
+def test_parameter_terms_rhs_and_trace_on_any_groups(dongxu, subset):
+    """ParameterTerms' rhs and trace (the held guard's trigger) against the formulas per
+    group, Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k) and Σ_k ρ_k ‖Y2k‖_F², for groups that tile Y2's
+    columns (the paper's one group, every body: the whole-Y2 fast path) and groups that do
+    not (a subset of the bodies, in and out of order: the per-group views)."""
+    ctrl, _ = _controller(dongxu, "split", 0.0, 0.0)
+    p = ctrl.a0.size
+    rng = np.random.default_rng(41)
+    bodies = range(p // 10) if subset is None else subset
+    rhos = rng.uniform(0.1, 2.0, len(bodies))
+    cases = [[(np.arange(10 * b, 10 * b + 10), float(r)) for b, r in zip(bodies, rhos)]]
+    if subset is None:
+        cases.append([(np.arange(p), float(rhos[0]))])
+    for groups in cases:
+        P = ParameterTerms([ParameterGroup(str(k), int(c[0]), int(c[-1]) + 1, r)
+                            for k, (c, r) in enumerate(groups)], p)
+        for _ in range(5):
+            _, _, Y2, _ = _chained_sample(dongxu, ctrl, rng)
+            P.bind(Y2)
+            ut = rng.standard_normal(ctrl.m) * 10.0 ** rng.uniform(-2, 0)
+            d = 10.0 ** rng.uniform(-3, 0, len(groups))
+            want = sum(r * Y2[:, c] @ (Y2[:, c].T @ ut) / (np.linalg.norm(Y2[:, c].T @ ut) + dk)
+                       for (c, r), dk in zip(groups, d, strict=True))
+            np.testing.assert_allclose(P.rhs(ut, d), want, rtol=1e-12,
+                                       atol=1e-13 * np.abs(want).max())
+            tr = sum(r * float(np.sum(Y2[:, c] ** 2)) for c, r in groups)
+            np.testing.assert_allclose(P.trace(), tr, rtol=1e-12)
+
+
 @pytest.mark.parametrize("form", ["paper", "split"])
 def test_robust_terms_bound_the_lyapunov_derivative(dongxu, form):
     """The step of the proof: for every a with ‖a_k − a0_k‖ ≤ ρ_k and every disturbance with
