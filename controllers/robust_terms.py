@@ -45,6 +45,12 @@ __all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "Par
            "RobustTerms"]
 
 
+def _norm(x: FloatArray) -> float:
+    """‖x‖₂ of a real vector: √(x·x), numpy's own formula for ``np.linalg.norm(x)`` (so the
+    same number) without its dispatch (≈ 1 µs per call on the hot path)."""
+    return math.sqrt(float(x.dot(x)))
+
+
 @dataclass(frozen=True)
 class ParameterGroup:
     """One parameter term: ``name``, the columns [start, stop) of the regressor Y it covers and
@@ -208,7 +214,7 @@ class NormDisturbanceTerm(_DisturbanceTerms):
         chi = self.chi
         if chi <= 0:
             return np.zeros(ut.size)
-        return np.asarray(chi**2 * ut / (chi * np.linalg.norm(ut) + float(deltas[0])))
+        return np.asarray(chi**2 * ut / (chi * _norm(ut) + float(deltas[0])))
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
         return np.full(self.live, self.chi * float(np.linalg.norm(ut)))
@@ -241,7 +247,7 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
         return int(self.axes.size)
 
     def chi_norm(self) -> float:
-        return float(np.linalg.norm(self.chi)) if self.active else 0.0
+        return _norm(self.chi) if self.active else 0.0
 
     def trace(self, m: int) -> float:
         return float(self.chi @ self.chi)
