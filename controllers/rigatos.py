@@ -71,21 +71,25 @@ class RigatosModel:
     def arm_terms(self, th: FloatArray, thd: FloatArray, psid: float
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """D (2×2), h (2,), g (2,) of (25)-(27), corrected."""
+        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(th[0]), float(th[1]), float(thd[0]),
+                                                  float(thd[1]), float(psid))
+        return np.array([[d11, d12], [d12, d22]]), np.array([h0, h1]), np.array([g0, g1])
+
+    def _arm(self, th1: float, th2: float, t1d: float, t2d: float, psid: float
+             ) -> tuple[float, float, float, float, float, float, float]:
+        """D11, D12, D22, h1, h2, g1, g2 of (25)-(27) (corrected), in floats."""
         p = self.p
         m1, m2, l1, lc1, lc2 = p["m1"], p["m2"], p["l1"], p["lc1"], p["lc2"]
-        s1, s2, c2 = math.sin(th[0]), math.sin(th[1]), math.cos(th[1])
-        s12 = math.sin(th[0] + th[1])
-        D11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + p["I1"] + p["I2"]
-        D12 = m2 * (lc2**2 + l1 * lc2 * c2) + p["I2"]
-        D22 = m2 * lc2**2 + p["I2"]
-        D = np.array([[D11, D12], [D12, D22]])
-        t1d, t2d = thd
-        h = np.array([
-            -m2 * l1 * lc2 * s2 * (2 * t1d * t2d + t2d**2),
-            m2 * l1 * lc2 * s2 * t1d**2 + m2 * lc2 * s2 * (l1 + lc2 * c2) * psid**2,
-        ])
-        g = -p["g"] * np.array([m1 * lc1 * s1 + m2 * (l1 * s1 + lc2 * s12), m2 * lc2 * s12])
-        return D, h, g
+        s1, s2, c2 = math.sin(th1), math.sin(th2), math.cos(th2)
+        s12 = math.sin(th1 + th2)
+        d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + p["I1"] + p["I2"]
+        d12 = m2 * (lc2**2 + l1 * lc2 * c2) + p["I2"]
+        d22 = m2 * lc2**2 + p["I2"]
+        h0 = -m2 * l1 * lc2 * s2 * (2 * t1d * t2d + t2d**2)
+        h1 = m2 * l1 * lc2 * s2 * t1d**2 + m2 * lc2 * s2 * (l1 + lc2 * c2) * psid**2
+        mg = -p["g"]
+        return (d11, d12, d22, h0, h1, mg * (m1 * lc1 * s1 + m2 * (l1 * s1 + lc2 * s12)),
+                mg * (m2 * lc2 * s12))
 
     def yaw_inertia(self, th2: float) -> float:
         """J(θ2) of (24): the paper's yaw inertia (it ignores θ1)."""
@@ -94,40 +98,43 @@ class RigatosModel:
                      + p["m2"] * (p["l1"] + p["lc2"] * math.cos(th2)) ** 2)
 
     def _terms(self, y: FloatArray, yd: FloatArray
-               ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-        """J(θ2), D, D⁻¹ (the 2 × 2 inverse written out) and F̃ (5,) at (y, ẏ)."""
+               ) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+        """J(θ2), D's entries (D11, D12, D22) and F̃'s nonzero entries (F̃3, F̃4, F̃5) at (y, ẏ),
+        in floats: [F̃4; F̃5] = −D⁻¹ (h + g) with the 2 × 2 inverse written out."""
         p = self.p
-        J = self.yaw_inertia(y[4])
-        D, h, g = self.arm_terms(y[3:], yd[3:], yd[2])
-        (d11, d12), (_, d22) = D.tolist()
+        _, _, psid, t1d, t2d = yd.tolist()
+        th2 = float(y[4])
+        J = self.yaw_inertia(th2)
+        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(y[3]), th2, t1d, t2d, psid)
         det = d11 * d22 - d12 * d12
-        Dinv = np.array([[d22 / det, -d12 / det], [-d12 / det, d11 / det]])
-        s2, c2 = math.sin(y[4]), math.cos(y[4])
-        F = np.zeros(5)
-        F[2] = 2 * p["m2"] * p["lc2"] * s2 * (p["l1"] + p["lc2"] * c2) * yd[4] * yd[2] / J
-        F[3:] = -Dinv @ (h + g)
-        return J, D, Dinv, F
+        s2, c2 = math.sin(th2), math.cos(th2)
+        f2 = 2 * p["m2"] * p["lc2"] * s2 * (p["l1"] + p["lc2"] * c2) * t2d * psid / J
+        b0, b1 = h0 + g0, h1 + g1
+        return J, (d11, d12, d22), (f2, -(d22 * b0 - d12 * b1) / det,
+                                    -(d11 * b1 - d12 * b0) / det)
 
     def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
         p = self.p
         mt = p["M"] + p["m1"] + p["m2"]
-        J, _, Dinv, F = self._terms(y, yd)
+        J, (d11, d12, d22), f = self._terms(y, yd)
+        det = d11 * d22 - d12 * d12
         G = np.zeros((5, 5))
         G[0, 0] = G[1, 1] = 1.0 / mt
         G[2, 2] = 1.0 / J
-        G[3:, 3:] = Dinv
-        return F, G
+        G[3:, 3:] = [[d22 / det, -d12 / det], [-d12 / det, d11 / det]]  # D⁻¹
+        return np.array([0.0, 0.0, *f]), G
 
     def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
         """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
-        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve."""
+        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve (in floats)."""
         p = self.p
         mt = p["M"] + p["m1"] + p["m2"]
-        J, D, _, F = self._terms(y, yd)
-        r = v - F
-        r0, r1, r2 = float(r[0]), float(r[1]), float(r[2])
-        return np.concatenate(((mt * r0, mt * r1, J * r2), D @ r[3:]))
+        J, (d11, d12, d22), (f2, f3, f4) = self._terms(y, yd)
+        v0, v1, v2, v3, v4 = v.tolist()
+        r3, r4 = v3 - f3, v4 - f4
+        return np.array([mt * v0, mt * v1, J * (v2 - f2), d11 * r3 + d12 * r4,
+                         d12 * r3 + d22 * r4])
 
 
 def extended_model() -> tuple[FloatArray, FloatArray, FloatArray]:
