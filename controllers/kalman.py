@@ -197,7 +197,9 @@ class LinearKalmanFilter:
 
     def predict(self, u: FloatArray) -> FloatArray:
         """Time update with the input u applied over the next period; returns the prior x̂⁻."""
-        self.x = self.A @ self.x + self.B @ np.asarray(u, float)
+        # ndarray.dot, not @: on this OpenBLAS, matmul's 20 × 20 gemv wakes a second thread
+        # that spins (≈ 1.7 × the CPU time of the call, same result)
+        self.x = self.A.dot(self.x) + self.B.dot(np.asarray(u, float))
         if self._Pb is not None:
             assert self._ch is not None
             self._Pb = self._ch.A @ self._Pb @ self._ch.At + self._ch.Q
