@@ -59,7 +59,9 @@ class _Channels:
     """k decoupled channels: ``states`` (k, n_c) their state indices (ascending), channel i
     measured by row i of C; the blocks of A (and Aᵀ), Q, the rows c (as (k, n_c, 1)
     and (k, 1, n_c)) and r (k, 1, 1); ``k_rows``, ``k_cols`` scatter the blocks' gains into
-    the (n, m) K."""
+    the (n, m) K. ``unit``: j when every row c is the unit vector e_j of its channel (each
+    channel measures its j-th state, as the DKF's y_i), so that P cᵀ = P[:, j] and
+    c P cᵀ = P[j, j] exactly; else None."""
 
     states: np.ndarray
     A: FloatArray
@@ -70,6 +72,7 @@ class _Channels:
     r: FloatArray
     k_rows: np.ndarray
     k_cols: np.ndarray
+    unit: int | None
 
     @classmethod
     def find(cls, A: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
@@ -92,10 +95,13 @@ class _Channels:
         blk = (ix[:, :, None], ix[:, None, :])
         rows = np.arange(m)
         c = C[rows[:, None], ix]  # (k, n_c)
+        hot = np.flatnonzero(c[0])
+        unit = (int(hot[0]) if hot.size == 1 and np.array_equal(c, np.broadcast_to(
+            np.eye(ix.shape[1])[hot[0]], c.shape)) else None)
         return cls(states=ix, A=A[blk], At=A[blk].transpose(0, 2, 1).copy(),
                    Q=Q[blk], c_col=c[:, :, None].copy(), c_row=c[:, None, :].copy(),
                    r=R[rows, rows][:, None, None].copy(), k_rows=ix.ravel(),
-                   k_cols=np.repeat(rows, ix.shape[1]))
+                   k_cols=np.repeat(rows, ix.shape[1]), unit=unit)
 
     def blocks(self, P: FloatArray) -> FloatArray | None:
         """P's diagonal blocks (k, n_c, n_c), or None if P couples two channels."""
@@ -181,8 +187,13 @@ class LinearKalmanFilter:
         """:meth:`correct` on the channels' blocks (module docstring)."""
         ch, P = self._ch, self._Pb
         assert ch is not None and P is not None
-        Pc = P @ ch.c_col  # (k, n_c, 1): P cᵀ per channel
-        s = ch.c_row @ Pc + ch.r  # (k, 1, 1): c P cᵀ + r
+        j = ch.unit
+        if j is None:
+            Pc = P @ ch.c_col  # (k, n_c, 1): P cᵀ per channel
+            s = ch.c_row @ Pc + ch.r  # (k, 1, 1): c P cᵀ + r
+        else:  # c = e_j: the same numbers without the products (x·1 + y·0 = x)
+            Pc = P[:, :, j : j + 1]
+            s = P[:, j : j + 1, j : j + 1] + ch.r
         if np.count_nonzero(s) < s.size:
             raise ControllerError("Kalman innovation covariance C P Cᵀ + R is singular "
                                   f"(channel variances {s.ravel().tolist()})")

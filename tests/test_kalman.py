@@ -25,10 +25,11 @@ def _textbook(A, B, C, Q, R, x, P, zs, us):
     return out
 
 
-def _channel_model(rng, k=4, nc=3, shuffle=True):
+def _channel_model(rng, k=4, nc=3, shuffle=True, unit=None):
     """k chains of nc states (a double-integrator-like chain per channel, different noise
-    per channel), each measured by one row (a random row within its channel), the states of
-    the channels interleaved by a random permutation."""
+    per channel), each measured by one row (a random row within its channel, or with
+    ``unit=j`` the channel's j-th state (ascending index) exactly), the states of the channels
+    interleaved by a random permutation."""
     Ac = np.diag(np.ones(nc - 1), 1)
     Ad, Bd = discretize(Ac, np.eye(nc)[:, [nc - 1]], 0.01)
     n = k * nc
@@ -38,7 +39,10 @@ def _channel_model(rng, k=4, nc=3, shuffle=True):
         ix = perm[i * nc:(i + 1) * nc]
         A[np.ix_(ix, ix)] = Ad
         B[ix, i] = Bd[:, 0]
-        C[i, ix] = rng.normal(size=nc)
+        if unit is None:
+            C[i, ix] = rng.normal(size=nc)
+        else:
+            C[i, np.sort(ix)[unit]] = 1.0
         L = rng.normal(size=(nc, nc))
         Q[np.ix_(ix, ix)] = 1e-3 * (L @ L.T + np.eye(nc))
     R = np.diag(rng.uniform(0.01, 0.1, k))
@@ -50,10 +54,11 @@ def _channel_model(rng, k=4, nc=3, shuffle=True):
     return A, B, C, Q, R, P0
 
 
-@pytest.mark.parametrize("shuffle", [False, True])
-def test_channel_path_equals_the_textbook_recursion(shuffle):
+@pytest.mark.parametrize("shuffle, unit", [(False, None), (True, None), (True, 1), (False, 2)])
+def test_channel_path_equals_the_textbook_recursion(shuffle, unit):
+    """Random rows c, and unit rows e_j (the path that reads P cᵀ = P[:, j] off P)."""
     rng = np.random.default_rng(3)
-    A, B, C, Q, R, P0 = _channel_model(rng, shuffle=shuffle)
+    A, B, C, Q, R, P0 = _channel_model(rng, shuffle=shuffle, unit=unit)
     n, k = A.shape[0], C.shape[0]
     x0 = rng.normal(size=n)
     zs, us = rng.normal(size=(60, k)), rng.normal(size=(60, k))
