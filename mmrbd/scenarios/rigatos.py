@@ -63,8 +63,9 @@ def reference(test: int) -> Callable[[float], object]:
     from mmrbd.controllers.rigatos import FlatSample
 
     def const(y: list[float]) -> Callable[[float], FlatSample]:
-        arr = np.array(y, float)
-        return lambda t: FlatSample(arr, np.zeros(5), np.zeros(5))
+        arr, zero = np.array(y, float), np.zeros(5)  # shared, read-only by the controller
+        arr.flags.writeable = zero.flags.writeable = False
+        return lambda t: FlatSample(arr, zero, zero)
 
     if test == 1:
         return const([1.0, 0.5, math.pi / 4, 0.6, -0.4])
