@@ -264,9 +264,11 @@ class RigatosFlatController:
         xh = self.kf.correct(z)  # a new array each step, never written to: the log keeps views
         y_hat, yd_hat, d_hat = xh[0:10:2], xh[1:10:2], xh[10:20:2]
         ref = self.reference(t)
-        v = ref.ydd - self.k1 * (yd_hat - ref.yd) - self.k2 * (y_hat - ref.y)
-        if self.compensate:
-            v -= d_hat
+        k1, k2, x = self.k1, self.k2, xh.tolist()
+        dh = x[10:20:2] if self.compensate else [0.0] * 5  # v − 0 = v exactly
+        # per channel in floats: ÿ* − k1 (ẏ̂ − ẏ*) − k2 (ŷ − y*) − d̂
+        v = np.array([a - k1 * (b - c) - k2 * (e - f) - g for a, b, c, e, f, g in zip(
+            ref.ydd.tolist(), x[1:10:2], ref.yd.tolist(), x[0:10:2], ref.y.tolist(), dh)])
         u = self.model.inputs(y_hat, yd_hat, v)
         self.kf.predict(v)
         self._log = {"d_hat": d_hat, "v": v, "y_hat": y_hat, "yd_hat": yd_hat}
