@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -51,6 +52,40 @@ class FlatSample(NamedTuple):
     ydd: FloatArray
 
 
+class _Constants(NamedTuple):
+    """The parameter products of (22)-(29) that do not depend on the state, each computed as
+    the leading operations of its term (so the terms round exactly as written out)."""
+
+    m2: float
+    l1: float
+    lc2: float
+    I1: float
+    I2: float
+    m1lc1_2: float  # m1 lc1²
+    l1_2_lc2_2: float  # l1² + lc2²
+    two_l1lc2: float  # 2 l1 lc2
+    lc2_2: float  # lc2²
+    l1lc2: float  # l1 lc2
+    d22: float  # m2 lc2² + I2
+    neg_m2l1lc2: float  # −m2 l1 lc2
+    m2l1lc2: float  # m2 l1 lc2
+    m2lc2: float  # m2 lc2
+    m1lc1: float  # m1 lc1
+    neg_g: float  # −g
+    J0: float  # Iz + I1 + I2 + m1 lc1²
+    two_m2lc2: float  # 2 m2 lc2
+    mt: float  # M + m1 + m2
+
+    @classmethod
+    def of(cls, p: Mapping[str, float]) -> _Constants:
+        m1, m2, l1, lc1, lc2, I1, I2 = (p[k] for k in ("m1", "m2", "l1", "lc1", "lc2", "I1",
+                                                       "I2"))
+        return cls(m2, l1, lc2, I1, I2, m1 * lc1**2, l1**2 + lc2**2, 2 * l1 * lc2, lc2**2,
+                   l1 * lc2, m2 * lc2**2 + I2, -m2 * l1 * lc2, m2 * l1 * lc2, m2 * lc2,
+                   m1 * lc1, -p["g"], p["Iz"] + I1 + I2 + m1 * lc1**2, 2 * m2 * lc2,
+                   p["M"] + m1 + m2)
+
+
 class RigatosModel:
     """The paper's (corrected) model in Brunovsky form; ``p`` uses the paper's symbols
     (M, Iz, m1, l1, lc1, I1, m2, l2, lc2, I2, g)."""
@@ -66,7 +101,13 @@ class RigatosModel:
                                      f"{list(self.SYMBOLS)}")
         for k in self.SYMBOLS:
             as_scalar(f"params[{k!r}]", p[k])
-        self.p = dict(p)
+        self._p = dict(p)
+        self._c = _Constants.of(self._p)
+
+    @property
+    def p(self) -> Mapping[str, float]:
+        """The parameters (read-only: the model's constants are derived from them once)."""
+        return MappingProxyType(self._p)
 
     def arm_terms(self, th: FloatArray, thd: FloatArray, psid: float
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -78,45 +119,44 @@ class RigatosModel:
     def _arm(self, th1: float, th2: float, t1d: float, t2d: float, psid: float
              ) -> tuple[float, float, float, float, float, float, float]:
         """D11, D12, D22, h1, h2, g1, g2 of (25)-(27) (corrected), in floats."""
-        p = self.p
-        m1, m2, l1, lc1, lc2 = p["m1"], p["m2"], p["l1"], p["lc1"], p["lc2"]
+        c = self._c  # the parameter products, each the leading operations of its term
+        m2, l1, lc2 = c.m2, c.l1, c.lc2
         s1, s2, c2 = math.sin(th1), math.sin(th2), math.cos(th2)
         s12 = math.sin(th1 + th2)
-        d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + p["I1"] + p["I2"]
-        d12 = m2 * (lc2**2 + l1 * lc2 * c2) + p["I2"]
-        d22 = m2 * lc2**2 + p["I2"]
-        h0 = -m2 * l1 * lc2 * s2 * (2 * t1d * t2d + t2d**2)
-        h1 = m2 * l1 * lc2 * s2 * t1d**2 + m2 * lc2 * s2 * (l1 + lc2 * c2) * psid**2
-        mg = -p["g"]
-        return (d11, d12, d22, h0, h1, mg * (m1 * lc1 * s1 + m2 * (l1 * s1 + lc2 * s12)),
-                mg * (m2 * lc2 * s12))
+        # D11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 c2) + I1 + I2
+        d11 = c.m1lc1_2 + m2 * (c.l1_2_lc2_2 + c.two_l1lc2 * c2) + c.I1 + c.I2
+        d12 = m2 * (c.lc2_2 + c.l1lc2 * c2) + c.I2  # m2 (lc2² + l1 lc2 c2) + I2
+        # h1 = −m2 l1 lc2 s2 (2 θ̇1 θ̇2 + θ̇2²), h2 = m2 l1 lc2 s2 θ̇1² + m2 lc2 s2 (l1 + lc2 c2) ψ̇²
+        h0 = c.neg_m2l1lc2 * s2 * (2 * t1d * t2d + t2d**2)
+        h1 = c.m2l1lc2 * s2 * t1d**2 + c.m2lc2 * s2 * (l1 + lc2 * c2) * psid**2
+        # g = −g [m1 lc1 s1 + m2 (l1 s1 + lc2 s12), m2 lc2 s12]
+        return (d11, d12, c.d22, h0, h1, c.neg_g * (c.m1lc1 * s1 + m2 * (l1 * s1 + lc2 * s12)),
+                c.neg_g * (c.m2lc2 * s12))
 
     def yaw_inertia(self, th2: float) -> float:
         """J(θ2) of (24): the paper's yaw inertia (it ignores θ1)."""
-        p = self.p
-        return float(p["Iz"] + p["I1"] + p["I2"] + p["m1"] * p["lc1"] ** 2
-                     + p["m2"] * (p["l1"] + p["lc2"] * math.cos(th2)) ** 2)
+        c = self._c  # Iz + I1 + I2 + m1 lc1² + m2 (l1 + lc2 cos θ2)²
+        return float(c.J0 + c.m2 * (c.l1 + c.lc2 * math.cos(th2)) ** 2)
 
     def _terms(self, y: FloatArray, yd: FloatArray
                ) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
         """J(θ2), D's entries (D11, D12, D22) and F̃'s nonzero entries (F̃3, F̃4, F̃5) at (y, ẏ),
         in floats: [F̃4; F̃5] = −D⁻¹ (h + g) with the 2 × 2 inverse written out."""
-        p = self.p
+        c = self._c
         _, _, psid, t1d, t2d = yd.tolist()
         th2 = float(y[4])
         J = self.yaw_inertia(th2)
         d11, d12, d22, h0, h1, g0, g1 = self._arm(float(y[3]), th2, t1d, t2d, psid)
         det = d11 * d22 - d12 * d12
         s2, c2 = math.sin(th2), math.cos(th2)
-        f2 = 2 * p["m2"] * p["lc2"] * s2 * (p["l1"] + p["lc2"] * c2) * t2d * psid / J
+        f2 = c.two_m2lc2 * s2 * (c.l1 + c.lc2 * c2) * t2d * psid / J  # 2 m2 lc2 s2 (…) θ̇2 ψ̇ / J
         b0, b1 = h0 + g0, h1 + g1
         return J, (d11, d12, d22), (f2, -(d22 * b0 - d12 * b1) / det,
                                     -(d11 * b1 - d12 * b0) / det)
 
     def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
-        p = self.p
-        mt = p["M"] + p["m1"] + p["m2"]
+        mt = self._c.mt
         J, (d11, d12, d22), f = self._terms(y, yd)
         det = d11 * d22 - d12 * d12
         G = np.zeros((5, 5))
@@ -128,8 +168,7 @@ class RigatosModel:
     def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
         """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
         G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve (in floats)."""
-        p = self.p
-        mt = p["M"] + p["m1"] + p["m2"]
+        mt = self._c.mt
         J, (d11, d12, d22), (f2, f3, f4) = self._terms(y, yd)
         v0, v1, v2, v3, v4 = v.tolist()
         r3, r4 = v3 - f3, v4 - f4

@@ -160,3 +160,48 @@ def test_inputs_by_block_structure_equal_the_full_solve(rigatos):
                                    rtol=1e-12, atol=1e-12)
         D = model.arm_terms(y[3:], yd[3:], yd[2])[0]
         np.testing.assert_allclose(G[3:, 3:], np.linalg.inv(D), rtol=1e-12)
+
+
+def _paper_lagrangian_accel(p, y, yd, u):
+    """ÿ of the paper's block-diagonal model from its Lagrangian, written out here from the
+    symbols: L = ½ mt (Ẋ² + Ẏ²) + ½ J(θ2) ψ̇² + ½ θ̇ᵀ D(θ2) θ̇ − V(θ),
+    J = Iz + I1 + I2 + m1 lc1² + m2 (l1 + lc2 cos θ2)², V = g (m1 lc1 cos θ1 + m2 (l1 cos θ1 +
+    lc2 cos(θ1 + θ2))) (θ1 from the upward vertical). With the kinetic matrix M(y):
+    M ÿ + Ṁ ẏ − ½ ẏᵀ ∂M/∂y ẏ + ∂V/∂y = u, the derivatives by central differences."""
+    mt = p["M"] + p["m1"] + p["m2"]
+    m1, m2, l1, lc1, lc2 = p["m1"], p["m2"], p["l1"], p["lc1"], p["lc2"]
+
+    def kinetic(y):
+        c2 = math.cos(y[4])
+        J = p["Iz"] + p["I1"] + p["I2"] + m1 * lc1**2 + m2 * (l1 + lc2 * c2) ** 2
+        d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + p["I1"] + p["I2"]
+        d12 = m2 * (lc2**2 + l1 * lc2 * c2) + p["I2"]
+        Mk = np.diag([mt, mt, J, 0.0, 0.0])
+        Mk[3:, 3:] = [[d11, d12], [d12, m2 * lc2**2 + p["I2"]]]
+        return Mk
+
+    def potential(y):
+        return p["g"] * (m1 * lc1 * math.cos(y[3])
+                         + m2 * (l1 * math.cos(y[3]) + lc2 * math.cos(y[3] + y[4])))
+
+    h = 1e-6
+    E = np.eye(5)
+    dM = [(kinetic(y + h * e) - kinetic(y - h * e)) / (2 * h) for e in E]
+    dV = np.array([(potential(y + h * e) - potential(y - h * e)) / (2 * h) for e in E])
+    Mdot = sum(dMk * ydk for dMk, ydk in zip(dM, yd))
+    rhs = u - Mdot @ yd + 0.5 * np.array([yd @ dMk @ yd for dMk in dM]) - dV
+    return np.linalg.solve(kinetic(y), rhs)
+
+
+def test_drift_and_gain_are_the_paper_lagrangian(rigatos):
+    """F̃ + G u (and inputs() inverting it) against the Euler–Lagrange equations of the paper's
+    Lagrangian at random states: the velocity terms h, the yaw inertia J(θ2) and F̃3 (the
+    ψ̇ θ̇2 coupling) included, which the at-rest Pinocchio check does not see."""
+    model = RigatosModel(rigatos.params)
+    rng = np.random.default_rng(41)
+    for _ in range(20):
+        y, yd, u = rng.uniform(-1.5, 1.5, 5), 2 * rng.standard_normal(5), rng.standard_normal(5)
+        F, G = model.drift_and_gain(y, yd)
+        ydd = _paper_lagrangian_accel(rigatos.params, y, yd, u)
+        np.testing.assert_allclose(F + G @ u, ydd, rtol=0, atol=1e-7 * np.abs(ydd).max())
+        np.testing.assert_allclose(model.inputs(y, yd, ydd), u, rtol=0, atol=1e-7)
