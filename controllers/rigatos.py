@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -51,6 +52,40 @@ class FlatSample(NamedTuple):
     ydd: FloatArray
 
 
+class _Constants(NamedTuple):
+    """The parameter products of (22)-(29) that do not depend on the state, each computed as
+    the leading operations of its term (so the terms round exactly as written out)."""
+
+    m2: float
+    l1: float
+    lc2: float
+    I1: float
+    I2: float
+    m1lc1_2: float  # m1 lc1²
+    l1_2_lc2_2: float  # l1² + lc2²
+    two_l1lc2: float  # 2 l1 lc2
+    lc2_2: float  # lc2²
+    l1lc2: float  # l1 lc2
+    d22: float  # m2 lc2² + I2
+    neg_m2l1lc2: float  # −m2 l1 lc2
+    m2l1lc2: float  # m2 l1 lc2
+    m2lc2: float  # m2 lc2
+    m1lc1: float  # m1 lc1
+    neg_g: float  # −g
+    J0: float  # Iz + I1 + I2 + m1 lc1²
+    two_m2lc2: float  # 2 m2 lc2
+    mt: float  # M + m1 + m2
+
+    @classmethod
+    def of(cls, p: Mapping[str, float]) -> _Constants:
+        m1, m2, l1, lc1, lc2, I1, I2 = (p[k] for k in ("m1", "m2", "l1", "lc1", "lc2", "I1",
+                                                       "I2"))
+        return cls(m2, l1, lc2, I1, I2, m1 * lc1**2, l1**2 + lc2**2, 2 * l1 * lc2, lc2**2,
+                   l1 * lc2, m2 * lc2**2 + I2, -m2 * l1 * lc2, m2 * l1 * lc2, m2 * lc2,
+                   m1 * lc1, -p["g"], p["Iz"] + I1 + I2 + m1 * lc1**2, 2 * m2 * lc2,
+                   p["M"] + m1 + m2)
+
+
 class RigatosModel:
     """The paper's (corrected) model in Brunovsky form; ``p`` uses the paper's symbols
     (M, Iz, m1, l1, lc1, I1, m2, l2, lc2, I2, g)."""
@@ -66,68 +101,79 @@ class RigatosModel:
                                      f"{list(self.SYMBOLS)}")
         for k in self.SYMBOLS:
             as_scalar(f"params[{k!r}]", p[k])
-        self.p = dict(p)
+        self._p = dict(p)
+        self._c = _Constants.of(self._p)
+
+    @property
+    def p(self) -> Mapping[str, float]:
+        """The parameters (read-only: the model's constants are derived from them once)."""
+        return MappingProxyType(self._p)
 
     def arm_terms(self, th: FloatArray, thd: FloatArray, psid: float
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """D (2×2), h (2,), g (2,) of (25)-(27), corrected."""
-        p = self.p
-        m1, m2, l1, lc1, lc2 = p["m1"], p["m2"], p["l1"], p["lc1"], p["lc2"]
-        s1, s2, c2 = math.sin(th[0]), math.sin(th[1]), math.cos(th[1])
-        s12 = math.sin(th[0] + th[1])
-        D11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + p["I1"] + p["I2"]
-        D12 = m2 * (lc2**2 + l1 * lc2 * c2) + p["I2"]
-        D22 = m2 * lc2**2 + p["I2"]
-        D = np.array([[D11, D12], [D12, D22]])
-        t1d, t2d = thd
-        h = np.array([
-            -m2 * l1 * lc2 * s2 * (2 * t1d * t2d + t2d**2),
-            m2 * l1 * lc2 * s2 * t1d**2 + m2 * lc2 * s2 * (l1 + lc2 * c2) * psid**2,
-        ])
-        g = -p["g"] * np.array([m1 * lc1 * s1 + m2 * (l1 * s1 + lc2 * s12), m2 * lc2 * s12])
-        return D, h, g
+        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(th[0]), float(th[1]), float(thd[0]),
+                                                  float(thd[1]), float(psid))
+        return np.array([[d11, d12], [d12, d22]]), np.array([h0, h1]), np.array([g0, g1])
+
+    def _arm(self, th1: float, th2: float, t1d: float, t2d: float, psid: float
+             ) -> tuple[float, float, float, float, float, float, float]:
+        """D11, D12, D22, h1, h2, g1, g2 of (25)-(27) (corrected), in floats."""
+        c = self._c  # the parameter products, each the leading operations of its term
+        m2, l1, lc2 = c.m2, c.l1, c.lc2
+        s1, s2, c2 = math.sin(th1), math.sin(th2), math.cos(th2)
+        s12 = math.sin(th1 + th2)
+        # D11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 c2) + I1 + I2
+        d11 = c.m1lc1_2 + m2 * (c.l1_2_lc2_2 + c.two_l1lc2 * c2) + c.I1 + c.I2
+        d12 = m2 * (c.lc2_2 + c.l1lc2 * c2) + c.I2  # m2 (lc2² + l1 lc2 c2) + I2
+        # h1 = −m2 l1 lc2 s2 (2 θ̇1 θ̇2 + θ̇2²), h2 = m2 l1 lc2 s2 θ̇1² + m2 lc2 s2 (l1 + lc2 c2) ψ̇²
+        h0 = c.neg_m2l1lc2 * s2 * (2 * t1d * t2d + t2d**2)
+        h1 = c.m2l1lc2 * s2 * t1d**2 + c.m2lc2 * s2 * (l1 + lc2 * c2) * psid**2
+        # g = −g [m1 lc1 s1 + m2 (l1 s1 + lc2 s12), m2 lc2 s12]
+        return (d11, d12, c.d22, h0, h1, c.neg_g * (c.m1lc1 * s1 + m2 * (l1 * s1 + lc2 * s12)),
+                c.neg_g * (c.m2lc2 * s12))
 
     def yaw_inertia(self, th2: float) -> float:
         """J(θ2) of (24): the paper's yaw inertia (it ignores θ1)."""
-        p = self.p
-        return float(p["Iz"] + p["I1"] + p["I2"] + p["m1"] * p["lc1"] ** 2
-                     + p["m2"] * (p["l1"] + p["lc2"] * math.cos(th2)) ** 2)
+        c = self._c  # Iz + I1 + I2 + m1 lc1² + m2 (l1 + lc2 cos θ2)²
+        return float(c.J0 + c.m2 * (c.l1 + c.lc2 * math.cos(th2)) ** 2)
 
     def _terms(self, y: FloatArray, yd: FloatArray
-               ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-        """J(θ2), D, D⁻¹ (the 2 × 2 inverse written out) and F̃ (5,) at (y, ẏ)."""
-        p = self.p
-        J = self.yaw_inertia(y[4])
-        D, h, g = self.arm_terms(y[3:], yd[3:], yd[2])
-        (d11, d12), (_, d22) = D.tolist()
+               ) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+        """J(θ2), D's entries (D11, D12, D22) and F̃'s nonzero entries (F̃3, F̃4, F̃5) at (y, ẏ),
+        in floats: [F̃4; F̃5] = −D⁻¹ (h + g) with the 2 × 2 inverse written out."""
+        c = self._c
+        _, _, psid, t1d, t2d = yd.tolist()
+        th2 = float(y[4])
+        J = self.yaw_inertia(th2)
+        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(y[3]), th2, t1d, t2d, psid)
         det = d11 * d22 - d12 * d12
-        Dinv = np.array([[d22 / det, -d12 / det], [-d12 / det, d11 / det]])
-        s2, c2 = math.sin(y[4]), math.cos(y[4])
-        F = np.zeros(5)
-        F[2] = 2 * p["m2"] * p["lc2"] * s2 * (p["l1"] + p["lc2"] * c2) * yd[4] * yd[2] / J
-        F[3:] = -Dinv @ (h + g)
-        return J, D, Dinv, F
+        s2, c2 = math.sin(th2), math.cos(th2)
+        f2 = c.two_m2lc2 * s2 * (c.l1 + c.lc2 * c2) * t2d * psid / J  # 2 m2 lc2 s2 (…) θ̇2 ψ̇ / J
+        b0, b1 = h0 + g0, h1 + g1
+        return J, (d11, d12, d22), (f2, -(d22 * b0 - d12 * b1) / det,
+                                    -(d11 * b1 - d12 * b0) / det)
 
     def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
-        p = self.p
-        mt = p["M"] + p["m1"] + p["m2"]
-        J, _, Dinv, F = self._terms(y, yd)
+        mt = self._c.mt
+        J, (d11, d12, d22), f = self._terms(y, yd)
+        det = d11 * d22 - d12 * d12
         G = np.zeros((5, 5))
         G[0, 0] = G[1, 1] = 1.0 / mt
         G[2, 2] = 1.0 / J
-        G[3:, 3:] = Dinv
-        return F, G
+        G[3:, 3:] = [[d22 / det, -d12 / det], [-d12 / det, d11 / det]]  # D⁻¹
+        return np.array([0.0, 0.0, *f]), G
 
     def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
         """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
-        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve."""
-        p = self.p
-        mt = p["M"] + p["m1"] + p["m2"]
-        J, D, _, F = self._terms(y, yd)
-        r = v - F
-        r0, r1, r2 = float(r[0]), float(r[1]), float(r[2])
-        return np.concatenate(((mt * r0, mt * r1, J * r2), D @ r[3:]))
+        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve (in floats)."""
+        mt = self._c.mt
+        J, (d11, d12, d22), (f2, f3, f4) = self._terms(y, yd)
+        v0, v1, v2, v3, v4 = v.tolist()
+        r3, r4 = v3 - f3, v4 - f4
+        return np.array([mt * v0, mt * v1, J * (v2 - f2), d11 * r3 + d12 * r4,
+                         d12 * r3 + d22 * r4])
 
 
 def extended_model() -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -257,9 +303,11 @@ class RigatosFlatController:
         xh = self.kf.correct(z)  # a new array each step, never written to: the log keeps views
         y_hat, yd_hat, d_hat = xh[0:10:2], xh[1:10:2], xh[10:20:2]
         ref = self.reference(t)
-        v = ref.ydd - self.k1 * (yd_hat - ref.yd) - self.k2 * (y_hat - ref.y)
-        if self.compensate:
-            v -= d_hat
+        k1, k2, x = self.k1, self.k2, xh.tolist()
+        dh = x[10:20:2] if self.compensate else [0.0] * 5  # v − 0 = v exactly
+        # per channel in floats: ÿ* − k1 (ẏ̂ − ẏ*) − k2 (ŷ − y*) − d̂
+        v = np.array([a - k1 * (b - c) - k2 * (e - f) - g for a, b, c, e, f, g in zip(
+            ref.ydd.tolist(), x[1:10:2], ref.yd.tolist(), x[0:10:2], ref.y.tolist(), dh)])
         u = self.model.inputs(y_hat, yd_hat, v)
         self.kf.predict(v)
         self._log = {"d_hat": d_hat, "v": v, "y_hat": y_hat, "yd_hat": yd_hat}
