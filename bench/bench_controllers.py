@@ -36,8 +36,16 @@ CASES = (
 )
 
 
+#: [s] pause before each timed run: a scenario's build calls multithreaded BLAS (``expm`` of
+#: the Kalman and observer models), whose helper threads keep spinning for 60–90 ms after it
+#: and would be counted in the process CPU time of the run that follows (measured: +0.2 on
+#: the rigatos-1 and gpi ratios)
+SETTLE = 0.2
+
+
 def _timed(fn: Callable[[], object]) -> np.ndarray:
-    """(wall, CPU of this process) seconds of fn()."""
+    """(wall, CPU of this process) seconds of fn(), after :data:`SETTLE`."""
+    time.sleep(SETTLE)
     w0, c0 = time.perf_counter(), time.process_time()
     fn()
     return np.array([time.perf_counter() - w0, time.process_time() - c0])
