@@ -15,6 +15,7 @@ the interval's start exceeded its limit (|τ_cmd,i| > τ_max,i). ``log()`` adds 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,7 @@ import numpy as np
 from mmrbd._checks import FloatArray
 from mmrbd.errors import ConfigurationError
 
-__all__ = ["Saturated", "install_law"]
+__all__ = ["Saturated", "install_law", "saturated"]
 
 
 class Saturated:
@@ -109,15 +110,29 @@ class Saturated:
                 for i, n in enumerate(self.input_names)}
 
 
+
+def saturated(controller: Any, plant: Any) -> tuple[Saturated, Callable[[Any], None]]:
+    """``controller`` clipped at ``plant``'s effort limits, and the ``post`` hook that writes
+    the time each input spent clipped to ``result.meta["saturation"]``."""
+    law = Saturated(controller, plant.input_limits, plant.input_names)
+
+    def post(result: Any) -> None:
+        result.meta["saturation"] = law.saturation_summary(float(result.t[-1]))
+
+    return law, post
+
+
 def install_law(setup: Any, law: Any, saturate: bool) -> None:
-    """Make ``law`` the controller of the scenario ``setup``; with ``saturate`` wrapped in
-    :class:`Saturated` at the plant's effort limits, the run's saturation summary written to
-    ``result.meta["saturation"]`` by the setup's ``post``."""
+    """Make ``law`` the controller of the scenario ``setup``; with ``saturate`` wrapped by
+    :func:`saturated`, its summary written after the setup's own ``post`` (if any)."""
     if saturate:
-        law = sat = Saturated(law, setup.plant.input_limits, setup.plant.input_names)
+        law, post = saturated(law, setup.plant)
+        before = setup.post
 
-        def post(result: Any) -> None:
-            result.meta["saturation"] = sat.saturation_summary(float(result.t[-1]))
+        def chained(result: Any) -> None:
+            if before is not None:
+                before(result)
+            post(result)
 
-        setup.post = post
+        setup.post = chained
     setup.controller = law

@@ -210,3 +210,25 @@ def test_sliding_mode_baseline_runs_under_the_shared_limits():
     stiff = run_case("sm8", sm, common, window=0.02, kp_scale=8.0)
     assert stiff["status"].startswith("failed: ControllerError") and "Kp" in stiff["status"]
     assert best([row, stiff])["case"] == "sm"
+
+
+def test_install_law_keeps_the_setups_own_post_hook():
+    """A saturated law installed on a setup that already has a ``post`` hook: both run, the
+    setup's own first, and the saturation summary lands in the result's meta."""
+    from types import SimpleNamespace
+
+    from mmrbd.controllers.saturation import Saturated, install_law
+
+    plant = SimpleNamespace(input_limits=np.array([1.0, 2.0]), input_names=("a", "b"))
+    calls: list[str] = []
+    setup = SimpleNamespace(plant=plant, controller=None,
+                            post=lambda result: calls.append("own"))
+    law = SimpleNamespace(log=None)
+    install_law(setup, law, saturate=True)
+    assert isinstance(setup.controller, Saturated)
+    result = SimpleNamespace(t=np.array([0.0, 1.0]), meta={})
+    setup.post(result)
+    assert calls == ["own"] and "saturation" in result.meta
+    setup2 = SimpleNamespace(plant=plant, controller=None, post=None)
+    install_law(setup2, law, saturate=False)
+    assert setup2.controller is law and setup2.post is None

@@ -168,7 +168,9 @@ def _setup(nominal: Robot, plant: Robot, robust: bool, friction: bool, duration:
             "mode": "continuous" if continuous else "digital", "delta_floor": delta_floor,
             "plant_mass_factors": extra.get("masses", MASSES), "robust": robust,
             "form": form if robust else None, "chain_origin": list(ctrl.chain.origin)}
-    law, post = _saturated(ctrl, plant) if cmp["saturate"] else (ctrl, None)
+    from mmrbd.controllers.saturation import saturated
+
+    law, post = saturated(ctrl, plant) if cmp["saturate"] else (ctrl, None)
     return ScenarioSetup(plant, law, q0, nu0, duration, dt, outputs, nominal.velocity_names,
                          control_period=None if continuous else T, friction=fric,
                          disturbance=dist, meta=meta, continuous=continuous, record_every=1,
@@ -202,19 +204,6 @@ def _a_priori_bounds(nominal: Robot, fraction: float, friction: bool
     if not friction:
         return rho_bodies(nominal, fraction), 0.0, 0.0
     return rho_bodies(nominal, fraction), (1 + fraction) * (coul + dist), (1 + fraction) * visc
-
-
-def _saturated(ctrl: Any, plant: Robot) -> tuple[Any, Any]:
-    """``ctrl`` clipped at the plant's effort limits, and the post hook that puts the time
-    each input spent clipped into ``result.meta["saturation"]``."""
-    from mmrbd.controllers.saturation import Saturated
-
-    law = Saturated(ctrl, plant.input_limits, plant.input_names)
-
-    def post(result: Any) -> None:
-        result.meta["saturation"] = law.saturation_summary(float(result.t[-1]))
-
-    return law, post
 
 
 def _dongxu(robust: bool, friction: bool, duration: float, dt: float, control_rate: float,
