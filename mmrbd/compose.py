@@ -792,8 +792,10 @@ def _attach_to_carriers(
 ) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
     """Re-attach each joint of ``joint_names`` (same pose) to a massless carrier link fixed to
     the θ link; ``carrier(k)`` names the k-th carrier (link, fixed joint). Pinocchio visits a
-    link's children in joint-name order: carrier joints named ``mmrbd_base_<0-9…>`` sort
-    before ``mmrbd_base_phi``/``mmrbd_base_root``, so their joints come right after θ in q.
+    link's children in joint-name order: the carrier joints, ``mmrbd_base_0wheel_carrier``,
+    ``mmrbd_base_1wheel_carrier`` (a differential drive's two wheels) and
+    ``mmrbd_base_caster000_carrier``… (zero-padded, so up to 1000 sort in order), all sort
+    before ``mmrbd_base_phi``/``mmrbd_base_root``: their joints come right after θ in q.
     Returns the carrier links and fixed joints to add."""
     group = _rigid_group(robot, root_link(robot))
     ox, oy = axle_midpoint
