@@ -34,6 +34,13 @@ from mmrbd.errors import ControllerError
 __all__ = ["LinearKalmanFilter", "discretize", "discretize_noise"]
 
 
+def _frozen(a: FloatArray) -> FloatArray:
+    """A read-only float copy of a (never aliasing the caller's array)."""
+    out = np.array(a, dtype=float, copy=True)
+    out.setflags(write=False)
+    return out
+
+
 def discretize(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
     """Exact zero-order-hold discretisation: A_d = e^{A T}, B_d = ∫₀ᵀ e^{A s} ds B."""
     n, m = B.shape
@@ -132,35 +139,97 @@ class LinearKalmanFilter:
                  R: FloatArray, x0: FloatArray | None = None,
                  P0: FloatArray | None = None, channels: bool = True) -> None:
         n = as_matrix("A", A).shape[0]
-        self.A = as_array("A", A, (n, n))
-        self.B = as_matrix("B", B, n)
-        self.C = as_matrix("C", C, None, n)
-        k = self.C.shape[0]
-        self.Q = as_array("Q", Q, (n, n))
-        self.R = as_array("R", R, (k, k))
+        self._A = _frozen(as_array("A", A, (n, n)))
+        self._B = _frozen(as_matrix("B", B, n))
+        self._C = _frozen(as_matrix("C", C, None, n))
+        k = self._C.shape[0]
+        self._Q = _frozen(as_array("Q", Q, (n, n)))
+        self._R = _frozen(as_array("R", R, (k, k)))
+        self._u_shape = (self._B.shape[1],)
+        self._z_shape = (k,)
         self.x = np.zeros(n) if x0 is None else as_array("x0", x0, (n,)).copy()
-        self._ch = _Channels.find(self.A, self.C, self.Q, self.R) if channels else None
+        self._want_channels = channels
+        self._ch = _Channels.find(self._A, self._C, self._Q, self._R) if channels else None
         self._Pb: FloatArray | None = None
-        self.P = np.eye(n) if P0 is None else as_array("P0", P0, (n, n)).copy()
+        self.P = np.eye(n) if P0 is None else P0
         self.K = np.zeros((n, k))
         self._I = np.eye(n)
 
+    # The model matrices are private read-only copies (an in-place write raises: the channel
+    # blocks are copies of A and Q, a silent edit would desynchronise them). Assigning a
+    # whole new matrix of the same shape re-validates it and rebuilds the channel structure.
+    @property
+    def A(self) -> FloatArray:
+        """The state transition (n, n), read-only."""
+        return self._A
+
+    @A.setter
+    def A(self, A: FloatArray) -> None:
+        self._A = _frozen(as_array("A", A, self._A.shape))
+        self._rebuild()
+
+    @property
+    def B(self) -> FloatArray:
+        """The input matrix (n, m), read-only."""
+        return self._B
+
+    @B.setter
+    def B(self, B: FloatArray) -> None:
+        self._B = _frozen(as_array("B", B, self._B.shape))
+
+    @property
+    def C(self) -> FloatArray:
+        """The measurement matrix (k, n), read-only."""
+        return self._C
+
+    @C.setter
+    def C(self, C: FloatArray) -> None:
+        self._C = _frozen(as_array("C", C, self._C.shape))
+        self._rebuild()
+
+    @property
+    def Q(self) -> FloatArray:
+        """The process noise covariance (n, n), read-only."""
+        return self._Q
+
+    @Q.setter
+    def Q(self, Q: FloatArray) -> None:
+        self._Q = _frozen(as_array("Q", Q, self._Q.shape))
+        self._rebuild()
+
+    @property
+    def R(self) -> FloatArray:
+        """The measurement noise covariance (k, k), read-only."""
+        return self._R
+
+    @R.setter
+    def R(self, R: FloatArray) -> None:
+        self._R = _frozen(as_array("R", R, self._R.shape))
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        """Find the channels of the current model again and re-split P over them."""
+        P = self.P
+        self._ch = (_Channels.find(self._A, self._C, self._Q, self._R)
+                    if self._want_channels else None)
+        self.P = P
+
     @property
     def P(self) -> FloatArray:
-        """The covariance (n, n). On the batched fast path it is assembled from the channels'
-        blocks on each get and returned read-only (an element write would be lost: assign a
-        whole new matrix, ``kf.P = P``, instead)."""
+        """The covariance (n, n), read-only (on the batched fast path it is assembled from
+        the channels' blocks on each get; an element write would be lost). Assign a whole
+        new matrix, ``kf.P = P``, instead: it is copied."""
         if self._Pb is not None:
             assert self._ch is not None
-            full = self._ch.full(self._Pb, self.A.shape[0])
+            full = self._ch.full(self._Pb, self._A.shape[0])
             full.setflags(write=False)
             return full
         return self._P
 
     @P.setter
     def P(self, P: FloatArray) -> None:
-        n = self.A.shape[0]
-        P = as_array("P (the covariance)", P, (n, n))
+        n = self._A.shape[0]
+        P = _frozen(as_array("P (the covariance)", P, (n, n)))
         self._Pb = None if self._ch is None else self._ch.blocks(P)
         if self._Pb is None:
             self._ch = None  # P couples the channels: the dense recursion from now on
@@ -185,7 +254,9 @@ class LinearKalmanFilter:
         K = Kt.T
         self.x = self.x + K @ (np.asarray(z, float) - C @ self.x)
         IKC = self._I - K @ C
-        self.P = IKC @ P @ IKC.T + K @ self.R @ K.T
+        Pn = IKC @ P @ IKC.T + K @ self.R @ K.T
+        Pn.setflags(write=False)
+        self._P = Pn  # dense path (self._ch is None): no re-split
         self.K = K
         return self.x
 
@@ -221,5 +292,7 @@ class LinearKalmanFilter:
             assert self._ch is not None
             self._Pb = self._ch.A @ self._Pb @ self._ch.At + self._ch.Q
         else:
-            self.P = self.A @ self.P @ self.A.T + self.Q
+            Pn = self._A @ self._P @ self._A.T + self._Q
+            Pn.setflags(write=False)
+            self._P = Pn
         return self.x

@@ -153,3 +153,41 @@ def test_fast_path_covariance_is_read_only_and_whole_assignment_is_checked():
         f.P = np.eye(n + 1)
     with pytest.raises(ConfigurationError, match="P"):
         f.P = np.full((n, n), np.nan)
+
+
+def test_model_matrices_are_read_only_copies_and_whole_assignment_rebuilds_channels():
+    """The channel path copies A's and Q's blocks: an in-place write to kf.A would move x with
+    the new A and P with the stale block. So A, B, C, Q, R (and the dense P) are read-only
+    copies; assigning a whole new matrix re-splits the channels and keeps fast == dense."""
+    rng = np.random.default_rng(11)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    n, k = A.shape[0], C.shape[0]
+    fast = LinearKalmanFilter(A, B, C, Q, R, P0=P0)
+    dense = LinearKalmanFilter(A, B, C, Q, R, P0=P0, channels=False)
+    A[0, 0] += 1.0  # the caller's array is not aliased
+    np.testing.assert_array_equal(fast.A[0, 0], A[0, 0] - 1.0)
+    for f in (fast, dense):
+        for name in "ABCQRP":
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(f, name)[0, 0] = 0.5
+    A[0, 0] -= 1.0
+    i, j = 0, [s for s in np.flatnonzero(P0[0]) if s != 0][0]  # inside state 0's channel
+    A2 = A.copy()
+    A2[i, j] += 0.5
+    for f in (fast, dense):
+        f.A = A2
+    assert fast.channels == k
+    with pytest.raises(ShapeError, match="A"):
+        fast.A = np.eye(n + 1)
+    for _ in range(5):
+        z, u = rng.normal(size=k), rng.normal(size=k)
+        for f in (fast, dense):
+            f.correct(z)
+            f.predict(u)
+    np.testing.assert_allclose(fast.x, dense.x, rtol=0, atol=1e-12 * np.abs(dense.x).max())
+    np.testing.assert_allclose(fast.P, dense.P, rtol=0, atol=1e-12 * np.abs(dense.P).max())
+    # the dense filter's P: a copy on assignment, not the caller's array
+    P1 = 2.0 * P0
+    dense.P = P1
+    P1[0, 0] = -1.0
+    assert dense.P[0, 0] == 2.0 * P0[0, 0]
