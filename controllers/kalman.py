@@ -29,7 +29,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.sparse.csgraph import connected_components
 
 from mmrbd._checks import FloatArray, as_array, as_matrix
-from mmrbd.errors import ControllerError
+from mmrbd.errors import ControllerError, ShapeError
 
 __all__ = ["LinearKalmanFilter", "discretize", "discretize_noise"]
 
@@ -241,9 +241,16 @@ class LinearKalmanFilter:
         return 0 if self._ch is None else int(self._ch.states.shape[0])
 
     def correct(self, z: FloatArray) -> FloatArray:
-        """Measurement update with z (k,); returns the posterior x̂."""
+        """Measurement update with z (k,); returns the posterior x̂.
+
+        Raises:
+            ShapeError: z is not of shape (k,) (a scalar or (1,) would broadcast silently).
+        """
+        z = np.asarray(z, float)
+        if z.shape != self._z_shape:  # a tuple compare per call; the error only when wrong
+            raise ShapeError("z (the measurement, one per row of C)", self._z_shape, z.shape)
         if self._Pb is not None:
-            return self._correct_channels(np.asarray(z, float))
+            return self._correct_channels(z)
         C, P = self.C, self.P
         CP = C @ P
         S = CP @ C.T + self.R
@@ -252,7 +259,7 @@ class LinearKalmanFilter:
             raise ControllerError(f"Kalman innovation covariance C P Cᵀ + R is singular "
                                   f"(LAPACK dgesv info {info})")
         K = Kt.T
-        self.x = self.x + K @ (np.asarray(z, float) - C @ self.x)
+        self.x = self.x + K @ (z - C @ self.x)
         IKC = self._I - K @ C
         Pn = IKC @ P @ IKC.T + K @ self.R @ K.T
         Pn.setflags(write=False)
@@ -284,10 +291,18 @@ class LinearKalmanFilter:
         return self.x
 
     def predict(self, u: FloatArray) -> FloatArray:
-        """Time update with the input u applied over the next period; returns the prior x̂⁻."""
+        """Time update with the input u (m,) applied over the next period; returns the prior
+        x̂⁻.
+
+        Raises:
+            ShapeError: u is not of shape (m,), m the columns of B.
+        """
+        u = np.asarray(u, float)
+        if u.shape != self._u_shape:
+            raise ShapeError("u (the input, one per column of B)", self._u_shape, u.shape)
         # ndarray.dot, not @: on this OpenBLAS, matmul's 20 × 20 gemv wakes a second thread
         # that spins (≈ 1.7 × the CPU time of the call, same result)
-        self.x = self.A.dot(self.x) + self.B.dot(np.asarray(u, float))
+        self.x = self.A.dot(self.x) + self._B.dot(u)
         if self._Pb is not None:
             assert self._ch is not None
             self._Pb = self._ch.A @ self._Pb @ self._ch.At + self._ch.Q

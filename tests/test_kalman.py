@@ -191,3 +191,22 @@ def test_model_matrices_are_read_only_copies_and_whole_assignment_rebuilds_chann
     dense.P = P1
     P1[0, 0] = -1.0
     assert dense.P[0, 0] == 2.0 * P0[0, 0]
+
+
+@pytest.mark.parametrize("channels", [True, False])
+def test_wrong_measurement_or_input_shape_is_a_shape_error(channels):
+    """A scalar or (1,) z would broadcast over the k innovations (a wrong estimate, silently);
+    a u of the wrong length would be a raw numpy error."""
+    rng = np.random.default_rng(5)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0, channels=channels)
+    for z in (0.3, np.array([0.3]), np.zeros(5), np.zeros((4, 1))):
+        with pytest.raises(ShapeError, match=r"z \(the measurement.*\(4,\)"):
+            f.correct(z)
+    for u in (np.zeros(3), np.zeros((4, 1))):
+        with pytest.raises(ShapeError, match=r"u \(the input.*\(4,\)"):
+            f.predict(u)
+    x0 = f.x.copy()
+    f.correct(np.zeros(4))  # the right shapes still work
+    f.predict(np.zeros(4))
+    assert f.x.shape == x0.shape
