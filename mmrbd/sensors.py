@@ -31,11 +31,33 @@ class MeasurementNoise:
     def __init__(self, controller: Any, q_std: float | Sequence[float] | FloatArray = 0.0,
                  nu_std: float | Sequence[float] | FloatArray = 0.0, seed: int = 0) -> None:
         self.controller = as_callable("controller", controller, "(t, q, nu) -> tau")
-        self.q_std = _std("q_std", q_std)
-        self.nu_std = _std("nu_std", nu_std)
+        self._checked: tuple[tuple[int, ...], tuple[int, ...]] | None = None
+        self.q_std = q_std  # type: ignore[assignment]  # the setters check and convert
+        self.nu_std = nu_std  # type: ignore[assignment]
         self.seed = as_positive_int("seed", seed, minimum=0)
         self.rng = np.random.default_rng(seed)
-        self._checked: tuple[tuple[int, ...], tuple[int, ...]] | None = None
+
+    # The stds are checked on assignment (finite, ≥ 0) and their shapes against q, ν on the
+    # next call: a new std resets the shape-check cache.
+    @property
+    def q_std(self) -> FloatArray:
+        """Standard deviation of n_q [m or rad], a scalar or (nq,) array."""
+        return self._q_std
+
+    @q_std.setter
+    def q_std(self, value: float | Sequence[float] | FloatArray) -> None:
+        self._q_std = _std("q_std", value)
+        self._checked = None
+
+    @property
+    def nu_std(self) -> FloatArray:
+        """Standard deviation of n_ν [m/s or rad/s], a scalar or (m,) array."""
+        return self._nu_std
+
+    @nu_std.setter
+    def nu_std(self, value: float | Sequence[float] | FloatArray) -> None:
+        self._nu_std = _std("nu_std", value)
+        self._checked = None
 
     def reset(self) -> None:
         self.rng = np.random.default_rng(self.seed)
@@ -51,8 +73,8 @@ class MeasurementNoise:
                                      np.shape(x), std.shape)
             self._checked = shapes
         rng = self.rng
-        qm = q + self.q_std * rng.standard_normal(shapes[0])
-        num = nu + self.nu_std * rng.standard_normal(shapes[1])
+        qm = q + self._q_std * rng.standard_normal(shapes[0])
+        num = nu + self._nu_std * rng.standard_normal(shapes[1])
         return self.controller(t, qm, num)
 
     def log(self) -> dict[str, Any]:

@@ -228,6 +228,24 @@ def test_measurement_noise_statistics_and_reproducibility():
     assert not np.array_equal(seen[0][0], first[0])  # another seed, another sequence
 
 
+def test_measurement_noise_reassigned_std_is_checked_again():
+    """A std assigned after the first call is checked like the constructor's: its value at
+    once, its shape against q / ν on the next call (the shape cache is reset)."""
+    noisy = MeasurementNoise(_zero_ctrl, q_std=0.1, nu_std=0.0)
+    q, nu = np.zeros(3), np.zeros(2)
+    noisy(0.0, q, nu)
+    with pytest.raises(mmrbd.ConfigurationError, match=r"^q_std must be finite and ≥ 0"):
+        noisy.q_std = -0.1
+    with pytest.raises(mmrbd.ConfigurationError, match=r"^nu_std must be a number"):
+        noisy.nu_std = "x"
+    noisy.q_std = [0.1]  # (1,) on a 3-vector: would broadcast silently
+    with pytest.raises(mmrbd.ShapeError, match=r"MeasurementNoise.q_std .* must have shape \(3,\)"):
+        noisy(0.1, q, nu)
+    noisy.q_std = [0.0, 0.0, 0.0]
+    noisy.nu_std = np.array([0.0, 0.0])
+    assert noisy.q_std.dtype == float
+    noisy(0.2, q, nu)  # valid again
+
 def test_noise_fault_in_a_run_feeds_the_controller_noisy_measurements():
     """With Noise(σ), the applied τ is the law evaluated at the noisy state, not the true one."""
     setup = scenario("dongxu-ct-nominal").build(duration=0.05)
