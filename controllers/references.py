@@ -282,9 +282,13 @@ class SinusoidJoints:
             val = getattr(self, name)
             if val is not None:
                 as_array(f"SinusoidJoints.{name} (one value per arm joint)", val, (n,))
-        o, a, w = (np.asarray(x, float) for x in (self.offset, self.amplitude, self.frequency))
-        ph = np.zeros_like(o) if self.phase is None else np.asarray(self.phase, float)
+        # copies (an ndarray argument mutated later must change neither __call__ nor the
+        # float rows of _lists), read-only
+        o, a, w = (np.array(x, float) for x in (self.offset, self.amplitude, self.frequency))
+        ph = np.zeros_like(o) if self.phase is None else np.array(self.phase, float)
         arrays = (o, a, w, ph, a * w, -a * w * w)
+        for x in arrays:
+            x.flags.writeable = False
         object.__setattr__(self, "_arrays", arrays)
         object.__setattr__(self, "_rows", list(zip(*(np.broadcast_to(x, (n,)).tolist()
                                                        for x in arrays))))
@@ -316,8 +320,10 @@ class UnicycleReference:
     arm: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     min_speed: float = 1e-6
     _last_heading: float | None = field(default=None, init=False, repr=False)
-    #: the last (t, sample): a controller and the scenario's outputs ask for the same t
-    _memo: tuple[float, RefSample] | None = field(default=None, init=False, repr=False)
+    #: the last (t, path, arm, sample): a controller and the scenario's outputs ask for the
+    #: same t (path and arm by identity: a reassigned field must not return the old sample)
+    _memo: tuple[float, Any, Any, RefSample] | None = field(default=None, init=False,
+                                                             repr=False)
     #: (path, its heading method or None), looked up once per path
     _heading_of: tuple[Any, Any] | None = field(default=None, init=False, repr=False)
 
@@ -330,12 +336,12 @@ class UnicycleReference:
         """The sample at t. Its arrays are read-only: the last sample is shared with the next
         caller at the same t."""
         memo = self._memo
-        if memo is not None and memo[0] == t:
-            return memo[1]
+        if memo is not None and memo[0] == t and memo[1] is self.path and memo[2] is self.arm:
+            return memo[3]
         sample = self._sample(t)
         for a in sample:
             a.flags.writeable = False
-        self._memo = (t, sample)
+        self._memo = (t, self.path, self.arm, sample)
         return sample
 
     def _sample(self, t: float) -> RefSample:

@@ -46,6 +46,36 @@ def test_unicycle_reference_circle_sinusoid_fast_path_equals_general(radius, rat
         assert fast(t).q[2] == pytest.approx(th, abs=1e-12)
 
 
+def test_sinusoid_copies_its_arrays_so_both_paths_ignore_later_mutation():
+    """An ndarray offset / amplitude mutated after construction: __call__ and the float rows
+    of the fast path must both keep the constructed values (they disagreed: 9.24 vs 0.34)."""
+    off, amp = np.array([0.1, -0.2]), np.array([0.5, 0.3])
+    arm = SinusoidJoints(off, amp, [0.5, 0.4], [0.1, 0.0])
+    t = 0.7
+    expect = 0.1 + 0.5 * math.sin(0.5 * t + 0.1)  # closed form, joint 0
+    off[0], amp[0] = 9.0, 4.0
+    q_arr, _, _ = arm(t)
+    q_list, _, _ = arm._lists(t)
+    assert q_arr[0] == pytest.approx(expect, abs=1e-15)
+    assert q_list[0] == pytest.approx(expect, abs=1e-15)
+    path = CirclePath(radius=2.0, rate=0.2)
+    np.testing.assert_allclose(UnicycleReference(path, arm)(t).q, _general(path, arm)(t).q,
+                               rtol=1e-14, atol=1e-15)
+
+
+def test_unicycle_reference_memo_follows_a_reassigned_path_or_arm():
+    """The memo of the last sample must not return the old path's (or arm's) sample at the
+    same t after ``ref.path = other``."""
+    arm = SinusoidJoints([0.0], [0.5], [0.5])
+    a, b = CirclePath(radius=2.0, rate=0.2), CirclePath(radius=-1.0, rate=0.5, start=(1.0, 0.0))
+    ref, t = UnicycleReference(a, arm), 1.3
+    ref(t)
+    ref.path = b
+    np.testing.assert_array_equal(ref(t).q, UnicycleReference(b, arm)(t).q)
+    arm2 = SinusoidJoints([0.4], [0.1], [0.2])
+    ref.arm = arm2
+    np.testing.assert_array_equal(ref(t).q, UnicycleReference(b, arm2)(t).q)
+
 def test_circle_floats_match_closed_form():
     r, w, x0, y0 = 1.7, 0.45, 0.2, -0.4
     path = CirclePath(radius=r, rate=w, start=(x0, y0))
