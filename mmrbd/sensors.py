@@ -32,8 +32,8 @@ class MeasurementNoise:
                  nu_std: float | Sequence[float] | FloatArray = 0.0, seed: int = 0) -> None:
         self.controller = as_callable("controller", controller, "(t, q, nu) -> tau")
         self._checked: tuple[tuple[int, ...], tuple[int, ...]] | None = None
-        self.q_std = q_std  # type: ignore[assignment]  # the setters check and convert
-        self.nu_std = nu_std  # type: ignore[assignment]
+        self.q_std = q_std  # the setters check and convert
+        self.nu_std = nu_std
         self.seed = as_positive_int("seed", seed, minimum=0)
         self.rng = np.random.default_rng(seed)
 

@@ -171,7 +171,7 @@ def test_model_matrices_are_read_only_copies_and_whole_assignment_rebuilds_chann
             with pytest.raises(ValueError, match="read-only"):
                 getattr(f, name)[0, 0] = 0.5
     A[0, 0] -= 1.0
-    i, j = 0, [s for s in np.flatnonzero(P0[0]) if s != 0][0]  # inside state 0's channel
+    i, j = 0, next(s for s in np.flatnonzero(P0[0]) if s != 0)  # inside state 0's channel
     A2 = A.copy()
     A2[i, j] += 0.5
     for f in (fast, dense):
