@@ -200,6 +200,10 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     def live(self) -> int:
         return 1 if self.chi > 0 else 0
 
+    def live_key(self) -> object:
+        """Which terms are live: 0 or 1 (the χ1-term)."""
+        return self.live
+
     def chi_norm(self) -> float:
         return float(self.chi)
 
@@ -245,6 +249,10 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     @property
     def live(self) -> int:
         return int(self.axes.size)
+
+    def live_key(self) -> object:
+        """Which terms are live: the live axes (as bytes, comparable with ==)."""
+        return self.axes.tobytes()
 
     def chi_norm(self) -> float:
         return _norm(self.chi) if self.active else 0.0
@@ -311,6 +319,11 @@ class RobustTerms:
     def live(self) -> int:
         """Number of live terms (parameter groups + live disturbance terms)."""
         return self.parameters.live + self.disturbance.live
+
+    def live_key(self) -> tuple[int, object]:
+        """Identifies the live set (which terms, on which axes), not only its size: a held δ
+        array is valid only for the same key (see :mod:`controllers.sampling_guard`)."""
+        return self.parameters.live, self.disturbance.live_key()
 
     @property
     def n_deltas(self) -> int:

@@ -23,7 +23,9 @@ Two strategies behind one protocol (:class:`SamplingGuard`):
 
 Both hold their result for ``period`` seconds between evaluations (0: every step), and
 re-evaluate early when trace(Σ G) grows or min diag(M2) falls by more than 5 % since the last
-evaluation, or when the number of live terms changes. The hold is not part of the proof:
+evaluation, or when the live set changes (which terms are live and on which axes, not only
+how many: in the paper's shared form there is one δ whether the χ1-term is live or not, and in
+the split form two live axes can swap at the same count). The hold is not part of the proof:
 V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not.
 """
 
@@ -83,8 +85,9 @@ class _Guard:
         self.reset()
 
     def reset(self) -> None:
-        # the held result: (time of its evaluation, guard δ per entry, δ_c, trace, min diag M2)
-        self._held: tuple[float, FloatArray, float, float, float] | None = None
+        # the held result: (time of its evaluation, guard δ per entry, δ_c, trace, min diag M2,
+        # the live set's key)
+        self._held: tuple[float, FloatArray, float, float, float, object] | None = None
 
     def scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                ) -> tuple[float, float | None]:
@@ -101,17 +104,18 @@ class _Guard:
         now = t if guarded else None  # the held result may be used and kept
         trace = terms.trace() if now is not None else 0.0
         mdiag = float(M2.diagonal().min()) if now is not None else 0.0
+        key = terms.live_key() if now is not None else None
         held = self._held
         if now is not None and held is not None:
-            t0, g0, dc, tr0, m0 = held
-            if (0.0 <= now - t0 < self.period and g0.size == n and trace <= 1.05 * tr0
+            t0, g0, dc, tr0, m0, key0 = held
+            if (0.0 <= now - t0 < self.period and key == key0 and trace <= 1.05 * tr0
                     and mdiag >= 0.95 * m0):
                 return np.maximum(delta, g0), dc
         g, delta_c = (self._shared if terms.shared_delta else self._per_term)(terms, M2, guarded)
         if g is None:
             return np.full(n, delta), delta_c
         if now is not None:
-            self._held = (now, g, delta_c, trace, mdiag)
+            self._held = (now, g, delta_c, trace, mdiag, key)
         return np.maximum(delta, g), delta_c
 
     def _shared(self, terms: RobustTerms, M2: FloatArray, guarded: bool

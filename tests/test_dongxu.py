@@ -528,6 +528,42 @@ def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
         assert not np.allclose(got, first, rtol=1e-3)
 
 
+def test_held_guard_reevaluates_when_the_live_set_changes_at_equal_count(dongxu):
+    """Within guard_period and the 5 % triggers, a change of which terms are live is a
+    re-evaluation: paper form, the χ1-term coming alive (one shared δ either way, trace + 4 %);
+    split form, the one live χ-axis moving from one arm joint to another (same count, same
+    trace). The δ used is then a fresh evaluation's (guard_period = 0)."""
+    from mmrbd.controllers.sampling_guard import make_guard
+
+    rng = np.random.default_rng(47)
+    for form, c2 in (("paper", 0.5), ("split", np.array([0.0, 0.0, 0.0, 0.5, 0.5, 0.0]))):
+        ctrl, _ = _controller(dongxu, form, 0.0, c2)
+        guard, terms = ctrl.guard, ctrl.terms
+        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        fresh = make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.0, ctrl.Kp)
+        if form == "paper":  # at rest χ1 = 0; then χ1 with m χ1² = 4 % of trace(ΣG): the
+            # ρ-gain on the heavy axis 0 only, χ1² I also on the light wrist axes
+            Y2, M2 = Y2 * (np.arange(ctrl.m) == 0)[:, None], np.diag(np.diag(M2))
+            terms.bind(Y2, Om, np.zeros_like(qdot))
+            tr = terms.trace()
+            terms.bind(Y2, Om, qdot)  # the χ1-part of the trace is quadratic in q̇
+            before, after = np.zeros_like(qdot), qdot * math.sqrt(0.04 * tr /
+                                                                   (terms.trace() - tr))
+        else:  # χ on axis 3 only, then on axis 4 only, equal χ
+            before, after = np.zeros_like(qdot), np.zeros_like(qdot)
+            before[3] = after[4] = 0.3
+        guard.reset()
+        terms.bind(Y2, Om, before)
+        first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
+        tr0, n0 = terms.trace(), terms.n_deltas
+        terms.bind(Y2, Om, after)
+        assert terms.n_deltas == n0 and tr0 <= terms.trace() <= 1.05 * tr0  # no old trigger
+        want, _ = fresh.deltas(terms, M2, 1e-9, True, None)
+        got, _ = guard.deltas(terms, M2, 1e-9, True, 0.005)
+        np.testing.assert_allclose(got, want, rtol=1e-14)
+        assert not np.allclose(want, first, rtol=0.5)  # the old hold: far off
+
+
 def test_split_form_with_one_group_equals_the_paper_form(dongxu):
     """One parameter group over all of a, no χ-terms, a δ of its own: the split form's
     per-term guard (δ = s λ, s from A = G/λ) and terms give the paper's law (one δ, the
