@@ -368,6 +368,7 @@ class DongXuRobust:
     @dt.setter
     def dt(self, value: float) -> None:
         self.guard.dt = as_positive("dt", value)
+        self.guard.reset()  # a held guard result is for the old T
 
     @property
     def sampling_margin(self) -> float:
@@ -517,6 +518,8 @@ class DongXuRobust:
 
         ``sampled``: the result will be held over the control period (digital mode). δ is
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
+        The hot path: q, ν, xc must be float arrays of shapes (nq,), (m,), (1,) (not checked
+        here beyond finiteness; ``__call__`` checks q and ν).
         """
         model, terms = self.model, self.terms
         if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
@@ -573,7 +576,10 @@ class DongXuRobust:
         return out
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """Digital mode: τ at the sample, then p ← p + T ṗ."""
+        """Digital mode: τ at the sample, then p ← p + T ṗ. q (nq,) and ν (m,) are checked
+        here (a clear ShapeError/ConfigurationError); :meth:`evaluate` is the unchecked hot
+        path."""
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
         tau, pdot = self.evaluate(t, q, nu, np.array([self.p]), sampled=True)
         self.p += self.dt * float(pdot[0])
         return tau

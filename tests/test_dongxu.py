@@ -621,6 +621,37 @@ def test_options_and_config(dongxu):
         a.dt = 0.0
 
 
+def test_call_checks_q_and_nu(dongxu):
+    """__call__ takes q, ν as lists (the same τ as arrays) and refuses a wrong shape with a
+    ShapeError naming the argument (evaluate is the unchecked hot path)."""
+    ref = _ref()
+    q, nu = ref(0.3).q + 0.05, np.full(5, 0.1)
+    a, b = (DongXuRobust(dongxu, ref, 1e-3, rho=0.5, c1=0.3) for _ in range(2))
+    np.testing.assert_array_equal(a(0.3, q.tolist(), nu.tolist()), b(0.3, q, nu))
+    with pytest.raises(mmrbd.ShapeError, match=r"q.*\(6,\)"):
+        a(0.3, q[:5], nu)
+    with pytest.raises(mmrbd.ShapeError, match=r"nu.*\(5,\)"):
+        a(0.3, q, np.zeros(6))
+
+
+def test_changing_dt_drops_the_held_guard_result(dongxu):
+    """dt changed within guard_period: the next δ is the new T's fresh guard value (a law
+    built with that dt and no hold), not the one held for the old T."""
+    ref = _ref()
+    q, nu, xc = ref(0.3).q + 0.05, np.full(5, 0.1), np.zeros(1)
+    kw = dict(form="split", rho_bodies={"link2": 0.5}, c1=0.3, c2=0.2,
+              delta=RobustnessBound(1e-9, 1.0, floor=1e-9))
+    held = DongXuRobust(dongxu, ref, 1e-3, guard_period=0.01, **kw)
+    held.evaluate(0.3, q, nu, xc, sampled=True)
+    old = held.log()["delta"]
+    held.dt = 2e-3
+    tau = held.evaluate(0.301, q, nu, xc, sampled=True)[0]
+    fresh = DongXuRobust(dongxu, ref, 2e-3, guard_period=0.0, **kw)
+    want = fresh.evaluate(0.301, q, nu, xc, sampled=True)[0]
+    assert held.log()["delta"] == fresh.log()["delta"] != pytest.approx(old, rel=0.1)
+    np.testing.assert_array_equal(tau, want)
+
+
 def test_split_form_input_errors(dongxu):
     with pytest.raises(mmrbd.UnknownNameError, match="link2"):
         DongXuRobust(dongxu, _ref(), 1e-3, form="split", rho_bodies={"elbow": 0.1})
