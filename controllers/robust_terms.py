@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mmrbd._checks import FloatArray
-from mmrbd.errors import ModelError
+from mmrbd._checks import FloatArray, as_gains, as_nonnegative, as_positive_int
+from mmrbd.errors import ConfigurationError, ModelError
 
 __all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "ParameterTerms",
            "RobustTerms"]
@@ -62,9 +62,12 @@ class ParameterGroup:
     rho: float
 
     def __post_init__(self) -> None:
-        if not (0 <= self.start < self.stop) or not (self.rho >= 0 and math.isfinite(self.rho)):
-            raise ModelError(f"ParameterGroup needs 0 ≤ start < stop and a finite ρ ≥ 0, got "
-                             f"{self}")
+        # frozen: the checked values are set through object.__setattr__
+        object.__setattr__(self, "start", as_positive_int("ParameterGroup.start", self.start, 0))
+        object.__setattr__(self, "stop", as_positive_int("ParameterGroup.stop", self.stop, 1))
+        object.__setattr__(self, "rho", as_nonnegative("ParameterGroup.rho", self.rho))
+        if not self.start < self.stop:
+            raise ModelError(f"ParameterGroup needs start < stop, got {self}")
 
 
 class ParameterTerms:
@@ -83,6 +86,8 @@ class ParameterTerms:
         self.rho = np.array([g.rho for g in groups], dtype=float)
         self.n = len(groups)
         self._p = n_columns
+        #: p, the regressor's column count (the parameter vector's size) it was built for
+        self.n_columns = n_columns
         self._whole = self.n == 1 and (groups[0].start, groups[0].stop) == (0, n_columns)
         widths = {g.stop - g.start for g in groups}
         self._width = widths.pop() if len(widths) == 1 and not self._whole else 0
@@ -175,6 +180,7 @@ class _DisturbanceTerms:
     c1, c2 ≥ 0 the friction/disturbance bound's constant and viscous parts."""
 
     def __init__(self, c1: float | FloatArray, c2: float | FloatArray) -> None:
+        """c1, c2 checked finite and ≥ 0 by the subclass (scalars or (nv,) arrays)."""
         self.c1, self.c2 = c1, c2
         self.active = bool(np.any(np.asarray(c1) > 0) or np.any(np.asarray(c2) > 0))
 
@@ -184,8 +190,10 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] with scalars c1, c2 (‖F + D‖ ≤ c1 + c2 ‖q̇‖)."""
 
     def __init__(self, c1: float, c2: float, n_base: int = 3) -> None:
-        super().__init__(float(c1), float(c2))
-        self._nb = n_base
+        super().__init__(as_nonnegative("c1", c1), as_nonnegative("c2", c2))
+        self._nb = as_positive_int("n_base", n_base, 3)
+        #: the base coordinates it was built for (3, or 4 with a steering angle)
+        self.n_base = self._nb
         self.chi = 0.0
 
     def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
@@ -233,7 +241,12 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     (χ_i > 0), in order."""
 
     def __init__(self, c1: FloatArray, c2: FloatArray, m: int) -> None:
-        super().__init__(np.asarray(c1, float), np.asarray(c2, float))
+        nv = int(np.size(c1)) if np.ndim(c1) == 1 else 0
+        if not nv:
+            raise ConfigurationError(f"c1 must be one bound per coordinate, an (nv,) array; got "
+                                     f"{c1!r}")
+        super().__init__(as_gains("c1", c1, nv), as_gains("c2", c2, nv))
+        self.m = m  # the axes of u
         self.chi = np.zeros(m)
         self.axes: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
         self._zero, self._none = self.chi, self.axes

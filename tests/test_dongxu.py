@@ -652,6 +652,26 @@ def test_changing_dt_drops_the_held_guard_result(dongxu):
     np.testing.assert_array_equal(tau, want)
 
 
+def test_robust_term_inputs_are_checked():
+    """ParameterGroup's start/stop/ρ and the disturbance bounds c1, c2: mmrbd errors naming
+    the argument, not raw TypeErrors or silently negative bounds."""
+    for kw, what in (({"rho": "x"}, "ParameterGroup.rho"), ({"rho": -1.0}, "ParameterGroup.rho"),
+                     ({"start": "a"}, "ParameterGroup.start"), ({"stop": 0}, "ParameterGroup.stop"),
+                     ({"start": 5, "stop": 5}, "start < stop")):
+        with pytest.raises(mmrbd.MmrbdError, match=what):
+            ParameterGroup(**{"name": "g", "start": 0, "stop": 10, "rho": 1.0, **kw})
+    for c1, c2, what in ((-1.0, 0.0, "c1"), (0.0, -0.5, "c2"), ("x", 0.0, "c1")):
+        with pytest.raises(mmrbd.ConfigurationError, match=what):
+            NormDisturbanceTerm(c1, c2)
+    with pytest.raises(mmrbd.ConfigurationError, match="n_base"):
+        NormDisturbanceTerm(0.1, 0.1, n_base=2)
+    for c1, c2, what in ((-np.ones(6), np.ones(6), "c1"), (np.ones(6), [0, 0, -1, 0, 0, 0], "c2"),
+                         (1.0, np.ones(6), "c1"), (np.ones(6), "x", "c2"),
+                         (np.ones(6), np.ones(5), "c2")):
+        with pytest.raises((mmrbd.ConfigurationError, mmrbd.ShapeError), match=what):
+            AxisDisturbanceTerms(c1, c2, 5)
+
+
 def test_split_form_input_errors(dongxu):
     with pytest.raises(mmrbd.UnknownNameError, match="link2"):
         DongXuRobust(dongxu, _ref(), 1e-3, form="split", rho_bodies={"elbow": 0.1})
