@@ -343,7 +343,8 @@ class DongXuRobust:
         self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
         self.bodies = inertial_bodies(model)
         self.a0 = parameter_vector(model, self.bodies)
-        self.terms = cfg.terms or self._build_terms(cfg)
+        self.terms = (self._check_terms(cfg.terms) if cfg.terms is not None
+                      else self._build_terms(cfg))
         self.rho = self.terms.rho
         self.c1, self.c2 = self.terms.disturbance.c1, self.terms.disturbance.c2
         self.guard = make_guard(cfg.guard, float(dt), float(cfg.sampling_margin),
@@ -415,6 +416,22 @@ class DongXuRobust:
         if cfg.terms is not None and (cfg.rho or cfg.rho_bodies is not None or np.any(
                 np.asarray(cfg.c1)) or np.any(np.asarray(cfg.c2)) or cfg.form != "paper"):
             raise ModelError("give either terms= or form/rho/rho_bodies/c1/c2, not both")
+
+    def _check_terms(self, terms: RobustTerms) -> RobustTerms:
+        """Given ``terms=``: built for this model (m, p columns, nv bounds, n_base), or a
+        ModelError naming what differs."""
+        D, nv, p = terms.disturbance, self.model.nv, self.a0.size
+        found = [("m (axes of u)", terms.m, self.m),
+                 ("parameter columns p", terms.parameters.n_columns, p)]
+        if isinstance(D, AxisDisturbanceTerms):
+            found += [("disturbance axes m", D.m, self.m),
+                      ("c1, c2 entries (nv)", np.size(D.c1), nv)]  # equal sizes
+        else:
+            found.append(("n_base of the χ1-term", D.n_base, self.n_base))
+        bad = [f"{what}: {got} (this model: {want})" for what, got, want in found if got != want]
+        if bad:
+            raise ModelError("terms= were built for another model: " + "; ".join(bad))
+        return terms
 
     def _build_terms(self, cfg: DongXuConfig) -> RobustTerms:
         """The robust terms of ``form``: "paper", one parameter group over all of a and the

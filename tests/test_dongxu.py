@@ -652,6 +652,29 @@ def test_changing_dt_drops_the_held_guard_result(dongxu):
     np.testing.assert_array_equal(tau, want)
 
 
+def test_terms_built_for_another_model_are_refused(dongxu):
+    """terms= checked against the model: m, the parameter columns p, the split form's c1, c2
+    entries (nv) and the χ1-term's n_base, each named in a ModelError."""
+    ref, p = _ref(), 10 * len(inertial_bodies(dongxu))
+
+    def terms(m=5, cols=p, dist=None):
+        groups = [ParameterGroup("all", 0, cols, 0.5)]
+        return RobustTerms(ParameterTerms(groups, cols),
+                           dist or NormDisturbanceTerm(0.3, 0.1), m, shared_delta=True)
+
+    DongXuRobust(dongxu, ref, 1e-3, terms=terms())  # the right ones: accepted
+    for bad, what in ((terms(m=4), r"m \(axes of u\): 4 \(this model: 5\)"),
+                      (terms(cols=p - 10), rf"parameter columns p: {p - 10} \(this model: {p}\)"),
+                      (terms(dist=NormDisturbanceTerm(0.3, 0.1, n_base=4)),
+                       r"n_base of the χ1-term: 4 \(this model: 3\)"),
+                      (terms(dist=AxisDisturbanceTerms(np.ones(5), np.ones(5), 5)),
+                       r"c1, c2 entries \(nv\): 5 \(this model: 6\)"),
+                      (terms(dist=AxisDisturbanceTerms(np.ones(6), np.ones(6), 4)),
+                       r"disturbance axes m: 4 \(this model: 5\)")):
+        with pytest.raises(mmrbd.ModelError, match="built for another model.*" + what):
+            DongXuRobust(dongxu, ref, 1e-3, terms=bad)
+
+
 def test_robust_term_inputs_are_checked():
     """ParameterGroup's start/stop/ρ and the disturbance bounds c1, c2: mmrbd errors naming
     the argument, not raw TypeErrors or silently negative bounds."""
