@@ -124,13 +124,16 @@ class ParameterTerms:
     def live(self) -> int:
         return self.n
 
-    def trace(self) -> float:
-        """trace(Σ_k G_k) = Σ_k ρ_k ‖Y2k‖_F² (the held guard's trigger)."""
-        if self._tiled:  # Σ_ij ρ(j) Y2_ij², ρ(j) the bound of column j's group: two calls
+    def trace(self, w: FloatArray | None = None) -> float:
+        """trace(W Σ_k G_k) = Σ_k ρ_k Σ_i w_i ‖row i of Y2k‖² for W = diag(w) (m,), w = 1 if
+        None (the held guard's trigger)."""
+        if self._tiled:  # Σ_ij ρ(j) w_i Y2_ij², ρ(j) the bound of column j's group
             Y2 = self._Y2
-            return float(np.vdot(Y2, Y2 * self._rho_columns))
+            Yw = Y2 if w is None else Y2 * w[:, None]
+            return float(np.vdot(Yw, Y2 * self._rho_columns))
         Yg = self._Yg
-        return float(self.rho @ (Yg * Yg).sum(axis=(1, 2)))
+        rows = (Yg * Yg).sum(axis=2)  # (n, m)
+        return float(self.rho @ (rows.sum(axis=1) if w is None else rows @ w))
 
     def shapes(self) -> FloatArray:
         """H_k = Y2k Y2kᵀ (n, m, m), so that G_k = ρ_k H_k."""
@@ -215,8 +218,9 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     def chi_norm(self) -> float:
         return float(self.chi)
 
-    def trace(self, m: int) -> float:
-        return m * self.chi ** 2
+    def trace(self, m: int, w: FloatArray | None = None) -> float:
+        """trace(W χ1² I), W = diag(w) (I if None)."""
+        return (m if w is None else float(w.sum())) * self.chi ** 2
 
     def gains(self, m: int) -> FloatArray:
         """G = χ1² I (live, m, m)."""
@@ -270,8 +274,9 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     def chi_norm(self) -> float:
         return _norm(self.chi) if self.active else 0.0
 
-    def trace(self, m: int) -> float:
-        return float(self.chi @ self.chi)
+    def trace(self, m: int, w: FloatArray | None = None) -> float:
+        """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None)."""
+        return float(self.chi @ self.chi if w is None else (self.chi * self.chi) @ w)
 
     def gains(self, m: int) -> FloatArray:
         """G_i = χ_i² e_i e_iᵀ (live, m, m)."""
@@ -343,9 +348,9 @@ class RobustTerms:
         """Entries of a ``deltas`` array: 1 if shared (and any term live), else ``live``."""
         return min(1, self.live) if self.shared_delta else self.live
 
-    def trace(self) -> float:
-        """trace(Σ G) over all terms."""
-        return self.parameters.trace() + self.disturbance.trace(self.m)
+    def trace(self, w: FloatArray | None = None) -> float:
+        """trace(W Σ G) over all terms, W = diag(w) (m,), I if None."""
+        return self.parameters.trace(w) + self.disturbance.trace(self.m, w)
 
     def gains(self) -> FloatArray:
         """G per live term (live, m, m), parameters first."""

@@ -22,11 +22,12 @@ Two strategies behind one protocol (:class:`SamplingGuard`):
   δ_c = λ(G) T/2, δ = margin × δ_c. Cruder (3.8 × δ_c on ``dongxu``).
 
 Both hold their result for ``period`` seconds between evaluations (0: every step), and
-re-evaluate early when trace(Σ G) grows or min diag(M2) falls by more than 5 % since the last
-evaluation, or when the live set changes (which terms are live and on which axes, not only
-how many: in the paper's shared form there is one δ whether the χ1-term is live or not, and in
-the split form two live axes can swap at the same count). The hold is not part of the proof:
-V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not.
+re-evaluate early when the M2-weighted trace Σ_i (Σ G)_ii/(M2)_ii grows or min diag(M2) falls
+by more than 5 % since the last evaluation (weighted, gain moving onto a light axis at a
+constant plain trace is seen), or when the live set changes (which terms are live and on
+which axes, not only how many: in the paper's shared form there is one δ whether the χ1-term
+is live or not, and in the split form two live axes can swap at the same count). The hold is
+not part of the proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not.
 """
 
 from __future__ import annotations
@@ -85,8 +86,8 @@ class _Guard:
         self.reset()
 
     def reset(self) -> None:
-        # the held result: (time of its evaluation, guard δ per entry, δ_c, trace, min diag M2,
-        # the live set's key)
+        # the held result: (time of its evaluation, guard δ per entry, δ_c, weighted trace,
+        # min diag M2, the live set's key)
         self._held: tuple[float, FloatArray, float, float, float, object] | None = None
 
     def scales(self, A: FloatArray, M2: FloatArray, guarded: bool
@@ -102,8 +103,10 @@ class _Guard:
         if not n:
             return np.zeros(0), 0.0
         now = t if guarded else None  # the held result may be used and kept
-        trace = terms.trace() if now is not None else 0.0
-        mdiag = float(M2.diagonal().min()) if now is not None else 0.0
+        d2 = M2.diagonal()
+        # the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: gain moving onto a light axis shows
+        trace = terms.trace(1.0 / d2) if now is not None else 0.0
+        mdiag = float(d2.min()) if now is not None else 0.0
         key = terms.live_key() if now is not None else None
         held = self._held
         if now is not None and held is not None:

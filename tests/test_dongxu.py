@@ -389,6 +389,9 @@ def test_parameter_terms_rhs_and_trace_on_any_groups(dongxu, subset):
                                        atol=1e-13 * np.abs(want).max())
             tr = sum(r * float(np.sum(Y2[:, c] ** 2)) for c, r in groups)
             np.testing.assert_allclose(P.trace(), tr, rtol=1e-12)
+            w = rng.uniform(0.1, 10.0, ctrl.m)  # the M2-weighted trace: Σ ρ_k Σ_i w_i Y2k_ij²
+            tr_w = sum(r * float(np.sum(w[:, None] * Y2[:, c] ** 2)) for c, r in groups)
+            np.testing.assert_allclose(P.trace(w), tr_w, rtol=1e-12)
 
 
 @pytest.mark.parametrize("form", ["paper", "split"])
@@ -497,9 +500,9 @@ def test_errata_guard_is_errata_bound(dongxu):
 
 
 def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
-    """The held result is returned within guard_period while trace(ΣG) and min diag M2 stay
-    within 5 %; past the period, a 10 % larger trace or a 10 % lighter M2 it is the fresh
-    evaluation of a new guard."""
+    """The held result is returned within guard_period while the M2-weighted trace of ΣG and
+    min diag M2 stay within 5 %; past the period, a 10 % larger trace or a 10 % lighter M2 it
+    is the fresh evaluation of a new guard."""
     from mmrbd.controllers.sampling_guard import make_guard
 
     ctrl, _ = _controller(dongxu, "split", 0.8, 0.5)
@@ -530,9 +533,9 @@ def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
 
 def test_held_guard_reevaluates_when_the_live_set_changes_at_equal_count(dongxu):
     """Within guard_period and the 5 % triggers, a change of which terms are live is a
-    re-evaluation: paper form, the χ1-term coming alive (one shared δ either way, trace + 4 %);
-    split form, the one live χ-axis moving from one arm joint to another (same count, same
-    trace). The δ used is then a fresh evaluation's (guard_period = 0)."""
+    re-evaluation: paper form, the χ1-term coming alive (one shared δ either way, weighted
+    trace + 4 %); split form, the one live χ-axis moving from one arm joint to another (same
+    count, same weighted trace). The δ used is then a fresh evaluation's (guard_period = 0)."""
     from mmrbd.controllers.sampling_guard import make_guard
 
     rng = np.random.default_rng(47)
@@ -540,28 +543,51 @@ def test_held_guard_reevaluates_when_the_live_set_changes_at_equal_count(dongxu)
         ctrl, _ = _controller(dongxu, form, 0.0, c2)
         guard, terms = ctrl.guard, ctrl.terms
         Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        w = 1.0 / np.diag(M2)  # the trigger's weights
         fresh = make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.0, ctrl.Kp)
-        if form == "paper":  # at rest χ1 = 0; then χ1 with m χ1² = 4 % of trace(ΣG): the
-            # ρ-gain on the heavy axis 0 only, χ1² I also on the light wrist axes
-            Y2, M2 = Y2 * (np.arange(ctrl.m) == 0)[:, None], np.diag(np.diag(M2))
+        if form == "paper":  # at rest χ1 = 0; then χ1 with Σ w χ1² = 4 % of the weighted trace
             terms.bind(Y2, Om, np.zeros_like(qdot))
-            tr = terms.trace()
+            tr = terms.trace(w)
             terms.bind(Y2, Om, qdot)  # the χ1-part of the trace is quadratic in q̇
             before, after = np.zeros_like(qdot), qdot * math.sqrt(0.04 * tr /
-                                                                   (terms.trace() - tr))
-        else:  # χ on axis 3 only, then on axis 4 only, equal χ
+                                                                   (terms.trace(w) - tr))
+        else:  # χ on u-axis 2 only, then on u-axis 3 only, the same χ_i²/(M2)_ii
             before, after = np.zeros_like(qdot), np.zeros_like(qdot)
-            before[3] = after[4] = 0.3
+            before[3], after[4] = 0.3, 0.3 * math.sqrt(M2[3, 3] / M2[2, 2])
         guard.reset()
         terms.bind(Y2, Om, before)
         first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
-        tr0, n0 = terms.trace(), terms.n_deltas
+        tr0, n0 = terms.trace(w), terms.n_deltas
         terms.bind(Y2, Om, after)
-        assert terms.n_deltas == n0 and tr0 <= terms.trace() <= 1.05 * tr0  # no old trigger
+        assert terms.n_deltas == n0 and terms.trace(w) <= 1.05 * tr0  # no other trigger
         want, _ = fresh.deltas(terms, M2, 1e-9, True, None)
         got, _ = guard.deltas(terms, M2, 1e-9, True, 0.005)
         np.testing.assert_allclose(got, want, rtol=1e-14)
-        assert not np.allclose(want, first, rtol=0.5)  # the old hold: far off
+        assert not np.allclose(want, first, rtol=1e-3)  # the old hold: off
+
+
+def test_held_guard_reevaluates_when_gain_moves_onto_a_light_axis(dongxu):
+    """The trigger is the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: the ρ-gain moved from the
+    heavy axis 0 to the light wrist axis 4 at the same plain trace is a re-evaluation, and
+    the δ used is a fresh evaluation's (guard_period = 0)."""
+    from mmrbd.controllers.sampling_guard import make_guard
+
+    ctrl, _ = _controller(dongxu, "split", 0.0, 0.0)
+    guard, terms = ctrl.guard, ctrl.terms
+    Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, np.random.default_rng(53))
+    heavy, light = np.zeros_like(Y2), np.zeros_like(Y2)
+    heavy[0], light[4] = Y2[0], Y2[0]
+    assert M2[4, 4] < 0.01 * M2[0, 0]
+    terms.bind(heavy, Om, qdot)
+    first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
+    tr0 = terms.trace()
+    terms.bind(light, Om, qdot)
+    assert terms.trace() == pytest.approx(tr0, rel=1e-12)  # the plain trace: no change
+    want, _ = make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.0,
+                         ctrl.Kp).deltas(terms, M2, 1e-9, True, None)
+    got, _ = guard.deltas(terms, M2, 1e-9, True, 0.005)
+    np.testing.assert_allclose(got, want, rtol=1e-14)
+    assert not np.allclose(want, first, rtol=0.5)
 
 
 def test_split_form_with_one_group_equals_the_paper_form(dongxu):
