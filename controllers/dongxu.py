@@ -343,7 +343,8 @@ class DongXuRobust:
         self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
         self.bodies = inertial_bodies(model)
         self.a0 = parameter_vector(model, self.bodies)
-        self.terms = cfg.terms or self._build_terms(cfg)
+        self.terms = (self._check_terms(cfg.terms) if cfg.terms is not None
+                      else self._build_terms(cfg))
         self.rho = self.terms.rho
         self.c1, self.c2 = self.terms.disturbance.c1, self.terms.disturbance.c2
         self.guard = make_guard(cfg.guard, float(dt), float(cfg.sampling_margin),
@@ -368,6 +369,7 @@ class DongXuRobust:
     @dt.setter
     def dt(self, value: float) -> None:
         self.guard.dt = as_positive("dt", value)
+        self.guard.reset()  # a held guard result is for the old T
 
     @property
     def sampling_margin(self) -> float:
@@ -414,6 +416,22 @@ class DongXuRobust:
         if cfg.terms is not None and (cfg.rho or cfg.rho_bodies is not None or np.any(
                 np.asarray(cfg.c1)) or np.any(np.asarray(cfg.c2)) or cfg.form != "paper"):
             raise ModelError("give either terms= or form/rho/rho_bodies/c1/c2, not both")
+
+    def _check_terms(self, terms: RobustTerms) -> RobustTerms:
+        """Given ``terms=``: built for this model (m, p columns, nv bounds, n_base), or a
+        ModelError naming what differs."""
+        D, nv, p = terms.disturbance, self.model.nv, self.a0.size
+        found = [("m (axes of u)", terms.m, self.m),
+                 ("parameter columns p", terms.parameters.n_columns, p)]
+        if isinstance(D, AxisDisturbanceTerms):
+            found += [("disturbance axes m", D.m, self.m),
+                      ("c1, c2 entries (nv)", np.size(D.c1), nv)]  # equal sizes
+        else:
+            found.append(("n_base of the χ1-term", D.n_base, self.n_base))
+        bad = [f"{what}: {got} (this model: {want})" for what, got, want in found if got != want]
+        if bad:
+            raise ModelError("terms= were built for another model: " + "; ".join(bad))
+        return terms
 
     def _build_terms(self, cfg: DongXuConfig) -> RobustTerms:
         """The robust terms of ``form``: "paper", one parameter group over all of a and the
@@ -517,6 +535,8 @@ class DongXuRobust:
 
         ``sampled``: the result will be held over the control period (digital mode). δ is
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
+        The hot path: q, ν, xc must be float arrays of shapes (nq,), (m,), (1,) (not checked
+        here beyond finiteness; ``__call__`` checks q and ν).
         """
         model, terms = self.model, self.terms
         if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
@@ -573,7 +593,10 @@ class DongXuRobust:
         return out
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """Digital mode: τ at the sample, then p ← p + T ṗ."""
+        """Digital mode: τ at the sample, then p ← p + T ṗ. q (nq,) and ν (m,) are checked
+        here (a clear ShapeError/ConfigurationError); :meth:`evaluate` is the unchecked hot
+        path."""
+        q, nu = self.model.check_q(q), self.model.check_nu(nu)
         tau, pdot = self.evaluate(t, q, nu, np.array([self.p]), sampled=True)
         self.p += self.dt * float(pdot[0])
         return tau

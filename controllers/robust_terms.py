@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mmrbd._checks import FloatArray
-from mmrbd.errors import ModelError
+from mmrbd._checks import FloatArray, as_gains, as_nonnegative, as_positive_int
+from mmrbd.errors import ConfigurationError, ModelError
 
 __all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "ParameterTerms",
            "RobustTerms"]
@@ -62,9 +62,12 @@ class ParameterGroup:
     rho: float
 
     def __post_init__(self) -> None:
-        if not (0 <= self.start < self.stop) or not (self.rho >= 0 and math.isfinite(self.rho)):
-            raise ModelError(f"ParameterGroup needs 0 ≤ start < stop and a finite ρ ≥ 0, got "
-                             f"{self}")
+        # frozen: the checked values are set through object.__setattr__
+        object.__setattr__(self, "start", as_positive_int("ParameterGroup.start", self.start, 0))
+        object.__setattr__(self, "stop", as_positive_int("ParameterGroup.stop", self.stop, 1))
+        object.__setattr__(self, "rho", as_nonnegative("ParameterGroup.rho", self.rho))
+        if not self.start < self.stop:
+            raise ModelError(f"ParameterGroup needs start < stop, got {self}")
 
 
 class ParameterTerms:
@@ -83,6 +86,8 @@ class ParameterTerms:
         self.rho = np.array([g.rho for g in groups], dtype=float)
         self.n = len(groups)
         self._p = n_columns
+        #: p, the regressor's column count (the parameter vector's size) it was built for
+        self.n_columns = n_columns
         self._whole = self.n == 1 and (groups[0].start, groups[0].stop) == (0, n_columns)
         widths = {g.stop - g.start for g in groups}
         self._width = widths.pop() if len(widths) == 1 and not self._whole else 0
@@ -119,13 +124,16 @@ class ParameterTerms:
     def live(self) -> int:
         return self.n
 
-    def trace(self) -> float:
-        """trace(Σ_k G_k) = Σ_k ρ_k ‖Y2k‖_F² (the held guard's trigger)."""
-        if self._tiled:  # Σ_ij ρ(j) Y2_ij², ρ(j) the bound of column j's group: two calls
+    def trace(self, w: FloatArray | None = None) -> float:
+        """trace(W Σ_k G_k) = Σ_k ρ_k Σ_i w_i ‖row i of Y2k‖² for W = diag(w) (m,), w = 1 if
+        None (the held guard's trigger)."""
+        if self._tiled:  # Σ_ij ρ(j) w_i Y2_ij², ρ(j) the bound of column j's group
             Y2 = self._Y2
-            return float(np.vdot(Y2, Y2 * self._rho_columns))
+            Yw = Y2 if w is None else Y2 * w[:, None]
+            return float(np.vdot(Yw, Y2 * self._rho_columns))
         Yg = self._Yg
-        return float(self.rho @ (Yg * Yg).sum(axis=(1, 2)))
+        rows = (Yg * Yg).sum(axis=2)  # (n, m)
+        return float(self.rho @ (rows.sum(axis=1) if w is None else rows @ w))
 
     def shapes(self) -> FloatArray:
         """H_k = Y2k Y2kᵀ (n, m, m), so that G_k = ρ_k H_k."""
@@ -175,6 +183,7 @@ class _DisturbanceTerms:
     c1, c2 ≥ 0 the friction/disturbance bound's constant and viscous parts."""
 
     def __init__(self, c1: float | FloatArray, c2: float | FloatArray) -> None:
+        """c1, c2 checked finite and ≥ 0 by the subclass (scalars or (nv,) arrays)."""
         self.c1, self.c2 = c1, c2
         self.active = bool(np.any(np.asarray(c1) > 0) or np.any(np.asarray(c2) > 0))
 
@@ -184,8 +193,10 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] with scalars c1, c2 (‖F + D‖ ≤ c1 + c2 ‖q̇‖)."""
 
     def __init__(self, c1: float, c2: float, n_base: int = 3) -> None:
-        super().__init__(float(c1), float(c2))
-        self._nb = n_base
+        super().__init__(as_nonnegative("c1", c1), as_nonnegative("c2", c2))
+        self._nb = as_positive_int("n_base", n_base, 3)
+        #: the base coordinates it was built for (3, or 4 with a steering angle)
+        self.n_base = self._nb
         self.chi = 0.0
 
     def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
@@ -200,11 +211,16 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     def live(self) -> int:
         return 1 if self.chi > 0 else 0
 
+    def live_key(self) -> object:
+        """Which terms are live: 0 or 1 (the χ1-term)."""
+        return self.live
+
     def chi_norm(self) -> float:
         return float(self.chi)
 
-    def trace(self, m: int) -> float:
-        return m * self.chi ** 2
+    def trace(self, m: int, w: FloatArray | None = None) -> float:
+        """trace(W χ1² I), W = diag(w) (I if None)."""
+        return (m if w is None else float(w.sum())) * self.chi ** 2
 
     def gains(self, m: int) -> FloatArray:
         """G = χ1² I (live, m, m)."""
@@ -229,7 +245,12 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     (χ_i > 0), in order."""
 
     def __init__(self, c1: FloatArray, c2: FloatArray, m: int) -> None:
-        super().__init__(np.asarray(c1, float), np.asarray(c2, float))
+        nv = int(np.size(c1)) if np.ndim(c1) == 1 else 0
+        if not nv:
+            raise ConfigurationError(f"c1 must be one bound per coordinate, an (nv,) array; got "
+                                     f"{c1!r}")
+        super().__init__(as_gains("c1", c1, nv), as_gains("c2", c2, nv))
+        self.m = m  # the axes of u
         self.chi = np.zeros(m)
         self.axes: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
         self._zero, self._none = self.chi, self.axes
@@ -246,11 +267,16 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     def live(self) -> int:
         return int(self.axes.size)
 
+    def live_key(self) -> object:
+        """Which terms are live: the live axes (as bytes, comparable with ==)."""
+        return self.axes.tobytes()
+
     def chi_norm(self) -> float:
         return _norm(self.chi) if self.active else 0.0
 
-    def trace(self, m: int) -> float:
-        return float(self.chi @ self.chi)
+    def trace(self, m: int, w: FloatArray | None = None) -> float:
+        """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None)."""
+        return float(self.chi @ self.chi if w is None else (self.chi * self.chi) @ w)
 
     def gains(self, m: int) -> FloatArray:
         """G_i = χ_i² e_i e_iᵀ (live, m, m)."""
@@ -312,14 +338,19 @@ class RobustTerms:
         """Number of live terms (parameter groups + live disturbance terms)."""
         return self.parameters.live + self.disturbance.live
 
+    def live_key(self) -> tuple[int, object]:
+        """Identifies the live set (which terms, on which axes), not only its size: a held δ
+        array is valid only for the same key (see :mod:`controllers.sampling_guard`)."""
+        return self.parameters.live, self.disturbance.live_key()
+
     @property
     def n_deltas(self) -> int:
         """Entries of a ``deltas`` array: 1 if shared (and any term live), else ``live``."""
         return min(1, self.live) if self.shared_delta else self.live
 
-    def trace(self) -> float:
-        """trace(Σ G) over all terms."""
-        return self.parameters.trace() + self.disturbance.trace(self.m)
+    def trace(self, w: FloatArray | None = None) -> float:
+        """trace(W Σ G) over all terms, W = diag(w) (m,), I if None."""
+        return self.parameters.trace(w) + self.disturbance.trace(self.m, w)
 
     def gains(self) -> FloatArray:
         """G per live term (live, m, m), parameters first."""

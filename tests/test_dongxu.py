@@ -389,6 +389,9 @@ def test_parameter_terms_rhs_and_trace_on_any_groups(dongxu, subset):
                                        atol=1e-13 * np.abs(want).max())
             tr = sum(r * float(np.sum(Y2[:, c] ** 2)) for c, r in groups)
             np.testing.assert_allclose(P.trace(), tr, rtol=1e-12)
+            w = rng.uniform(0.1, 10.0, ctrl.m)  # the M2-weighted trace: Σ ρ_k Σ_i w_i Y2k_ij²
+            tr_w = sum(r * float(np.sum(w[:, None] * Y2[:, c] ** 2)) for c, r in groups)
+            np.testing.assert_allclose(P.trace(w), tr_w, rtol=1e-12)
 
 
 @pytest.mark.parametrize("form", ["paper", "split"])
@@ -497,9 +500,9 @@ def test_errata_guard_is_errata_bound(dongxu):
 
 
 def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
-    """The held result is returned within guard_period while trace(ΣG) and min diag M2 stay
-    within 5 %; past the period, a 10 % larger trace or a 10 % lighter M2 it is the fresh
-    evaluation of a new guard."""
+    """The held result is returned within guard_period while the M2-weighted trace of ΣG and
+    min diag M2 stay within 5 %; past the period, a 10 % larger trace or a 10 % lighter M2 it
+    is the fresh evaluation of a new guard."""
     from mmrbd.controllers.sampling_guard import make_guard
 
     ctrl, _ = _controller(dongxu, "split", 0.8, 0.5)
@@ -526,6 +529,65 @@ def test_sampling_guard_is_held_and_reevaluated_on_its_triggers(dongxu):
         got, _ = guard.deltas(terms, M, 1e-9, True, t)
         np.testing.assert_allclose(got, fresh(Y, M), rtol=1e-14)
         assert not np.allclose(got, first, rtol=1e-3)
+
+
+def test_held_guard_reevaluates_when_the_live_set_changes_at_equal_count(dongxu):
+    """Within guard_period and the 5 % triggers, a change of which terms are live is a
+    re-evaluation: paper form, the χ1-term coming alive (one shared δ either way, weighted
+    trace + 4 %); split form, the one live χ-axis moving from one arm joint to another (same
+    count, same weighted trace). The δ used is then a fresh evaluation's (guard_period = 0)."""
+    from mmrbd.controllers.sampling_guard import make_guard
+
+    rng = np.random.default_rng(47)
+    for form, c2 in (("paper", 0.5), ("split", np.array([0.0, 0.0, 0.0, 0.5, 0.5, 0.0]))):
+        ctrl, _ = _controller(dongxu, form, 0.0, c2)
+        guard, terms = ctrl.guard, ctrl.terms
+        Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, rng)
+        w = 1.0 / np.diag(M2)  # the trigger's weights
+        fresh = make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.0, ctrl.Kp)
+        if form == "paper":  # at rest χ1 = 0; then χ1 with Σ w χ1² = 4 % of the weighted trace
+            terms.bind(Y2, Om, np.zeros_like(qdot))
+            tr = terms.trace(w)
+            terms.bind(Y2, Om, qdot)  # the χ1-part of the trace is quadratic in q̇
+            before, after = np.zeros_like(qdot), qdot * math.sqrt(0.04 * tr /
+                                                                   (terms.trace(w) - tr))
+        else:  # χ on u-axis 2 only, then on u-axis 3 only, the same χ_i²/(M2)_ii
+            before, after = np.zeros_like(qdot), np.zeros_like(qdot)
+            before[3], after[4] = 0.3, 0.3 * math.sqrt(M2[3, 3] / M2[2, 2])
+        guard.reset()
+        terms.bind(Y2, Om, before)
+        first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
+        tr0, n0 = terms.trace(w), terms.n_deltas
+        terms.bind(Y2, Om, after)
+        assert terms.n_deltas == n0 and terms.trace(w) <= 1.05 * tr0  # no other trigger
+        want, _ = fresh.deltas(terms, M2, 1e-9, True, None)
+        got, _ = guard.deltas(terms, M2, 1e-9, True, 0.005)
+        np.testing.assert_allclose(got, want, rtol=1e-14)
+        assert not np.allclose(want, first, rtol=1e-3)  # the old hold: off
+
+
+def test_held_guard_reevaluates_when_gain_moves_onto_a_light_axis(dongxu):
+    """The trigger is the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: the ρ-gain moved from the
+    heavy axis 0 to the light wrist axis 4 at the same plain trace is a re-evaluation, and
+    the δ used is a fresh evaluation's (guard_period = 0)."""
+    from mmrbd.controllers.sampling_guard import make_guard
+
+    ctrl, _ = _controller(dongxu, "split", 0.0, 0.0)
+    guard, terms = ctrl.guard, ctrl.terms
+    Om, qdot, Y2, M2 = _chained_sample(dongxu, ctrl, np.random.default_rng(53))
+    heavy, light = np.zeros_like(Y2), np.zeros_like(Y2)
+    heavy[0], light[4] = Y2[0], Y2[0]
+    assert M2[4, 4] < 0.01 * M2[0, 0]
+    terms.bind(heavy, Om, qdot)
+    first, _ = guard.deltas(terms, M2, 1e-9, True, 0.0)
+    tr0 = terms.trace()
+    terms.bind(light, Om, qdot)
+    assert terms.trace() == pytest.approx(tr0, rel=1e-12)  # the plain trace: no change
+    want, _ = make_guard("generalized", ctrl.dt, ctrl.sampling_margin, 0.0,
+                         ctrl.Kp).deltas(terms, M2, 1e-9, True, None)
+    got, _ = guard.deltas(terms, M2, 1e-9, True, 0.005)
+    np.testing.assert_allclose(got, want, rtol=1e-14)
+    assert not np.allclose(want, first, rtol=0.5)
 
 
 def test_split_form_with_one_group_equals_the_paper_form(dongxu):
@@ -583,6 +645,80 @@ def test_options_and_config(dongxu):
     assert a.guard.dt == 2e-3 and a.dt == 2e-3
     with pytest.raises(mmrbd.ConfigurationError, match="dt must be finite and > 0"):
         a.dt = 0.0
+
+
+def test_call_checks_q_and_nu(dongxu):
+    """__call__ takes q, ν as lists (the same τ as arrays) and refuses a wrong shape with a
+    ShapeError naming the argument (evaluate is the unchecked hot path)."""
+    ref = _ref()
+    q, nu = ref(0.3).q + 0.05, np.full(5, 0.1)
+    a, b = (DongXuRobust(dongxu, ref, 1e-3, rho=0.5, c1=0.3) for _ in range(2))
+    np.testing.assert_array_equal(a(0.3, q.tolist(), nu.tolist()), b(0.3, q, nu))
+    with pytest.raises(mmrbd.ShapeError, match=r"q.*\(6,\)"):
+        a(0.3, q[:5], nu)
+    with pytest.raises(mmrbd.ShapeError, match=r"nu.*\(5,\)"):
+        a(0.3, q, np.zeros(6))
+
+
+def test_changing_dt_drops_the_held_guard_result(dongxu):
+    """dt changed within guard_period: the next δ is the new T's fresh guard value (a law
+    built with that dt and no hold), not the one held for the old T."""
+    ref = _ref()
+    q, nu, xc = ref(0.3).q + 0.05, np.full(5, 0.1), np.zeros(1)
+    kw = dict(form="split", rho_bodies={"link2": 0.5}, c1=0.3, c2=0.2,
+              delta=RobustnessBound(1e-9, 1.0, floor=1e-9))
+    held = DongXuRobust(dongxu, ref, 1e-3, guard_period=0.01, **kw)
+    held.evaluate(0.3, q, nu, xc, sampled=True)
+    old = held.log()["delta"]
+    held.dt = 2e-3
+    tau = held.evaluate(0.301, q, nu, xc, sampled=True)[0]
+    fresh = DongXuRobust(dongxu, ref, 2e-3, guard_period=0.0, **kw)
+    want = fresh.evaluate(0.301, q, nu, xc, sampled=True)[0]
+    assert held.log()["delta"] == fresh.log()["delta"] != pytest.approx(old, rel=0.1)
+    np.testing.assert_array_equal(tau, want)
+
+
+def test_terms_built_for_another_model_are_refused(dongxu):
+    """terms= checked against the model: m, the parameter columns p, the split form's c1, c2
+    entries (nv) and the χ1-term's n_base, each named in a ModelError."""
+    ref, p = _ref(), 10 * len(inertial_bodies(dongxu))
+
+    def terms(m=5, cols=p, dist=None):
+        groups = [ParameterGroup("all", 0, cols, 0.5)]
+        return RobustTerms(ParameterTerms(groups, cols),
+                           dist or NormDisturbanceTerm(0.3, 0.1), m, shared_delta=True)
+
+    DongXuRobust(dongxu, ref, 1e-3, terms=terms())  # the right ones: accepted
+    for bad, what in ((terms(m=4), r"m \(axes of u\): 4 \(this model: 5\)"),
+                      (terms(cols=p - 10), rf"parameter columns p: {p - 10} \(this model: {p}\)"),
+                      (terms(dist=NormDisturbanceTerm(0.3, 0.1, n_base=4)),
+                       r"n_base of the χ1-term: 4 \(this model: 3\)"),
+                      (terms(dist=AxisDisturbanceTerms(np.ones(5), np.ones(5), 5)),
+                       r"c1, c2 entries \(nv\): 5 \(this model: 6\)"),
+                      (terms(dist=AxisDisturbanceTerms(np.ones(6), np.ones(6), 4)),
+                       r"disturbance axes m: 4 \(this model: 5\)")):
+        with pytest.raises(mmrbd.ModelError, match="built for another model.*" + what):
+            DongXuRobust(dongxu, ref, 1e-3, terms=bad)
+
+
+def test_robust_term_inputs_are_checked():
+    """ParameterGroup's start/stop/ρ and the disturbance bounds c1, c2: mmrbd errors naming
+    the argument, not raw TypeErrors or silently negative bounds."""
+    for kw, what in (({"rho": "x"}, "ParameterGroup.rho"), ({"rho": -1.0}, "ParameterGroup.rho"),
+                     ({"start": "a"}, "ParameterGroup.start"), ({"stop": 0}, "ParameterGroup.stop"),
+                     ({"start": 5, "stop": 5}, "start < stop")):
+        with pytest.raises(mmrbd.MmrbdError, match=what):
+            ParameterGroup(**{"name": "g", "start": 0, "stop": 10, "rho": 1.0, **kw})
+    for c1, c2, what in ((-1.0, 0.0, "c1"), (0.0, -0.5, "c2"), ("x", 0.0, "c1")):
+        with pytest.raises(mmrbd.ConfigurationError, match=what):
+            NormDisturbanceTerm(c1, c2)
+    with pytest.raises(mmrbd.ConfigurationError, match="n_base"):
+        NormDisturbanceTerm(0.1, 0.1, n_base=2)
+    for c1, c2, what in ((-np.ones(6), np.ones(6), "c1"), (np.ones(6), [0, 0, -1, 0, 0, 0], "c2"),
+                         (1.0, np.ones(6), "c1"), (np.ones(6), "x", "c2"),
+                         (np.ones(6), np.ones(5), "c2")):
+        with pytest.raises((mmrbd.ConfigurationError, mmrbd.ShapeError), match=what):
+            AxisDisturbanceTerms(c1, c2, 5)
 
 
 def test_split_form_input_errors(dongxu):
