@@ -37,7 +37,7 @@ from mmrbd._checks import FloatArray
 from mmrbd.errors import ConfigurationError, ControllerError, UnknownNameError
 from mmrbd.regressor import SlotineLiRegressor, link_bodies
 
-from .dongxu import ChainedBasis, DongXuRobust
+from .dongxu import ChainedBasis, DongXuRobust, certainty_equivalence_law
 
 __all__ = ["SlotineLiAdaptive", "adaptation_gain", "adaptive_scenario"]
 
@@ -64,11 +64,7 @@ class SlotineLiAdaptive:
 
     def __init__(self, inner: DongXuRobust, gamma: float,
                  ball: Mapping[str, float] | None = None, a_init: Any = None) -> None:
-        if not isinstance(inner, DongXuRobust):
-            raise ConfigurationError(f"inner must be a DongXuRobust, got {type(inner).__name__}")
-        if inner.rho > 0 or np.any(np.asarray(inner.c1) > 0) or np.any(np.asarray(inner.c2) > 0):
-            raise ConfigurationError("the adaptive law wraps the certainty-equivalence law: "
-                                     "build inner with rho = 0, c1 = c2 = 0")
+        certainty_equivalence_law(inner, "adaptive")
         self.inner, self.model = inner, inner.model
         self.a0 = inner.a0.copy()
         self.Gamma = adaptation_gain(self.a0, float(gamma))

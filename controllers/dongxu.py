@@ -103,7 +103,8 @@ from .robust_terms import (
 )
 from .sampling_guard import make_guard
 
-__all__ = ["DongXuConfig", "DongXuGains", "DongXuRobust", "RobustnessBound", "chained_dynamics"]
+__all__ = ["DongXuConfig", "DongXuGains", "DongXuRobust", "RobustnessBound",
+           "certainty_equivalence_law", "chained_dynamics"]
 
 
 @dataclass(frozen=True)
@@ -603,3 +604,14 @@ class DongXuRobust:
 
     def log(self) -> dict[str, Any]:
         return dict(self._log)
+
+
+def certainty_equivalence_law(inner: Any, who: str) -> DongXuRobust:
+    """``inner`` checked to be a :class:`DongXuRobust` without robust terms (ρ = 0,
+    c1 = c2 = 0): the certainty-equivalence law that the ``who`` baseline wraps."""
+    if not isinstance(inner, DongXuRobust):
+        raise ConfigurationError(f"inner must be a DongXuRobust, got {type(inner).__name__}")
+    if inner.rho > 0 or np.any(np.asarray(inner.c1) > 0) or np.any(np.asarray(inner.c2) > 0):
+        raise ConfigurationError(f"the {who} law wraps the certainty-equivalence law: build "
+                                 f"inner with rho = 0, c1 = c2 = 0")
+    return inner

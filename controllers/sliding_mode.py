@@ -66,7 +66,7 @@ from mmrbd._checks import FloatArray, as_array, as_gains, as_nonnegative
 from mmrbd.errors import ConfigurationError, ControllerError, UnknownNameError
 from mmrbd.regressor import SlotineLiRegressor, link_bodies
 
-from .dongxu import ChainedBasis, DongXuRobust
+from .dongxu import ChainedBasis, DongXuRobust, certainty_equivalence_law
 
 __all__ = ["SlidingMode", "boundary_layer", "sliding_mode_scenario"]
 
@@ -104,11 +104,7 @@ class SlidingMode:
     def __init__(self, inner: DongXuRobust, rho_bodies: Mapping[str, float] | None = None,
                  c1: float | Sequence[float] = 0.0, c2: float | Sequence[float] = 0.0,
                  phi: float | Sequence[float] = 0.01, sampling_margin: float = 1.25) -> None:
-        if not isinstance(inner, DongXuRobust):
-            raise ConfigurationError(f"inner must be a DongXuRobust, got {type(inner).__name__}")
-        if inner.rho > 0 or np.any(np.asarray(inner.c1) > 0) or np.any(np.asarray(inner.c2) > 0):
-            raise ConfigurationError("the sliding-mode law wraps the certainty-equivalence law: "
-                                     "build inner with rho = 0, c1 = c2 = 0")
+        certainty_equivalence_law(inner, "sliding-mode")
         self.inner, self.model = inner, inner.model
         nv, m = self.model.nv, self.model.n_reduced
         self.c1 = as_gains("c1", c1, nv).copy()
