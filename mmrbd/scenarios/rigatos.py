@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -97,6 +98,20 @@ def reference(test: int) -> Callable[[float], object]:
     raise ValueError(f"test must be 1-4, got {test}")
 
 
+def _start_and_hooks(test: int, ref: Callable[[float], Any]) -> tuple[np.ndarray, Any, Any]:
+    """Test ``test``'s initial q, the outputs hook (q against the flat reference y*) and the
+    disturbance hook (:func:`disturbance_force`), shared by the paper and vehicle plants."""
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
+
+    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q.copy(), ref(t).y
+
+    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return disturbance_force(t)
+
+    return q0, outputs, disturbance
+
+
 def _setup(test: int, compensate: bool, duration: float, dt: float,
            noise: bool) -> ScenarioSetup:
     from mmrbd.controllers.rigatos import RigatosFlatController, recover_vehicle_inputs
@@ -105,13 +120,7 @@ def _setup(test: int, compensate: bool, duration: float, dt: float,
     ref = reference(test)
     ctrl = RigatosFlatController(plant.params, ref, dt, compensate=compensate, meas_std=NOISE)
     controller = MeasurementNoise(ctrl, q_std=NOISE if noise else 0.0, seed=test)
-    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
-
-    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return q.copy(), ref(t).y  # type: ignore[attr-defined]
-
-    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return disturbance_force(t)
+    q0, outputs, disturbance = _start_and_hooks(test, ref)
 
     def post(res: SimulationResult) -> None:
         ws = plant.workspace()
@@ -190,13 +199,7 @@ def _vehicle_setup(test: int, duration: float, dt: float, noise: bool,
     vehicle = vehicle_config(plant, mu)
     alloc = WheelAllocation(ctrl, vehicle, dt, turn_weight=TURN_WEIGHT)
     controller = MeasurementNoise(alloc, q_std=NOISE if noise else 0.0, seed=test)
-    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if test != 2 else np.array([0.3, -0.3, 0.2, 0, 0])
-
-    def outputs(t: float, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return q.copy(), ref(t).y  # type: ignore[attr-defined]
-
-    def disturbance(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return disturbance_force(t)
+    q0, outputs, disturbance = _start_and_hooks(test, ref)
 
     meta = {"test": test, "compensation": True, "poles": ctrl.channel_poles.tolist(),
             "measurement_noise_std": NOISE.tolist() if noise else 0.0,
