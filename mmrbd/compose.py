@@ -61,8 +61,8 @@ from .errors import ModelError, UnknownNameError, URDFError
 from .urdf_io import UrdfSource, read_urdf, root_link
 
 __all__ = ["AXLE_EXACT", "AXLE_TOLERANCE", "BASE_JOINTS", "CASTER_MODES", "MECANUM_HINT",
-           "WHEEL_MODES", "ComposedUrdf", "axle_misalignment", "compose", "mecanum_from_urdf",
-           "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
+           "WHEEL_MODES", "ComposedUrdf", "axle_misalignment", "check_wheels_mode", "compose",
+           "mecanum_from_urdf", "recognise_base", "recognise_mecanum", "urdf_wheel_radius"]
 
 #: Names of the joints mmrbd adds for the planar base pose, in q order.
 BASE_JOINTS = ("mmrbd_base_x", "mmrbd_base_y", "mmrbd_base_theta")
@@ -545,6 +545,16 @@ def _prefix_clashes(
     return renamed
 
 
+def check_wheels_mode(wheels: Any) -> str:
+    """``wheels`` if it is one of :data:`WHEEL_MODES`: a ModelError for a non-string, an
+    UnknownNameError listing the modes for an unknown one."""
+    if not isinstance(wheels, str):
+        raise ModelError(f"wheels must be one of {list(WHEEL_MODES)} (a string), got {wheels!r}")
+    if wheels not in WHEEL_MODES:
+        raise UnknownNameError("wheels mode", wheels, WHEEL_MODES)
+    return wheels
+
+
 def compose(
     urdf: Any = None,
     *,
@@ -561,8 +571,7 @@ def compose(
     casters: str = "locked",
 ) -> ComposedUrdf:
     """Read, validate and compose the URDF(s); see the module docstring for the layout."""
-    if wheels not in WHEEL_MODES:
-        raise UnknownNameError("wheels mode", str(wheels), WHEEL_MODES)
+    check_wheels_mode(wheels)
     if casters not in CASTER_MODES:
         raise UnknownNameError("casters mode", str(casters), CASTER_MODES)
     if (urdf is None) == (base is None):

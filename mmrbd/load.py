@@ -11,7 +11,13 @@ from typing import Any
 import numpy as np
 
 from .bases import BaseModel, DifferentialDrive
-from .compose import WHEEL_MODES, build_pinocchio, compose, package_search_dirs, recognise_base
+from .compose import (
+    build_pinocchio,
+    check_wheels_mode,
+    compose,
+    package_search_dirs,
+    recognise_base,
+)
 from .contact import ContactParameters, contact_drive
 from .errors import ModelError, UnknownNameError
 from .robot import PassiveJoint, Robot
@@ -136,12 +142,7 @@ def _contact_parameters(wheels: Any, contact: Any) -> ContactParameters | None:
     """The checked ``contact=`` for ``wheels="contact"`` (None for the other modes)."""
     from dataclasses import fields
 
-    valid = WHEEL_MODES
-    if not isinstance(wheels, str):
-        raise ModelError(f"wheels must be one of {list(valid)} (a string), got {wheels!r}")
-    if wheels not in valid:
-        raise UnknownNameError("wheels mode", wheels, valid)
-    if wheels != "contact":
+    if check_wheels_mode(wheels) != "contact":
         if contact is not None:
             raise ModelError(f"contact= goes with wheels='contact', not wheels={wheels!r}")
         return None
