@@ -335,6 +335,21 @@ def test_check_passes_on_random_robots(sample):
 _DX_WHEELS = ("wheel_right", "wheel_left")
 
 
+
+def _assert_wheel_verdict(robot, what, details):
+    """The wheel check on ``robot``: its detail names each of ``details``; a "recognised"
+    model passes everything at 1e-3 of the limit, a broken one fails only the wheel check, by
+    more than 1e6 × the limit."""
+    report = mmrbd.check_robot(robot, samples=2)
+    res = _result(report, "base model = URDF wheels")
+    assert all(d in res.detail for d in details), res.detail
+    if what == "recognised":
+        assert report.ok, report.format()
+        assert res.value < 1e-3 * res.limit
+    else:
+        assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
+        assert res.value > 1e6 * res.limit
+
 @pytest.mark.parametrize(("dd", "what"), [
     (None, "recognised"),
     (mmrbd.DifferentialDrive(0.12, 0.25, wheel_names=_DX_WHEELS), "R"),  # the cylinder's is 0.1
@@ -350,15 +365,7 @@ def test_wheel_coordinates_checked_against_the_urdf_wheels(dd, what):
                              mount="arm_mount", base_model=dd, geometry=False,
                              wheels="coordinates")
     assert isinstance(robot.base_model, mmrbd.DifferentialDriveWheels)
-    report = mmrbd.check_robot(robot, samples=2)
-    res = _result(report, "base model = URDF wheels")
-    assert "contact-point slip" in res.detail and "R_urdf = 0.1, 0.1 m" in res.detail
-    if what == "recognised":
-        assert report.ok, report.format()
-        assert res.value < 1e-3 * res.limit
-    else:
-        assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
-        assert res.value > 1e6 * res.limit
+    _assert_wheel_verdict(robot, what, ("contact-point slip", "R_urdf = 0.1, 0.1 m"))
 
 
 @pytest.mark.parametrize("what", ["R", "a", "b", "order"])
@@ -420,12 +427,4 @@ def test_kinematic_casters_checked_against_the_urdf_wheels(change, what):
                                                *base.casters[1:]))
     robot = mmrbd.load_robot(base=_CASTER_BASE, casters="kinematic", geometry=False,
                              base_model=model)
-    report = mmrbd.check_robot(robot, samples=2)
-    res = _result(report, "base model = URDF wheels")
-    assert "caster contact-point slip" in res.detail and "r_urdf = 0.05, 0.05 m" in res.detail
-    if what == "recognised":
-        assert report.ok, report.format()
-        assert res.value < 1e-3 * res.limit
-    else:
-        assert [c.name for c in report.failed] == ["base model = URDF wheels"], report.format()
-        assert res.value > 1e6 * res.limit
+    _assert_wheel_verdict(robot, what, ("caster contact-point slip", "r_urdf = 0.05, 0.05 m"))
