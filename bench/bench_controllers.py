@@ -22,7 +22,8 @@ from mmrbd.faults import simulate_with_faults
 from mmrbd.scenarios import ScenarioSetup, scenario
 
 SPAN = 3.0  # simulated seconds per run
-REPEATS = 3
+REPEATS = 5
+WARM_UP = 0.2  # [s] simulated by one untimed closed-loop run first (compiled kernels load)
 
 #: (scenario, what, target ratio)
 CASES = (
@@ -66,7 +67,9 @@ def _closed_loop(name: str) -> np.ndarray:
 
 def controller_ratio(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(closed-loop s, open-loop s, ratio), each as [wall, CPU], best of REPEATS alternating
-    runs."""
+    runs, after one short untimed closed-loop run (numba's compiled kernels load or compile on
+    their first call)."""
+    simulate_with_faults(scenario(name).build(duration=WARM_UP), progress=False)
     setup = scenario(name).build(duration=SPAN)
     closed, opened = [], []
     for _ in range(REPEATS):
