@@ -69,7 +69,9 @@ nav:
       - Rigatos et al. (flatness + Kalman): papers/rigatos.md
       - Dong and Xu (robust control): papers/dongxu.md
       - The papers' figures side by side: paper_figures.md
-  - Reliability and speed: reliability.md
+  - Reliability and speed:
+      - reliability.md
+      - The speed record: speed.md
   - API reference:
       - api/index.md
       - mmrbd: api/mmrbd.md
