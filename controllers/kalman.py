@@ -17,6 +17,14 @@ scalar innovation variance s = c P cᵀ + r, so K = P cᵀ / s and the Joseph fo
 
 (the correction Mᵀ + M exactly symmetric). The same filter as the dense recursion, to
 round-off (tested against it).
+
+The channel batch and the state's time update are compiled kernels (:func:`mmrbd._jit.jit`):
+one call per :meth:`~LinearKalmanFilter.correct` / :meth:`~LinearKalmanFilter.predict`
+instead of ≈ 20 small numpy calls (≈ 13 µs → ≈ 2 µs a step on the DKF's five 4 × 4 channels).
+The blocks of P are updated in place; x̂ is a new array after each call (a caller may keep it).
+With a unit row c = e_j the kernel's products are exact (P cᵀ = P[:, j], c P cᵀ = P[j, j]); the
+time update sums in index order without FMA, so it may differ from a BLAS product in the last
+digit.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.sparse.csgraph import connected_components
 
 from mmrbd._checks import FloatArray, as_array, as_matrix
+from mmrbd._jit import jit
 from mmrbd.errors import ControllerError, ShapeError
 
 __all__ = ["LinearKalmanFilter", "discretize", "discretize_noise"]
@@ -64,22 +73,22 @@ def discretize_noise(A: FloatArray, Qc: FloatArray, dt: float) -> FloatArray:
 @dataclass(frozen=True)
 class _Channels:
     """k decoupled channels: ``states`` (k, n_c) their state indices (ascending), channel i
-    measured by row i of C; the blocks of A (and Aᵀ), Q, the rows c (as (k, n_c, 1)
-    and (k, 1, n_c)) and r (k, 1, 1); ``k_rows``, ``k_cols`` scatter the blocks' gains into
-    the (n, m) K. ``unit``: j when every row c is the unit vector e_j of its channel (each
-    channel measures its j-th state, as the DKF's y_i), so that P cᵀ = P[:, j] and
-    c P cᵀ = P[j, j] exactly; else None."""
+    measured by row i of C; the blocks of A and Q (k, n_c, n_c), the rows c (k, n_c) and r (k,);
+    ``k_rows``, ``k_cols`` scatter the blocks' gains into the (n, m) K. Work arrays of the
+    kernels: ``Kb`` (k, n_c) the gains of the last correct, ``Pc`` (k, n_c), ``s`` (k,) the
+    innovation variances, ``T`` (n_c, n_c)."""
 
     states: np.ndarray
     A: FloatArray
-    At: FloatArray
     Q: FloatArray
-    c_col: FloatArray
-    c_row: FloatArray
+    c: FloatArray
     r: FloatArray
     k_rows: np.ndarray
     k_cols: np.ndarray
-    unit: int | None
+    Kb: FloatArray
+    Pc: FloatArray
+    s: FloatArray
+    T: FloatArray
 
     @classmethod
     def find(cls, A: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
@@ -101,14 +110,10 @@ class _Channels:
         ix = np.array(states)
         blk = (ix[:, :, None], ix[:, None, :])
         rows = np.arange(m)
-        c = C[rows[:, None], ix]  # (k, n_c)
-        hot = np.flatnonzero(c[0])
-        unit = (int(hot[0]) if hot.size == 1 and np.array_equal(c, np.broadcast_to(
-            np.eye(ix.shape[1])[hot[0]], c.shape)) else None)
-        return cls(states=ix, A=A[blk], At=A[blk].transpose(0, 2, 1).copy(),
-                   Q=Q[blk], c_col=c[:, :, None].copy(), c_row=c[:, None, :].copy(),
-                   r=R[rows, rows][:, None, None].copy(), k_rows=ix.ravel(),
-                   k_cols=np.repeat(rows, ix.shape[1]), unit=unit)
+        nc = ix.shape[1]
+        return cls(states=ix, A=A[blk], Q=Q[blk], c=C[rows[:, None], ix], r=R[rows, rows].copy(),
+                   k_rows=ix.ravel(), k_cols=np.repeat(rows, nc), Kb=np.zeros((m, nc)),
+                   Pc=np.zeros((m, nc)), s=np.zeros(m), T=np.zeros((nc, nc)))
 
     def blocks(self, P: FloatArray) -> FloatArray | None:
         """P's diagonal blocks (k, n_c, n_c), or None if P couples two channels."""
@@ -124,6 +129,76 @@ class _Channels:
         ix = self.states
         P[ix[:, :, None], ix[:, None, :]] = Pb
         return P
+
+
+@jit
+def _correct_blocks(P: FloatArray, x: FloatArray, z: FloatArray, states: np.ndarray,
+                    c: FloatArray, r: FloatArray, Kb: FloatArray, Pc: FloatArray,
+                    s: FloatArray, x_out: FloatArray) -> bool:
+    """The channels' measurement update (module docstring): P (k, n_c, n_c) in place, Kb the
+    gains, x_out = x̂ + K (z − C x̂); False (nothing updated, s filled) if a variance s is 0."""
+    k, nc = c.shape
+    for i in range(k):  # P cᵀ and s = c P cᵀ + r of every channel first
+        si = 0.0
+        for a in range(nc):
+            pc = 0.0
+            for j in range(nc):
+                pc += P[i, a, j] * c[i, j]
+            Pc[i, a] = pc
+            si += c[i, a] * pc
+        s[i] = si + r[i]
+    for i in range(k):
+        if s[i] == 0.0:
+            return False
+    for i in range(k):
+        si, cx = s[i], 0.0
+        for a in range(nc):
+            cx += c[i, a] * x[states[i, a]]
+        e = z[i] - cx  # the innovation z − c x̂ (exact products for a unit row)
+        for a in range(nc):
+            Kb[i, a] = Pc[i, a] / si
+            x_out[states[i, a]] = x[states[i, a]] + Kb[i, a] * e
+        half = 0.5 * si
+        for a in range(nc):  # P += Mᵀ + M, M[a, b] = K_a (½ s K_b − (P cᵀ)_b)
+            for b in range(nc):
+                P[i, a, b] += (Kb[i, b] * (Kb[i, a] * half - Pc[i, a])
+                               + Kb[i, a] * (Kb[i, b] * half - Pc[i, b]))
+    return True
+
+
+@jit
+def _predict_blocks(A: FloatArray, P: FloatArray, Q: FloatArray, T: FloatArray) -> None:
+    """P ← A P Aᵀ + Q per channel, in place (A, P, Q (k, n_c, n_c); T (n_c, n_c) scratch)."""
+    k, nc = P.shape[0], P.shape[1]
+    for i in range(k):
+        for a in range(nc):
+            for b in range(nc):
+                acc = 0.0
+                for j in range(nc):
+                    acc += A[i, a, j] * P[i, j, b]
+                T[a, b] = acc
+        for a in range(nc):
+            for b in range(nc):
+                acc = 0.0
+                for j in range(nc):
+                    acc += T[a, j] * A[i, b, j]
+                P[i, a, b] = acc + Q[i, a, b]
+
+
+@jit
+def _affine(A: FloatArray, x: FloatArray, B: FloatArray, u: FloatArray) -> FloatArray:
+    """A x + B u (n,), each row summed in index order."""
+    n, m = B.shape
+    out = np.empty(n)
+    for i in range(n):
+        ax = 0.0
+        for j in range(n):
+            ax += A[i, j] * x[j]
+        bu = 0.0
+        for j in range(m):
+            bu += B[i, j] * u[j]
+        out[i] = ax + bu
+    return out
 
 
 class LinearKalmanFilter:
@@ -147,13 +222,35 @@ class LinearKalmanFilter:
         self._R = _frozen(as_array("R", R, (k, k)))
         self._u_shape = (self._B.shape[1],)
         self._z_shape = (k,)
-        self.x = np.zeros(n) if x0 is None else as_array("x0", x0, (n,)).copy()
+        self._x = np.zeros(n) if x0 is None else as_array("x0", x0, (n,)).copy()
         self._want_channels = channels
         self._ch = _Channels.find(self._A, self._C, self._Q, self._R) if channels else None
         self._Pb: FloatArray | None = None
+        self._K = np.zeros((n, k))  # the gain of the last dense correct (or a snapshot)
+        self._fresh_Kb = False  # the last correct ran on the channels: K is in self._ch.Kb
         self.P = np.eye(n) if P0 is None else P0
-        self.K = np.zeros((n, k))
         self._I = np.eye(n)
+
+    @property
+    def x(self) -> FloatArray:
+        """The current estimate (n,): posterior after :meth:`correct`, prior after
+        :meth:`predict` (each call makes a new array). Assigning copies (shape-checked)."""
+        return self._x
+
+    @x.setter
+    def x(self, x: FloatArray) -> None:
+        self._x = as_array("x (the state estimate)", x, self._x.shape).copy()
+
+    @property
+    def K(self) -> FloatArray:
+        """The gain (n, k) of the last :meth:`correct` (zeros before the first), a new array
+        on each get on the batched path."""
+        ch = self._ch
+        if self._fresh_Kb and ch is not None:
+            K = np.zeros(self._K.shape)
+            K[ch.k_rows, ch.k_cols] = ch.Kb.ravel()
+            return K
+        return self._K
 
     # The model matrices are private read-only copies (an in-place write raises: the channel
     # blocks are copies of A and Q, a silent edit would desynchronise them). Assigning a
@@ -210,6 +307,7 @@ class LinearKalmanFilter:
     def _rebuild(self) -> None:
         """Find the channels of the current model again and re-split P over them."""
         P = self.P
+        self._K, self._fresh_Kb = self.K, False
         self._ch = (_Channels.find(self._A, self._C, self._Q, self._R)
                     if self._want_channels else None)
         self.P = P
@@ -230,6 +328,7 @@ class LinearKalmanFilter:
     def P(self, P: FloatArray) -> None:
         n = self._A.shape[0]
         P = _frozen(as_array("P (the covariance)", P, (n, n)))
+        self._K, self._fresh_Kb = self.K, False
         self._Pb = None if self._ch is None else self._ch.blocks(P)
         if self._Pb is None:
             self._ch = None  # P couples the channels: the dense recursion from now on
@@ -259,36 +358,24 @@ class LinearKalmanFilter:
             raise ControllerError(f"Kalman innovation covariance C P Cᵀ + R is singular "
                                   f"(LAPACK dgesv info {info})")
         K = Kt.T
-        self.x = self.x + K @ (z - C @ self.x)
+        self._x = self._x + K @ (z - C @ self._x)
         IKC = self._I - K @ C
         Pn = IKC @ P @ IKC.T + K @ self.R @ K.T
         Pn.setflags(write=False)
         self._P = Pn  # dense path (self._ch is None): no re-split
-        self.K = K
+        self._K = K
         return self.x
 
     def _correct_channels(self, z: FloatArray) -> FloatArray:
-        """:meth:`correct` on the channels' blocks (module docstring)."""
+        """:meth:`correct` on the channels' blocks (module docstring), one kernel call."""
         ch, P = self._ch, self._Pb
         assert ch is not None and P is not None
-        j = ch.unit
-        if j is None:
-            Pc = P @ ch.c_col  # (k, n_c, 1): P cᵀ per channel
-            s = ch.c_row @ Pc + ch.r  # (k, 1, 1): c P cᵀ + r
-        else:  # c = e_j: the same numbers without the products (x·1 + y·0 = x)
-            Pc = P[:, :, j : j + 1]
-            s = P[:, j : j + 1, j : j + 1] + ch.r
-        if np.count_nonzero(s) < s.size:
+        x = np.empty(self._x.shape)
+        if not _correct_blocks(P, self._x, z, ch.states, ch.c, ch.r, ch.Kb, ch.Pc, ch.s, x):
             raise ControllerError("Kalman innovation covariance C P Cᵀ + R is singular "
-                                  f"(channel variances {s.ravel().tolist()})")
-        Kb = Pc / s
-        K = np.zeros(self.K.shape)
-        K[ch.k_rows, ch.k_cols] = Kb.ravel()
-        self.x = self.x + K.dot(z - self.C.dot(self.x))
-        M = Kb * (Kb * (0.5 * s) - Pc).transpose(0, 2, 1)  # K (½ s K − P cᵀ)ᵀ
-        self._Pb = P + (M.transpose(0, 2, 1) + M)
-        self.K = K
-        return self.x
+                                  f"(channel variances {ch.s.tolist()})")
+        self._x, self._fresh_Kb = x, True
+        return x
 
     def predict(self, u: FloatArray) -> FloatArray:
         """Time update with the input u (m,) applied over the next period; returns the prior
@@ -300,12 +387,10 @@ class LinearKalmanFilter:
         u = np.asarray(u, float)
         if u.shape != self._u_shape:
             raise ShapeError("u (the input, one per column of B)", self._u_shape, u.shape)
-        # ndarray.dot, not @: on this OpenBLAS, matmul's 20 × 20 gemv wakes a second thread
-        # that spins (≈ 1.7 × the CPU time of the call, same result)
-        self.x = self.A.dot(self.x) + self._B.dot(u)
+        self._x = _affine(self._A, self._x, self._B, u)
         if self._Pb is not None:
             assert self._ch is not None
-            self._Pb = self._ch.A @ self._Pb @ self._ch.At + self._ch.Q
+            _predict_blocks(self._ch.A, self._Pb, self._ch.Q, self._ch.T)
         else:
             Pn = self._A @ self._P @ self._A.T + self._Q
             Pn.setflags(write=False)

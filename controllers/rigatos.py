@@ -30,7 +30,8 @@ from typing import NamedTuple
 import numpy as np
 
 from mmrbd._checks import FloatArray, as_array, as_instance, as_positive, as_scalar, call_checked
-from mmrbd.errors import ConfigurationError
+from mmrbd._jit import jit
+from mmrbd.errors import ConfigurationError, ControllerError, ShapeError
 
 from .kalman import LinearKalmanFilter, discretize, discretize_noise
 from .polynomials import coefficients_from_roots
@@ -52,38 +53,120 @@ class FlatSample(NamedTuple):
     ydd: FloatArray
 
 
-class _Constants(NamedTuple):
-    """The parameter products of (22)-(29) that do not depend on the state, each computed as
-    the leading operations of its term (so the terms round exactly as written out)."""
+# The parameter products of (22)-(29) that do not depend on the state: indices into the float
+# array of _constants (one kernel argument).
+(_M2, _L1, _LC2, _I1, _I2, _M1LC1_2, _L1_2_LC2_2, _TWO_L1LC2, _LC2_2, _L1LC2, _D22, _NEG_M2L1LC2,
+ _M2L1LC2, _M2LC2, _M1LC1, _NEG_G, _J0, _TWO_M2LC2, _MT) = range(19)
 
-    m2: float
-    l1: float
-    lc2: float
-    I1: float
-    I2: float
-    m1lc1_2: float  # m1 lc1²
-    l1_2_lc2_2: float  # l1² + lc2²
-    two_l1lc2: float  # 2 l1 lc2
-    lc2_2: float  # lc2²
-    l1lc2: float  # l1 lc2
-    d22: float  # m2 lc2² + I2
-    neg_m2l1lc2: float  # −m2 l1 lc2
-    m2l1lc2: float  # m2 l1 lc2
-    m2lc2: float  # m2 lc2
-    m1lc1: float  # m1 lc1
-    neg_g: float  # −g
-    J0: float  # Iz + I1 + I2 + m1 lc1²
-    two_m2lc2: float  # 2 m2 lc2
-    mt: float  # M + m1 + m2
 
-    @classmethod
-    def of(cls, p: Mapping[str, float]) -> _Constants:
-        m1, m2, l1, lc1, lc2, I1, I2 = (p[k] for k in ("m1", "m2", "l1", "lc1", "lc2", "I1",
-                                                       "I2"))
-        return cls(m2, l1, lc2, I1, I2, m1 * lc1**2, l1**2 + lc2**2, 2 * l1 * lc2, lc2**2,
-                   l1 * lc2, m2 * lc2**2 + I2, -m2 * l1 * lc2, m2 * l1 * lc2, m2 * lc2,
-                   m1 * lc1, -p["g"], p["Iz"] + I1 + I2 + m1 * lc1**2, 2 * m2 * lc2,
-                   p["M"] + m1 + m2)
+def _constants(p: Mapping[str, float]) -> FloatArray:
+    """The products indexed above, each computed as the leading operations of its term (so
+    the terms round exactly as written out); read-only."""
+    m1, m2, l1, lc1, lc2, I1, I2 = (p[k] for k in ("m1", "m2", "l1", "lc1", "lc2", "I1", "I2"))
+    c = np.empty(19)
+    c[[_M2, _L1, _LC2, _I1, _I2]] = m2, l1, lc2, I1, I2
+    c[_M1LC1_2] = m1 * lc1**2
+    c[_L1_2_LC2_2] = l1**2 + lc2**2
+    c[_TWO_L1LC2] = 2 * l1 * lc2
+    c[_LC2_2] = lc2**2
+    c[_L1LC2] = l1 * lc2
+    c[_D22] = m2 * lc2**2 + I2
+    c[_NEG_M2L1LC2] = -m2 * l1 * lc2
+    c[_M2L1LC2] = m2 * l1 * lc2
+    c[_M2LC2] = m2 * lc2
+    c[_M1LC1] = m1 * lc1
+    c[_NEG_G] = -p["g"]
+    c[_J0] = p["Iz"] + I1 + I2 + m1 * lc1**2
+    c[_TWO_M2LC2] = 2 * m2 * lc2
+    c[_MT] = p["M"] + m1 + m2
+    c.setflags(write=False)
+    return c
+
+
+@jit
+def _arm(c: FloatArray, th1: float, th2: float, t1d: float, t2d: float, psid: float
+         ) -> tuple[float, float, float, float, float, float, float]:
+    """D11, D12, D22, h1, h2, g1, g2 of (25)-(27) (corrected); c from :func:`_constants`."""
+    m2, l1, lc2 = c[_M2], c[_L1], c[_LC2]
+    s1, s2, c2 = math.sin(th1), math.sin(th2), math.cos(th2)
+    s12 = math.sin(th1 + th2)
+    # D11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 c2) + I1 + I2
+    d11 = c[_M1LC1_2] + m2 * (c[_L1_2_LC2_2] + c[_TWO_L1LC2] * c2) + c[_I1] + c[_I2]
+    d12 = m2 * (c[_LC2_2] + c[_L1LC2] * c2) + c[_I2]  # m2 (lc2² + l1 lc2 c2) + I2
+    # h1 = −m2 l1 lc2 s2 (2 θ̇1 θ̇2 + θ̇2²), h2 = m2 l1 lc2 s2 θ̇1² + m2 lc2 s2 (l1 + lc2 c2) ψ̇²
+    h0 = c[_NEG_M2L1LC2] * s2 * (2 * t1d * t2d + t2d * t2d)
+    h1 = c[_M2L1LC2] * s2 * (t1d * t1d) + c[_M2LC2] * s2 * (l1 + lc2 * c2) * (psid * psid)
+    # g = −g [m1 lc1 s1 + m2 (l1 s1 + lc2 s12), m2 lc2 s12]
+    return (d11, d12, c[_D22], h0, h1, c[_NEG_G] * (c[_M1LC1] * s1 + m2 * (l1 * s1 + lc2 * s12)),
+            c[_NEG_G] * (c[_M2LC2] * s12))
+
+
+@jit
+def _yaw_inertia(c: FloatArray, th2: float) -> float:
+    """J(θ2) of (24): Iz + I1 + I2 + m1 lc1² + m2 (l1 + lc2 cos θ2)² (it ignores θ1)."""
+    r = c[_L1] + c[_LC2] * math.cos(th2)
+    return c[_J0] + c[_M2] * (r * r)
+
+
+@jit
+def _terms(c: FloatArray, y: FloatArray, yd: FloatArray
+           ) -> tuple[float, float, float, float, float, float, float]:
+    """J(θ2), D11, D12, D22 and F̃'s nonzero entries F̃3, F̃4, F̃5 at (y, ẏ) (each (5,)):
+    [F̃4; F̃5] = −D⁻¹ (h + g) with the 2 × 2 inverse written out."""
+    psid, t1d, t2d, th2 = yd[2], yd[3], yd[4], y[4]
+    J = _yaw_inertia(c, th2)
+    d11, d12, d22, h0, h1, g0, g1 = _arm(c, y[3], th2, t1d, t2d, psid)
+    det = d11 * d22 - d12 * d12
+    s2, c2 = math.sin(th2), math.cos(th2)
+    # F̃3 = 2 m2 lc2 s2 (l1 + lc2 c2) θ̇2 ψ̇ / J
+    f2 = c[_TWO_M2LC2] * s2 * (c[_L1] + c[_LC2] * c2) * t2d * psid / J
+    b0, b1 = h0 + g0, h1 + g1
+    return J, d11, d12, d22, f2, -(d22 * b0 - d12 * b1) / det, -(d11 * b1 - d12 * b0) / det
+
+
+@jit
+def _inputs(c: FloatArray, y: FloatArray, yd: FloatArray, v: FloatArray, u: FloatArray) -> None:
+    """u = G⁻¹ (v − F̃) (5,) with G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), in place."""
+    J, d11, d12, d22, f2, f3, f4 = _terms(c, y, yd)
+    mt, r3, r4 = c[_MT], v[3] - f3, v[4] - f4
+    u[0], u[1], u[2] = mt * v[0], mt * v[1], J * (v[2] - f2)
+    u[3], u[4] = d11 * r3 + d12 * r4, d12 * r3 + d22 * r4
+
+
+@jit
+def _flat_law(c: FloatArray, x: FloatArray, ref: FloatArray, k1: float, k2: float,
+              compensate: bool, v: FloatArray, u: FloatArray) -> None:
+    """The control (36)-(39) with (51)-(54) from the DKF's x̂ (20,) (paper order) and the
+    reference rows ``ref`` (3, 5) = (y*, ẏ*, ÿ*): per channel
+    v_i = ÿ*_i − k1 (ẏ̂_i − ẏ*_i) − k2 (ŷ_i − y*_i) − d̂_i (d̂ = 0 without compensation), then
+    u = G⁻¹ (v − F̃) at (ŷ, ẏ̂); v, u (5,) in place."""
+    for i in range(5):
+        d = x[10 + 2 * i] if compensate else 0.0  # v − 0 = v exactly
+        v[i] = ref[2, i] - k1 * (x[2 * i + 1] - ref[1, i]) - k2 * (x[2 * i] - ref[0, i]) - d
+    _inputs(c, x[0:10:2], x[1:10:2], v, u)
+
+
+@jit
+def _applied_input(c: FloatArray, y: FloatArray, yd: FloatArray, v: FloatArray,
+                   ua: FloatArray, dv: FloatArray) -> None:
+    """dv = G (u_a − u) (5,), u = G⁻¹ (v − F̃) at (y, ẏ), G's blocks written out, in place."""
+    J, d11, d12, d22, _, _, _ = _terms(c, y, yd)
+    u = np.empty(5)
+    _inputs(c, y, yd, v, u)
+    w = ua - u
+    det = d11 * d22 - d12 * d12
+    gm, gJ = 1.0 / c[_MT], 1.0 / J
+    dv[0], dv[1], dv[2] = gm * w[0], gm * w[1], gJ * w[2]
+    dv[3] = d22 / det * w[3] + -d12 / det * w[4]
+    dv[4] = -d12 / det * w[3] + d11 / det * w[4]
+
+
+def _vector(name: str, value: FloatArray) -> FloatArray:
+    """``value`` as a float (5,) array (one per flat output), or ShapeError."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (5,):
+        raise ShapeError(f"{name} (one per flat output X, Y, ψ, θ1, θ2)", (5,), arr.shape)
+    return arr
 
 
 class RigatosModel:
@@ -102,78 +185,45 @@ class RigatosModel:
         for k in self.SYMBOLS:
             as_scalar(f"params[{k!r}]", p[k])
         self._p = dict(p)
-        self._c = _Constants.of(self._p)
+        self._c = _constants(self._p)
 
     @property
     def p(self) -> Mapping[str, float]:
         """The parameters (read-only: the model's constants are derived from them once)."""
         return MappingProxyType(self._p)
 
+    @property
+    def constants(self) -> FloatArray:
+        """The parameter products the compiled terms take (19,), read-only."""
+        return self._c
+
     def arm_terms(self, th: FloatArray, thd: FloatArray, psid: float
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """D (2×2), h (2,), g (2,) of (25)-(27), corrected."""
-        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(th[0]), float(th[1]), float(thd[0]),
-                                                  float(thd[1]), float(psid))
+        d11, d12, d22, h0, h1, g0, g1 = _arm(self._c, float(th[0]), float(th[1]),
+                                             float(thd[0]), float(thd[1]), float(psid))
         return np.array([[d11, d12], [d12, d22]]), np.array([h0, h1]), np.array([g0, g1])
-
-    def _arm(self, th1: float, th2: float, t1d: float, t2d: float, psid: float
-             ) -> tuple[float, float, float, float, float, float, float]:
-        """D11, D12, D22, h1, h2, g1, g2 of (25)-(27) (corrected), in floats."""
-        c = self._c  # the parameter products, each the leading operations of its term
-        m2, l1, lc2 = c.m2, c.l1, c.lc2
-        s1, s2, c2 = math.sin(th1), math.sin(th2), math.cos(th2)
-        s12 = math.sin(th1 + th2)
-        # D11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 c2) + I1 + I2
-        d11 = c.m1lc1_2 + m2 * (c.l1_2_lc2_2 + c.two_l1lc2 * c2) + c.I1 + c.I2
-        d12 = m2 * (c.lc2_2 + c.l1lc2 * c2) + c.I2  # m2 (lc2² + l1 lc2 c2) + I2
-        # h1 = −m2 l1 lc2 s2 (2 θ̇1 θ̇2 + θ̇2²), h2 = m2 l1 lc2 s2 θ̇1² + m2 lc2 s2 (l1 + lc2 c2) ψ̇²
-        h0 = c.neg_m2l1lc2 * s2 * (2 * t1d * t2d + t2d**2)
-        h1 = c.m2l1lc2 * s2 * t1d**2 + c.m2lc2 * s2 * (l1 + lc2 * c2) * psid**2
-        # g = −g [m1 lc1 s1 + m2 (l1 s1 + lc2 s12), m2 lc2 s12]
-        return (d11, d12, c.d22, h0, h1, c.neg_g * (c.m1lc1 * s1 + m2 * (l1 * s1 + lc2 * s12)),
-                c.neg_g * (c.m2lc2 * s12))
 
     def yaw_inertia(self, th2: float) -> float:
         """J(θ2) of (24): the paper's yaw inertia (it ignores θ1)."""
-        c = self._c  # Iz + I1 + I2 + m1 lc1² + m2 (l1 + lc2 cos θ2)²
-        return float(c.J0 + c.m2 * (c.l1 + c.lc2 * math.cos(th2)) ** 2)
-
-    def _terms(self, y: FloatArray, yd: FloatArray
-               ) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
-        """J(θ2), D's entries (D11, D12, D22) and F̃'s nonzero entries (F̃3, F̃4, F̃5) at (y, ẏ),
-        in floats: [F̃4; F̃5] = −D⁻¹ (h + g) with the 2 × 2 inverse written out."""
-        c = self._c
-        _, _, psid, t1d, t2d = yd.tolist()
-        th2 = float(y[4])
-        J = self.yaw_inertia(th2)
-        d11, d12, d22, h0, h1, g0, g1 = self._arm(float(y[3]), th2, t1d, t2d, psid)
-        det = d11 * d22 - d12 * d12
-        s2, c2 = math.sin(th2), math.cos(th2)
-        f2 = c.two_m2lc2 * s2 * (c.l1 + c.lc2 * c2) * t2d * psid / J  # 2 m2 lc2 s2 (…) θ̇2 ψ̇ / J
-        b0, b1 = h0 + g0, h1 + g1
-        return J, (d11, d12, d22), (f2, -(d22 * b0 - d12 * b1) / det,
-                                    -(d11 * b1 - d12 * b0) / det)
+        return float(_yaw_inertia(self._c, float(th2)))
 
     def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
-        mt = self._c.mt
-        J, (d11, d12, d22), f = self._terms(y, yd)
+        J, d11, d12, d22, f2, f3, f4 = _terms(self._c, _vector("y", y), _vector("yd", yd))
         det = d11 * d22 - d12 * d12
         G = np.zeros((5, 5))
-        G[0, 0] = G[1, 1] = 1.0 / mt
+        G[0, 0] = G[1, 1] = 1.0 / self._c[_MT]
         G[2, 2] = 1.0 / J
         G[3:, 3:] = [[d22 / det, -d12 / det], [-d12 / det, d11 / det]]  # D⁻¹
-        return np.array([0.0, 0.0, *f]), G
+        return np.array([0.0, 0.0, f2, f3, f4]), G
 
     def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
         """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
-        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve (in floats)."""
-        mt = self._c.mt
-        J, (d11, d12, d22), (f2, f3, f4) = self._terms(y, yd)
-        v0, v1, v2, v3, v4 = v.tolist()
-        r3, r4 = v3 - f3, v4 - f4
-        return np.array([mt * v0, mt * v1, J * (v2 - f2), d11 * r3 + d12 * r4,
-                         d12 * r3 + d22 * r4])
+        G⁻¹ = diag(M + m1 + m2, M + m1 + m2, J(θ2), D), no 5 × 5 solve."""
+        u = np.empty(5)
+        _inputs(self._c, _vector("y", y), _vector("yd", yd), _vector("v", v), u)
+        return u
 
 
 def extended_model() -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -290,28 +340,38 @@ class RigatosFlatController:
 
     def reset(self) -> None:
         self._started = False
-        self._log: dict[str, FloatArray] = {}
+        self._xh: FloatArray | None = None  # the posterior x̂ of the last call (never written)
+        self._v = np.zeros(5)
+        self._v_applied: FloatArray | None = None
+
+    def _reference(self, t: float) -> FloatArray:
+        """The reference at t as rows (y*, ẏ*, ÿ*) (3, 5), or ControllerError."""
+        sample = self.reference(t)
+        try:
+            ref = np.asarray(sample, dtype=float)
+        except (TypeError, ValueError):
+            ref = None
+        if ref is None or ref.shape != (3, 5):
+            raise ControllerError(f"reference({t!r}) must return a FlatSample of three (5,) "
+                                  f"arrays (y*, ẏ*, ÿ*), got {sample!r}", t, "reference")
+        return ref
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         z = np.asarray(q[:5], dtype=float)  # measured flat outputs (no velocities)
+        kf = self.kf
         if not self._started:
             x0 = np.zeros(20)
             x0[0:10:2] = z
             P0 = np.diag(np.r_[np.tile([self.meas_std.max() ** 2, 1.0], 5), np.full(10, 10.0)])
-            self.kf.x, self.kf.P = x0, P0
+            kf.x, kf.P = x0, P0
             self._started = True
-        xh = self.kf.correct(z)  # a new array each step, never written to: the log keeps views
-        y_hat, yd_hat, d_hat = xh[0:10:2], xh[1:10:2], xh[10:20:2]
-        ref = self.reference(t)
-        k1, k2, x = self.k1, self.k2, xh.tolist()
-        dh = x[10:20:2] if self.compensate else [0.0] * 5  # v − 0 = v exactly
-        # per channel in floats: ÿ* − k1 (ẏ̂ − ẏ*) − k2 (ŷ − y*) − d̂
-        v = np.array([a - k1 * (b - c) - k2 * (e - f) - g for a, b, c, e, f, g in zip(
-            ref.ydd.tolist(), x[1:10:2], ref.yd.tolist(), x[0:10:2], ref.y.tolist(), dh)])
-        u = self.model.inputs(y_hat, yd_hat, v)
-        self.kf.predict(v)
-        self._log = {"d_hat": d_hat, "v": v, "y_hat": y_hat, "yd_hat": yd_hat}
-        return np.asarray(u)
+        xh = kf.correct(z)  # a new array each step, never written to: the log keeps views
+        v, u = np.empty(5), np.empty(5)
+        _flat_law(self.model.constants, xh, self._reference(t), self.k1, self.k2,
+                  self.compensate, v, u)
+        kf.predict(v)
+        self._xh, self._v, self._v_applied = xh, v, None
+        return u
 
     def input_applied(self, u_applied: FloatArray) -> None:
         """Tell the filter the inputs the plant actually received (e.g. what a vehicle's wheels
@@ -321,14 +381,20 @@ class RigatosFlatController:
         v_a = v + G(ŷ) (u_a − u) (G of (22)-(29) at the estimate used by the call), and since the
         prediction is linear in ṽ the last one is corrected by x̂⁻ += B_d (v_a − v): the filter
         then estimates the true disturbance instead of the allocation deficit (no wind-up)."""
-        if not self._log:
+        xh = self._xh
+        if xh is None:
             raise ConfigurationError("input_applied() follows a call of the controller")
         ua = as_array("u_applied", u_applied, (5,))
-        y_hat, yd_hat, v = self._log["y_hat"], self._log["yd_hat"], self._log["v"]
-        _, G = self.model.drift_and_gain(y_hat, yd_hat)
-        dv = G @ (ua - self.model.inputs(y_hat, yd_hat, v))
+        dv = np.empty(5)
+        _applied_input(self.model.constants, xh[0:10:2], xh[1:10:2], self._v, ua, dv)
         self.kf.x = self.kf.x + self.kf.B @ dv
-        self._log["v_applied"] = v + dv
+        self._v_applied = self._v + dv
 
     def log(self) -> dict[str, FloatArray]:
-        return dict(self._log)
+        xh = self._xh
+        if xh is None:
+            return {}
+        out = {"d_hat": xh[10:20:2], "v": self._v, "y_hat": xh[0:10:2], "yd_hat": xh[1:10:2]}
+        if self._v_applied is not None:
+            out["v_applied"] = self._v_applied
+        return out
