@@ -210,3 +210,108 @@ def test_wrong_measurement_or_input_shape_is_a_shape_error(channels):
     f.correct(np.zeros(4))  # the right shapes still work
     f.predict(np.zeros(4))
     assert f.x.shape == x0.shape
+
+
+@pytest.mark.parametrize("k, nc", [(1, 1), (1, 4), (3, 2), (6, 5)])
+def test_channel_kernels_equal_the_textbook_recursion_on_random_sizes(k, nc):
+    """The compiled batch (correct, predict) over channel counts and sizes the DKF does not
+    use (one state per channel, one channel, six of five states), random dense blocks of A
+    (not a chain), random rows c, the states interleaved: x, P and K against the textbook."""
+    rng = np.random.default_rng(10 * k + nc)
+    n = k * nc
+    perm = rng.permutation(n)
+    A, B, C, Q = np.zeros((n, n)), rng.normal(size=(n, 2)), np.zeros((k, n)), np.zeros((n, n))
+    P0 = np.zeros((n, n))
+    for i in range(k):
+        ix = np.ix_(perm[i * nc:(i + 1) * nc], perm[i * nc:(i + 1) * nc])
+        A[ix] = 0.9 * np.eye(nc) + 0.05 * rng.normal(size=(nc, nc))
+        C[i, perm[i * nc:(i + 1) * nc]] = rng.normal(size=nc)
+        L = rng.normal(size=(nc, nc))
+        Q[ix], P0[ix] = 1e-2 * (L @ L.T + np.eye(nc)), L.T @ L + np.eye(nc)
+    R = np.diag(rng.uniform(0.01, 0.1, k))
+    x0 = rng.normal(size=n)
+    zs, us = rng.normal(size=(40, k)), rng.normal(size=(40, 2))
+    f = LinearKalmanFilter(A, B, C, Q, R, x0=x0, P0=P0)
+    assert f.channels == k
+    for i, (x, P, K) in enumerate(_textbook(A, B, C, Q, R, x0, P0, zs, us)):
+        f.correct(zs[i // 2]) if i % 2 == 0 else f.predict(us[i // 2])
+        for a, b in ((f.x, x), (f.P, P), (f.K, K)):  # round-off (the textbook inverts S)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max())
+
+
+def test_unit_rows_read_the_gain_off_p_exactly():
+    """With c = e_j the kernel's products are exact: K's channel block is P[:, j] / (P[j, j]
+    + r), x̂ moves by it times z − x̂_j and P by the Joseph correction, to the last bit
+    (the numbers of the elementwise formula written out here)."""
+    rng = np.random.default_rng(12)
+    A, B, C, Q, R, P0 = _channel_model(rng, unit=1)
+    f = LinearKalmanFilter(A, B, C, Q, R, x0=rng.normal(size=A.shape[0]), P0=P0)
+    z = rng.normal(size=4)
+    x, P = f.x.copy(), f.P.copy()
+    f.correct(z)
+    for i in range(4):
+        ix = np.flatnonzero(np.any(P0[np.flatnonzero(C[i])] != 0, axis=0))  # channel i
+        j = np.flatnonzero(C[i])[0]
+        Pb, jj = P[np.ix_(ix, ix)], int(np.flatnonzero(ix == j)[0])
+        s = Pb[jj, jj] + R[i, i]
+        Kb = Pb[:, jj] / s
+        assert np.array_equal(f.K[ix, i], Kb)
+        assert np.array_equal(f.x[ix], x[ix] + Kb * (z[i] - x[j]))
+        M = Kb[:, None] * (Kb * (0.5 * s) - Pb[:, jj])[None, :]
+        assert np.array_equal(f.P[np.ix_(ix, ix)], Pb + (M.T + M))
+
+
+def test_estimates_are_new_arrays_and_assignment_is_checked():
+    """correct/predict return a new x̂ each call (a caller keeps views of it: the Rigatos log
+    does), the P blocks updated in place stay private; assigning x copies and checks it."""
+    rng = np.random.default_rng(13)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    n = A.shape[0]
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0)
+    post = f.correct(rng.normal(size=4))
+    kept, P_got, K_got = post.copy(), f.P, f.K
+    P_kept, K_kept = P_got.copy(), K_got.copy()
+    prior = f.predict(rng.normal(size=4))
+    f.correct(rng.normal(size=4))
+    assert prior is not post and np.array_equal(post, kept)
+    again = f.correct(rng.normal(size=4))  # two corrects in a row (no predict between)
+    kept = again.copy()
+    f.correct(rng.normal(size=4))
+    assert np.array_equal(again, kept)
+    assert np.array_equal(P_got, P_kept) and np.array_equal(K_got, K_kept)  # snapshots
+    assert not np.array_equal(f.P, P_kept) and not np.array_equal(f.K, K_kept)
+    x1 = rng.normal(size=n)
+    f.x = x1
+    x1[0] = 99.0
+    assert f.x[0] != 99.0
+    with pytest.raises(ShapeError, match="x"):
+        f.x = np.zeros(n + 1)
+    with pytest.raises(ConfigurationError, match="x"):
+        f.x = np.full(n, np.nan)
+
+
+def test_singular_innovation_leaves_the_filter_unchanged():
+    rng = np.random.default_rng(14)
+    A, B, C, Q, _, _ = _channel_model(rng)
+    n = A.shape[0]
+    P = np.diag(np.r_[np.zeros(n - 1), 1.0])  # one channel with variance, the others none
+    f = LinearKalmanFilter(A, B, C, Q, np.zeros((4, 4)), P0=P)
+    assert f.channels == 4
+    x, K = f.x.copy(), f.K.copy()
+    with pytest.raises(ControllerError, match=r"singular \(channel variances \["):
+        f.correct(np.ones(4))
+    assert np.array_equal(f.x, x) and np.array_equal(f.K, K) and np.array_equal(f.P, P)
+
+
+def test_gain_survives_a_switch_to_the_dense_recursion():
+    """K is the gain of the last correct, also after a coupling P sends the filter dense."""
+    rng = np.random.default_rng(15)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    n = A.shape[0]
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0)
+    assert not np.any(f.K)
+    f.correct(rng.normal(size=4))
+    K = f.K
+    f.P = P0 + 1e-3 * np.ones((n, n))
+    assert f.channels == 0
+    np.testing.assert_array_equal(f.K, K)
