@@ -205,3 +205,95 @@ def test_drift_and_gain_are_the_paper_lagrangian(rigatos):
         ydd = _paper_lagrangian_accel(rigatos.params, y, yd, u)
         np.testing.assert_allclose(F + G @ u, ydd, rtol=0, atol=1e-7 * np.abs(ydd).max())
         np.testing.assert_allclose(model.inputs(y, yd, ydd), u, rtol=0, atol=1e-7)
+
+
+def _moving_reference(t):
+    """A smooth reference in every channel (the law's ÿ*, ẏ*, y* terms all nonzero)."""
+    w = np.array([0.5, 0.7, 0.9, 1.1, 1.3])
+    a = np.array([0.4, -0.3, 0.2, 0.5, -0.4])
+    return FlatSample(a * np.sin(w * t), a * w * np.cos(w * t), -a * w * w * np.sin(w * t))
+
+
+@pytest.mark.parametrize("compensate", [True, False])
+def test_controller_step_is_the_law_on_the_filter_estimate(rigatos, compensate):
+    """Each call: the DKF's posterior (against a dense filter fed the same z and v), then
+    v = ÿ* − k1 (ẏ̂ − ẏ*) − k2 (ŷ − y*) − d̂ (d̂ only when compensating) and u = G⁻¹ (v − F̃)
+    by a 5 × 5 solve of drift_and_gain, all written out here from the log."""
+    ctrl = RigatosFlatController(rigatos.params, _moving_reference, 1e-3, compensate=compensate)
+    model = RigatosModel(rigatos.params)
+    kf = ctrl.kf
+    dense = None
+    rng = np.random.default_rng(42)
+    for k in range(30):
+        t = 1e-3 * k
+        q = np.array([0.1, -0.2, 0.3, 0.4, -0.5]) + 0.05 * rng.standard_normal(5)
+        u = ctrl(t, q, np.zeros(5))
+        log = ctrl.log()
+        if dense is None:  # after the first call set x0, P0
+            x0 = np.zeros(20)
+            x0[0:10:2] = q
+            P0 = np.diag(np.r_[np.tile([ctrl.meas_std.max() ** 2, 1.0], 5), np.full(10, 10.0)])
+            dense = LinearKalmanFilter(kf.A, kf.B, kf.C, kf.Q, kf.R, x0=x0, P0=P0,
+                                       channels=False)
+        xh = dense.correct(q[:5])
+        for key, sl in (("y_hat", slice(0, 10, 2)), ("yd_hat", slice(1, 10, 2)),
+                        ("d_hat", slice(10, 20, 2))):
+            np.testing.assert_allclose(log[key], xh[sl], rtol=0,
+                                       atol=1e-10 * max(1.0, np.abs(xh[sl]).max()))
+        r = _moving_reference(t)
+        d = log["d_hat"] if compensate else 0.0
+        v = (r.ydd - ctrl.k1 * (log["yd_hat"] - r.yd) - ctrl.k2 * (log["y_hat"] - r.y) - d)
+        np.testing.assert_allclose(log["v"], v, rtol=1e-12, atol=1e-12)
+        F, G = model.drift_and_gain(log["y_hat"], log["yd_hat"])
+        np.testing.assert_allclose(u, np.linalg.solve(G, v - F), rtol=1e-12, atol=1e-10)
+        dense.predict(log["v"])
+        np.testing.assert_allclose(kf.x, dense.x, rtol=0, atol=1e-10 * np.abs(dense.x).max())
+    assert np.abs(log["d_hat"]).max() > 1e-3  # the d̂ term is exercised
+
+
+@pytest.mark.parametrize("bad", [
+    lambda t: FlatSample(np.zeros(4), np.zeros(4), np.zeros(4)),
+    lambda t: FlatSample(np.zeros(5), np.zeros(5), np.zeros(6)),
+    lambda t: None,
+    lambda t: (np.zeros(5), np.zeros(5)),
+])
+def test_a_reference_that_turns_bad_is_a_controller_error(rigatos, bad):
+    """The reference is checked at t = 0 when the controller is built; a sample of the wrong
+    shape later is a ControllerError at its time (never a silently truncated law)."""
+    good = FlatSample(np.zeros(5), np.zeros(5), np.zeros(5))
+    ctrl = RigatosFlatController(rigatos.params, lambda t: good if t == 0.0 else bad(t), 1e-3)
+    ctrl(0.0, np.zeros(5), np.zeros(5))
+    with pytest.raises(mmrbd.ControllerError, match="reference"):
+        ctrl(1e-3, np.zeros(5), np.zeros(5))
+
+
+def test_model_methods_check_their_vectors(rigatos):
+    model = RigatosModel(rigatos.params)
+    z = np.zeros(5)
+    with pytest.raises(mmrbd.ShapeError, match="y "):
+        model.drift_and_gain(np.zeros(4), z)
+    with pytest.raises(mmrbd.ShapeError, match="yd"):
+        model.inputs(z, np.zeros(6), z)
+    with pytest.raises(mmrbd.ShapeError, match="v "):
+        model.inputs(z, z, np.zeros((5, 1)))
+    # lists of numbers are vectors too
+    np.testing.assert_array_equal(model.inputs([0.0] * 5, z, [1.0] * 5), model.inputs(z, z, z + 1))
+
+
+def test_input_applied_corrects_every_channel(rigatos):
+    """v_a = v + G (u_a − u) with drift_and_gain's G (the arm's 2 × 2 block included) and the
+    prior moved by B_d (v_a − v), against a twin controller told nothing."""
+    ctrl = RigatosFlatController(rigatos.params, _moving_reference, 1e-3)
+    twin = RigatosFlatController(rigatos.params, _moving_reference, 1e-3)
+    q = np.array([0.1, -0.2, 0.05, 0.3, 0.2])
+    for k in range(3):
+        u, u_twin = ctrl(1e-3 * k, q, np.zeros(5)), twin(1e-3 * k, q, np.zeros(5))
+    np.testing.assert_array_equal(u, u_twin)
+    log = ctrl.log()
+    ua = u + np.array([5.0, -3.0, 0.7, 0.4, -0.9])
+    ctrl.input_applied(ua)
+    _, G = RigatosModel(rigatos.params).drift_and_gain(log["y_hat"], log["yd_hat"])
+    va = log["v"] + G @ (ua - u)
+    np.testing.assert_allclose(ctrl.log()["v_applied"], va, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ctrl.kf.x, twin.kf.x + twin.kf.B @ (va - log["v"]), rtol=0,
+                               atol=1e-12 * np.abs(twin.kf.x).max())
