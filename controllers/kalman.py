@@ -186,10 +186,20 @@ def _predict_blocks(A: FloatArray, P: FloatArray, Q: FloatArray, T: FloatArray) 
 
 
 @jit
-def _affine(A: FloatArray, x: FloatArray, B: FloatArray, u: FloatArray) -> FloatArray:
-    """A x + B u (n,), each row summed in index order."""
+def _predict_channels(A: FloatArray, x: FloatArray, B: FloatArray, u: FloatArray,
+                      Ab: FloatArray, P: FloatArray, Q: FloatArray, T: FloatArray,
+                      out: FloatArray) -> None:
+    """The time update on the channels in one call: out = A x̂ + B u, and the blocks
+    P ← Ab P Abᵀ + Q in place."""
+    _predict_blocks(Ab, P, Q, T)
+    _affine(A, x, B, u, out)
+
+
+@jit
+def _affine(A: FloatArray, x: FloatArray, B: FloatArray, u: FloatArray, out: FloatArray
+            ) -> None:
+    """out = A x + B u (n,), each row summed in index order (out must not alias x)."""
     n, m = B.shape
-    out = np.empty(n)
     for i in range(n):
         ax = 0.0
         for j in range(n):
@@ -198,7 +208,6 @@ def _affine(A: FloatArray, x: FloatArray, B: FloatArray, u: FloatArray) -> Float
         for j in range(m):
             bu += B[i, j] * u[j]
         out[i] = ax + bu
-    return out
 
 
 class LinearKalmanFilter:
@@ -387,12 +396,14 @@ class LinearKalmanFilter:
         u = np.asarray(u, float)
         if u.shape != self._u_shape:
             raise ShapeError("u (the input, one per column of B)", self._u_shape, u.shape)
-        self._x = _affine(self._A, self._x, self._B, u)
+        ch, x = self._ch, np.empty(self._x.shape)
         if self._Pb is not None:
-            assert self._ch is not None
-            _predict_blocks(self._ch.A, self._Pb, self._ch.Q, self._ch.T)
+            assert ch is not None
+            _predict_channels(self._A, self._x, self._B, u, ch.A, self._Pb, ch.Q, ch.T, x)
         else:
+            _affine(self._A, self._x, self._B, u, x)
             Pn = self._A @ self._P @ self._A.T + self._Q
             Pn.setflags(write=False)
             self._P = Pn
-        return self.x
+        self._x = x
+        return x

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jit import jit
 from ..errors import ConfigurationError
 from ..load import load_robot
 from ..paper_robots import PAPER_ROBOTS, load_paper_robot, urdf_path
@@ -51,9 +52,19 @@ _PH = np.array([0.0, 1.0 + math.pi / 2, 0.0, 0.0, math.pi / 2])
 NOISE = np.array([5e-4, 5e-4, 5e-4, 5e-4, 5e-4])
 
 
+@jit
+def _disturbance(t: float, out: np.ndarray) -> None:
+    """out = _AMP sin(_W t + _PH) (5,) (the module's arrays, frozen into the kernel)."""
+    for i in range(5):
+        out[i] = _AMP[i] * math.sin(_W[i] * t + _PH[i])
+
+
 def disturbance_force(t: float) -> np.ndarray:
-    """The generalized forces added to the plant's inputs [N, N, N m, N m, N m]."""
-    return np.asarray(_AMP * np.sin(_W * t + _PH))
+    """The generalized forces added to the plant's inputs [N, N, N m, N m, N m] (a new array
+    per call; a compiled kernel: the simulator calls it four times per RK4 step)."""
+    out = np.empty(5)
+    _disturbance(float(t), out)
+    return out
 
 
 def _sin(off: float, amp: float, w: float, t: float) -> tuple[float, float, float]:
