@@ -297,3 +297,16 @@ def test_input_applied_corrects_every_channel(rigatos):
     np.testing.assert_allclose(ctrl.log()["v_applied"], va, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(ctrl.kf.x, twin.kf.x + twin.kf.B @ (va - log["v"]), rtol=0,
                                atol=1e-12 * np.abs(twin.kf.x).max())
+
+
+def test_scenario_disturbance_is_the_documented_forces():
+    """disturbance_force (a compiled kernel) against the forces as the scenario documents them:
+    F_X 20 sin(0.5t), F_Y 15 cos(0.4t+1), T_Z 2 sin(0.3t), T1 3 sin(0.7t), T2 1.5 cos(0.6t)."""
+    from mmrbd.scenarios.rigatos import disturbance_force
+
+    for t in np.linspace(0.0, 40.0, 37):
+        want = [20 * math.sin(0.5 * t), 15 * math.cos(0.4 * t + 1), 2 * math.sin(0.3 * t),
+                3 * math.sin(0.7 * t), 1.5 * math.cos(0.6 * t)]
+        f = disturbance_force(t)
+        np.testing.assert_allclose(f, want, rtol=0, atol=1e-12)
+        assert f is not disturbance_force(t)  # a new array per call (the simulator adds to it)
