@@ -20,7 +20,8 @@ round-off (tested against it).
 
 The channel batch and the state's time update are compiled kernels (:func:`mmrbd._jit.jit`):
 one call per :meth:`~LinearKalmanFilter.correct` / :meth:`~LinearKalmanFilter.predict`
-instead of ≈ 20 small numpy calls (≈ 13 µs → ≈ 2 µs a step on the DKF's five 4 × 4 channels).
+instead of ≈ 20 small numpy calls (correct + predict ≈ 14 → ≈ 4 µs on the DKF's five 4 × 4
+channels, most of it the calls' dispatch).
 The blocks of P are updated in place; x̂ is a new array after each call (a caller may keep it).
 With a unit row c = e_j the kernel's products are exact (P cᵀ = P[:, j], c P cᵀ = P[j, j]); the
 time update sums in index order without FMA, so it may differ from a BLAS product in the last

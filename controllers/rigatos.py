@@ -18,6 +18,11 @@ DKF (43)-(50): the 20-state extended model (per channel y_i, ẏ_i, d_i, ḋ_i; 
 ordered as the paper's z (z1..z10 = y, ẏ pairs; z11..z20 = d, ḋ pairs), exact ZOH discretisation
 (A is nilpotent), the Kalman recursion fed with the measured flat outputs and the virtual inputs v
 actually applied (ERRATA: ṽ holds v, not u).
+
+The model's terms (22)-(29), u = G⁻¹ (v − F̃) and the per-step law are compiled kernels
+(:func:`mmrbd._jit.jit`) on one array of parameter products; :class:`RigatosModel`'s methods
+check their vectors and call the same kernels. A controller step is then three compiled calls
+(the filter's correct, the law, the filter's predict): ≈ 26 → ≈ 7 µs.
 """
 
 from __future__ import annotations
