@@ -152,18 +152,31 @@ def _flat_law(c: FloatArray, x: FloatArray, ref: FloatArray, k1: float, k2: floa
 
 
 @jit
+def _drift_and_gain(c: FloatArray, y: FloatArray, yd: FloatArray, F: FloatArray,
+                    G: FloatArray) -> None:
+    """F̃ (5,) and G (5×5) at (y, ẏ), every entry written: G = diag(1/(M + m1 + m2),
+    1/(M + m1 + m2), 1/J(θ2), D⁻¹)."""
+    J, d11, d12, d22, f2, f3, f4 = _terms(c, y, yd)
+    det = d11 * d22 - d12 * d12
+    F[0], F[1], F[2], F[3], F[4] = 0.0, 0.0, f2, f3, f4
+    G[:, :] = 0.0
+    G[0, 0] = G[1, 1] = 1.0 / c[_MT]
+    G[2, 2] = 1.0 / J
+    G[3, 3], G[3, 4], G[4, 3], G[4, 4] = d22 / det, -d12 / det, -d12 / det, d11 / det  # D⁻¹
+
+
+@jit
 def _applied_input(c: FloatArray, y: FloatArray, yd: FloatArray, v: FloatArray,
                    ua: FloatArray, dv: FloatArray) -> None:
-    """dv = G (u_a − u) (5,), u = G⁻¹ (v − F̃) at (y, ẏ), G's blocks written out, in place."""
-    J, d11, d12, d22, _, _, _ = _terms(c, y, yd)
-    u = np.empty(5)
+    """dv = G (u_a − u) (5,), u = G⁻¹ (v − F̃) at (y, ẏ), in place."""
+    F, G, u = np.empty(5), np.empty((5, 5)), np.empty(5)
+    _drift_and_gain(c, y, yd, F, G)
     _inputs(c, y, yd, v, u)
-    w = ua - u
-    det = d11 * d22 - d12 * d12
-    gm, gJ = 1.0 / c[_MT], 1.0 / J
-    dv[0], dv[1], dv[2] = gm * w[0], gm * w[1], gJ * w[2]
-    dv[3] = d22 / det * w[3] + -d12 / det * w[4]
-    dv[4] = -d12 / det * w[3] + d11 / det * w[4]
+    for i in range(5):
+        acc = 0.0
+        for j in range(5):
+            acc += G[i, j] * (ua[j] - u[j])
+        dv[i] = acc
 
 
 def _vector(name: str, value: FloatArray) -> FloatArray:
@@ -215,13 +228,9 @@ class RigatosModel:
 
     def drift_and_gain(self, y: FloatArray, yd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """F̃ (5,) and G (5×5) at flat outputs y and rates ẏ."""
-        J, d11, d12, d22, f2, f3, f4 = _terms(self._c, _vector("y", y), _vector("yd", yd))
-        det = d11 * d22 - d12 * d12
-        G = np.zeros((5, 5))
-        G[0, 0] = G[1, 1] = 1.0 / self._c[_MT]
-        G[2, 2] = 1.0 / J
-        G[3:, 3:] = [[d22 / det, -d12 / det], [-d12 / det, d11 / det]]  # D⁻¹
-        return np.array([0.0, 0.0, f2, f3, f4]), G
+        F, G = np.empty(5), np.empty((5, 5))
+        _drift_and_gain(self._c, _vector("y", y), _vector("yd", yd), F, G)
+        return F, G
 
     def inputs(self, y: FloatArray, yd: FloatArray, v: FloatArray) -> FloatArray:
         """u = G⁻¹ (v − F̃) (5,) (Rigatos (36)-(39)) with the block structure of G:
