@@ -25,14 +25,15 @@ robot's public methods, typed by :class:`Mechanism`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
 
 from ._checks import FloatArray, as_array
+from ._jit import jit
 from .errors import SimulationError
 
 __all__ = [
@@ -45,6 +46,9 @@ __all__ = [
     "reduced_dynamics",
     "reduced_inverse_dynamics",
 ]
+
+_EMPTY = np.zeros(0)
+_NO_MASS = np.zeros((0, 0))  # no extra term in TᵀMT
 
 
 class Mechanism(Protocol):
@@ -120,14 +124,98 @@ class ReducedDynamics:
         return np.asarray(np.linalg.solve(self.M, rhs))
 
 
+@jit
+def _motion(S: FloatArray, Td: FloatArray, B: FloatArray, nu: FloatArray, w: FloatArray,
+            tau: FloatArray, v: FloatArray, a0: FloatArray, gen: FloatArray) -> None:
+    """v = S ν (q̇), a0 = Ṫ w (q̈ at ẇ = 0), gen = B τ, all (nv,), into the given arrays."""
+    nv = S.shape[0]
+    for i in range(nv):
+        s = 0.0
+        for j in range(S.shape[1]):
+            s += S[i, j] * nu[j]
+        v[i] = s
+        s = 0.0
+        for j in range(Td.shape[1]):
+            s += Td[i, j] * w[j]
+        a0[i] = s
+        s = 0.0
+        for j in range(B.shape[1]):
+            s += B[i, j] * tau[j]
+        gen[i] = s
+
+
+@jit
+def _project_solve(M: FloatArray, T: FloatArray, h: FloatArray, gen: FloatArray,
+                   extra: FloatArray, v: FloatArray, out: FloatArray) -> int:
+    """Solve (TᵀMT + E) ẇ = Tᵀ(gen − h) by Cholesky (E = ``extra`` (k, k) added to the leading
+    block, k ≥ 0); write ``out[:nv'] = v`` (nv' = v.size, 0 or nv) and ``out[nv':nv' + m] = ẇ``.
+    Returns 0, or j + 1 when the leading (j + 1)-minor is not positive (LAPACK's info; a NaN
+    passes through to ẇ as in LAPACK's dposv)."""
+    nv, m = T.shape
+    A = np.empty((m, m))
+    MT = np.empty(nv)
+    for j in range(m):  # column j of M T, then the upper triangle of column j of TᵀMT
+        for i in range(nv):
+            s = 0.0
+            for k in range(nv):
+                s += M[i, k] * T[k, j]
+            MT[i] = s
+        for i in range(j + 1):
+            s = 0.0
+            for k in range(nv):
+                s += T[k, i] * MT[k]
+            A[i, j] = s
+    ke = extra.shape[0]
+    for j in range(ke):
+        for i in range(j + 1):
+            A[i, j] += extra[i, j]
+    b = np.empty(m)
+    for j in range(m):
+        s = 0.0
+        for i in range(nv):
+            s += T[i, j] * (gen[i] - h[i])
+        b[j] = s
+    for j in range(m):  # A = Uᵀ U, U upper triangular, stored in A's upper triangle
+        d = A[j, j]
+        for k in range(j):
+            d -= A[k, j] * A[k, j]
+        if d <= 0.0:
+            return j + 1
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, m):
+            s = A[j, i]
+            for k in range(j):
+                s -= A[k, j] * A[k, i]
+            A[j, i] = s / d
+    for j in range(m):  # Uᵀ y = b
+        s = b[j]
+        for k in range(j):
+            s -= A[k, j] * b[k]
+        b[j] = s / A[j, j]
+    for j in range(m - 1, -1, -1):  # U ẇ = y
+        s = b[j]
+        for k in range(j + 1, m):
+            s -= A[j, k] * b[k]
+        b[j] = s / A[j, j]
+    n0 = v.shape[0]
+    for i in range(n0):
+        out[i] = v[i]
+    for j in range(m):
+        out[n0 + j] = b[j]
+    return 0
+
+
 class ProjectedDynamics:
     """Preallocated evaluator of Tᵀ(M T ẇ + (M Ṫ + C T) w + G + K(q − q_rest) + D q̇) for one
     robot and one basis (``basis=None``: T = S, w = ν). Holds its own ``pin.Data`` and scratch
     arrays: use one per thread. Inputs are not checked (the public functions check them).
 
-    Hot path (the simulator): ``v, gen = applied(q, nu, tau)`` (q̇ = S ν and the generalized
-    force B τ − K(q − q_rest) − D q̇, into which the caller may add its hooks), then
-    ``acceleration(q, nu, v, gen)`` → ẇ (one RNEA, one CRBA, one Cholesky solve).
+    Hot path (the simulator): ``v, gen = motion(q, nu, tau)`` (q̇ = S ν, a new array, and the
+    generalized force B τ − K(q − q_rest) − D q̇ in scratch, into which the caller may add its
+    hooks), then ``solve(q, v, gen, t, extra, out)`` → ẇ written into ``out`` after q̇ (one
+    RNEA, one CRBA, and one compiled kernel for TᵀMT and its Cholesky solve).
+    :meth:`applied` and :meth:`acceleration` are the same path with new arrays.
     """
 
     def __init__(self, robot: Mechanism, basis: Basis | None = None) -> None:
@@ -144,7 +232,10 @@ class ProjectedDynamics:
             self.T = np.zeros((robot.nv, basis.columns))
             self.Td = np.zeros_like(self.T)
         self.passive = bool(robot.passive)
+        self.nv = robot.nv
         self.w = np.zeros(self.T.shape[1])
+        self._a0 = np.zeros(robot.nv)  # Ṫ w of the last motion(): RNEA's acceleration
+        self._gen = np.zeros(robot.nv)  # the generalized force of the last motion()
 
     def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w. The base fills read only the
@@ -156,44 +247,51 @@ class ProjectedDynamics:
         self.basis.fill(q, nu, self.T, self.Td)
         return self.basis.coordinates(q, nu)
 
-    def applied(self, q: FloatArray, nu: FloatArray, tau: FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
-        """(q̇, B τ − K(q − q_rest) − D q̇), both (nv,) and new arrays; refreshes the blocks."""
-        S = self.S
+    def motion(self, q: FloatArray, nu: FloatArray, tau: FloatArray
+               ) -> tuple[FloatArray, FloatArray]:
+        """(q̇ (nv,) a new array, B τ − K(q − q_rest) − D q̇ (nv,) in scratch that the next call
+        overwrites); refreshes the blocks. τ: float64 (n_inputs,)."""
         if self.basis is None:  # the simulator's case, inlined
-            self.base.fill_null_space(q, nu, S, self.Sd)
+            self.base.fill_null_space(q, nu, self.S, self.Sd)
             self.base.fill_input_matrix(q, self.B)
-            self.w = nu
+            w = self.w = nu
         else:
-            self.w = self._fill(q, nu)
-        # ndarray.dot is about twice as fast as @ on these tiny operands
-        v = S.dot(nu)
-        gen = self.B.dot(tau)
+            w = self.w = self._fill(q, nu)
+        v, gen = np.empty(self.nv), self._gen
+        _motion(self.S, self.Td, self.B, nu, w, tau, v, self._a0, gen)
         if self.passive:
             self.robot.passive_forces(q, v, add_to=gen)
         return v, gen
 
+    def applied(self, q: FloatArray, nu: FloatArray, tau: FloatArray
+                ) -> tuple[FloatArray, FloatArray]:
+        """(q̇, B τ − K(q − q_rest) − D q̇), both (nv,) and new arrays; refreshes the blocks."""
+        v, gen = self.motion(q, nu, np.ascontiguousarray(tau, dtype=float))
+        return v, gen.copy()
+
+    def solve(self, q: FloatArray, v: FloatArray, gen: FloatArray, t: float | None,
+              extra_mass: FloatArray, out: FloatArray, head: FloatArray) -> None:
+        """Write ``head`` (v, or an empty array) and after it ẇ (m,) into ``out``, for the
+        applied force ``gen`` at the (q, ν) of the last :meth:`motion` (q̇ = v);
+        ``extra_mass`` (k, k), k ≥ 0, is added to the leading block of TᵀMT (the linearly
+        implicit contact term of :mod:`mmrbd.contact`). ``t`` only labels a SimulationError."""
+        model, data = self.model, self.data
+        h = pin.rnea(model, data, q, v, self._a0)
+        info = _project_solve(pin.crba(model, data, q), self.T, h, gen, extra_mass, head, out)
+        if info != 0:
+            raise SimulationError(
+                f"reduced mass matrix TᵀMT is not positive definite (its leading minor of "
+                f"order {info} is ≤ 0)", t, "M")
+
     def acceleration(self, q: FloatArray, v: FloatArray, gen: FloatArray,
                      t: float | None = None, extra_mass: FloatArray | None = None
                      ) -> FloatArray:
-        """ẇ (m,) for the applied force ``gen`` from :meth:`applied` (plus any hooks), at the
-        (q, ν) of the last :meth:`applied`. ``t`` only labels a SimulationError.
-        ``extra_mass`` (k, k) is added to the leading block of TᵀMT (the linearly implicit
-        contact term of :mod:`mmrbd.contact`)."""
-        T = self.T
-        gen -= pin.rnea(self.model, self.data, q, v, self.Td.dot(self.w))
-        Tt = T.T
-        Mbar = Tt.dot(pin.crba(self.model, self.data, q)).dot(T)
-        if extra_mass is not None:
-            k = extra_mass.shape[0]
-            Mbar[:k, :k] += extra_mass
-        _, wd, info = _dposv(Mbar, Tt.dot(gen))
-        if info != 0:
-            raise SimulationError(
-                f"reduced mass matrix TᵀMT is not positive definite (LAPACK dposv info {info})",
-                t, "M",
-            )
-        return np.asarray(wd)
+        """ẇ (m,), a new array, for the applied force ``gen`` from :meth:`applied` (plus any
+        hooks), at the (q, ν) of the last :meth:`applied` (see :meth:`solve`)."""
+        out = np.empty(self.T.shape[1])
+        extra = _NO_MASS if extra_mass is None else np.ascontiguousarray(extra_mass, float)
+        self.solve(q, v, np.ascontiguousarray(gen, float), t, extra, out, _EMPTY)
+        return out
 
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedDynamics:
         """M̄, C̄, Ḡ, B̄, T, Ṫ at (q, ν) (new arrays)."""

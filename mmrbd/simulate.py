@@ -42,6 +42,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ._checks import FloatArray, as_array, as_callable, as_positive
+from ._jit import jit
 from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
 from .metrics import saturation_report
 from .reduced import ProjectedDynamics
@@ -54,6 +55,7 @@ Friction = Callable[[FloatArray, FloatArray], FloatArray]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 Outputs = Callable[[float, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 _EMPTY = np.zeros(0)
+_NO_MASS = np.zeros((0, 0))
 #: the most steps one run may take: 10⁹ RK4 steps are hours of computation and, recorded,
 #: tens of GB; more is a unit slip (duration in ms, dt in s) and would fail in numpy's allocator
 MAX_STEPS = 10**9
@@ -69,16 +71,42 @@ class Controller(Protocol):
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> Any: ...
 
 
+@jit
+def _stage(x: FloatArray, a: float, k: FloatArray, out: FloatArray) -> None:
+    """out = x + a k (one RK4 stage's state)."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + a * k[i]
+
+
+@jit
+def _combine(x: FloatArray, h: float, k1: FloatArray, k2: FloatArray, k3: FloatArray,
+             k4: FloatArray, out: FloatArray) -> None:
+    """out = x + h/6 (k1 + k4 + 2 (k2 + k3)) (the RK4 update, in numpy's order of operations)."""
+    c = h / 6.0
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * ((k1[i] + k4[i]) + 2.0 * (k2[i] + k3[i]))
+
+
 def rk4_step(f: Callable[[float, FloatArray], FloatArray], t: float, x: FloatArray, h: float,
              k1: FloatArray | None = None) -> FloatArray:
-    """One classical Runge–Kutta step of ẋ = f(t, x) from (t, x) over h; ``k1`` = f(t, x) if
-    already known."""
+    """One classical Runge–Kutta step of ẋ = f(t, x) from (t, x) over h (a new array);
+    ``k1`` = f(t, x) if already known. x and the values of f: float64 (n,) arrays (the
+    stages are combined by compiled kernels, each stage state a new array)."""
     h2 = 0.5 * h
     k1 = f(t, x) if k1 is None else k1
-    k2 = f(t + h2, x + h2 * k1)
-    k3 = f(t + h2, x + h2 * k2)
-    k4 = f(t + h, x + h * k3)
-    return x + h / 6.0 * (k1 + k4 + 2.0 * (k2 + k3))
+    n = x.shape[0]
+    xs = np.empty(n)
+    _stage(x, h2, k1, xs)
+    k2 = f(t + h2, xs)
+    xs = np.empty(n)
+    _stage(x, h2, k2, xs)
+    k3 = f(t + h2, xs)
+    xs = np.empty(n)
+    _stage(x, h, k3, xs)
+    k4 = f(t + h, xs)
+    out = np.empty(n)
+    _combine(x, h, k1, k2, k3, k4, out)
+    return out
 
 
 def _first_return(who: str, what: str, value: Any, shape: tuple[int, ...], t: float,
@@ -209,12 +237,15 @@ class PlantRHS:
             self.tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
             _check_tau(self.tau, t, self.law)
         ev = self.ev
-        v, gen = ev.applied(q, nu, self.tau)
+        v, gen = ev.motion(q, nu, self.tau)
         for hook in self.forces:
             gen += hook(t, q, v)
-        extra = None if self.ground is None else self.ground(q, v, gen)
-        nud = ev.acceleration(q, v, gen, t, extra)
-        return np.concatenate((v, nud) if xcd is None else (v, nud, xcd))
+        extra = _NO_MASS if self.ground is None else self.ground(q, v, gen)
+        out = np.empty(x.shape[0])
+        ev.solve(q, v, gen, t, extra, out, v)  # out = [q̇, ν̇, ·]
+        if xcd is not None:
+            out[nx:] = xcd
+        return out
 
 
 def _first_bad(name: str, x: FloatArray, names: tuple[str, ...]) -> str:
