@@ -35,7 +35,7 @@ import inspect
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -359,49 +359,150 @@ def _check_callbacks(opts: SimulationOptions) -> None:
             _check_arity(f"the {name} callback", as_callable(name, fn, signature), signature)
 
 
+_F64 = np.dtype(np.float64)
+
+
+class _LogColumns:
+    """The controller's ``log()`` rows, one preallocated (N, *shape) float64 buffer per key.
+
+    The first row fixes the keys and each value's shape (``np.array(value, dtype=float)``);
+    every later row must have the same keys and shapes, else a SimulationError names the key.
+    A value is copied into its buffer (the controller may reuse its arrays)."""
+
+    WHO = "the controller's log()"
+
+    def __init__(self, rows: int) -> None:
+        self.rows = rows
+        self.keys: list[Any] = []
+        self.bufs: list[FloatArray] = []
+        self.scalars: list[tuple[Any, FloatArray]] = []  # the keys of shape ()
+        self.arrays: list[tuple[Any, FloatArray, tuple[int, ...]]] = []  # the others
+
+    def first(self, row: Any, t: float) -> None:
+        if not isinstance(row, Mapping):
+            raise SimulationError(f"{self.WHO} must return a dict of arrays, got "
+                                  f"{type(row).__name__}", t, "log")
+        for key, val in row.items():
+            arr = self._numbers(key, val, t)
+            buf = np.empty((self.rows, *arr.shape))
+            buf[0] = arr
+            self.keys.append(key)
+            self.bufs.append(buf)
+            if arr.shape:
+                self.arrays.append((key, buf, arr.shape))
+            else:
+                self.scalars.append((key, buf))
+
+    def add(self, k: int, row: Any, t: float) -> None:
+        """Row ``k`` (≥ 1) of the log (fast paths: a float for a scalar key, a float64 array
+        of the first row's shape for the others; anything else is converted and checked)."""
+        if row.__class__ is not dict or len(row) != len(self.keys):
+            self._keys_differ(row, t)
+        try:
+            for key, buf in self.scalars:
+                val = row[key]
+                if val.__class__ is float or val.__class__ is np.float64:
+                    buf[k] = val
+                else:
+                    buf[k] = self._checked(key, val, (), t)
+            for key, buf, shape in self.arrays:
+                val = row[key]
+                if val.__class__ is np.ndarray and val.shape == shape and val.dtype is _F64:
+                    buf[k] = val
+                else:
+                    buf[k] = self._checked(key, val, shape, t)
+        except KeyError:
+            self._keys_differ(row, t)
+            raise
+
+    def _checked(self, key: Any, val: Any, shape: tuple[int, ...], t: float) -> FloatArray:
+        arr = self._numbers(key, val, t)
+        if arr.shape != shape:
+            raise SimulationError(
+                f"{self.WHO} returned {key!r} of shape {arr.shape}, but of shape {shape} in "
+                f"its first row (a logged value keeps its shape for the whole run)", t, str(key))
+        return arr
+
+    def _numbers(self, key: Any, val: Any, t: float) -> FloatArray:
+        try:
+            return np.array(val, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise SimulationError(f"{self.WHO} returned {key!r} that is not numbers: {exc}",
+                                  t, str(key)) from None
+
+    def _keys_differ(self, row: Any, t: float) -> None:
+        """A SimulationError if ``row`` is no mapping of the first row's keys (else return:
+        a dict subclass or another mapping with the same keys is recorded as a dict)."""
+        if not isinstance(row, Mapping):
+            raise SimulationError(f"{self.WHO} must return a dict of arrays, got "
+                                  f"{type(row).__name__}", t, "log")
+        keys = self.keys
+        if len(row) == len(keys) and all(key in row for key in keys):
+            return
+        new = [key for key in row if key not in keys]
+        if new:
+            raise SimulationError(f"{self.WHO} returned {new[0]!r}, not in its first row "
+                                  f"(every row has the first row's keys: {keys})", t,
+                                  str(new[0]))
+        gone = next(key for key in keys if key not in row)
+        raise SimulationError(f"{self.WHO} did not return {gone!r}, which its first row had "
+                              f"(every row has the first row's keys: {keys})", t, str(gone))
+
+    def result(self) -> dict[Any, FloatArray]:
+        return dict(zip(self.keys, self.bufs))
+
+
 class _Recorder:
-    """Rows t, q, ν, τ, outputs and the controller's log at every ``record_every``-th step."""
+    """Rows t, x = [q, ν, x_c], τ, outputs and the controller's log at every
+    ``record_every``-th step, into buffers preallocated for the run's N rows."""
 
     def __init__(self, robot: Robot, sched: _Schedule, law: ControlLaw,
-                 opts: SimulationOptions) -> None:
+                 opts: SimulationOptions, n_state: int) -> None:
         self.robot, self.law, self.opts = robot, law, opts
         self.every = sched.record_every
-        n = sched.steps // self.every + 1
-        self.T, self.Q = np.empty(n), np.empty((n, robot.nq))
-        self.NU, self.TAU = np.empty((n, robot.n_reduced)), np.empty((n, robot.n_inputs))
-        self.Y: list[FloatArray] = []
-        self.YR: list[FloatArray] = []
-        self.logs: dict[str, list[Any]] = {}
-        self.n_y: int | None = None
+        self.n = n = sched.steps // self.every + 1
+        self.T, self.X = np.empty(n), np.empty((n, n_state))
+        self.TAU = np.empty((n, robot.n_inputs))
+        self.nq, self.nx = robot.nq, robot.nq + robot.n_reduced
+        self.Y: FloatArray | None = None  # (N, k) outputs, allocated at the first row
+        self.YR: FloatArray | None = None
+        self.y_shape: tuple[int, ...] = ()
+        self.logs = _LogColumns(n)
+        self.outputs, self.log = opts.outputs, law.log
 
-    def __call__(self, i: int, t: float, q: FloatArray, nu: FloatArray, tau: FloatArray) -> None:
-        if i % self.every:
-            return
-        k = i // self.every
-        self.T[k], self.Q[k], self.NU[k], self.TAU[k] = t, q, nu, tau
-        if self.opts.outputs is not None:
-            y, yr = self._outputs(t, q, nu)
-            self.Y.append(y)
-            self.YR.append(yr)
-        if self.law.log is not None:
-            for key, val in self.law.log().items():
-                self.logs.setdefault(key, []).append(np.array(val, dtype=float))
+    def __call__(self, k: int, t: float, x: FloatArray, tau: FloatArray) -> None:
+        """Row k (the step k·record_every) at time t."""
+        self.T[k], self.X[k], self.TAU[k] = t, x, tau
+        if self.outputs is not None:
+            self._outputs(k, t, x[:self.nq], x[self.nq:self.nx])
+        if self.log is not None:
+            if k:
+                self.logs.add(k, self.log(), t)
+            else:
+                self.logs.first(self.log(), t)
 
-    def _outputs(self, t: float, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
-        assert self.opts.outputs is not None
-        pair = self.opts.outputs(t, q, nu)
-        if self.n_y is not None:
-            return np.asarray(pair[0], float), np.asarray(pair[1], float)
+    def _outputs(self, k: int, t: float, q: FloatArray, nu: FloatArray) -> None:
+        assert self.outputs is not None
+        pair = self.outputs(t, q, nu)
+        Y, YR = self.Y, self.YR
+        if Y is not None and YR is not None and pair.__class__ is tuple and len(pair) == 2:
+            y, yr = pair
+            if y.__class__ is np.ndarray and yr.__class__ is np.ndarray and \
+                    y.shape == self.y_shape and yr.shape == self.y_shape:
+                Y[k], YR[k] = y, yr
+                return
         who = "the outputs callback"
         if not isinstance(pair, (tuple, list)) or len(pair) != 2:
             raise SimulationError(f"{who} must return a pair (y, y_ref), got "
                                   f"{type(pair).__name__}", t, "y")
         names = self.opts.y_names
-        n = len(names) if names else int(np.size(pair[0]))
+        n = Y.shape[1] if Y is not None else len(names) if names else int(np.size(pair[0]))
         y = _first_return(who, "y", pair[0], (n,), t, finite=False)
         yr = _first_return(who, "y_ref", pair[1], (n,), t, finite=False)
-        self.n_y = n
-        return y, yr
+        if self.Y is None:
+            self.Y, self.YR, self.y_shape = np.empty((self.n, n)), np.empty((self.n, n)), (n,)
+        assert self.YR is not None
+        self.Y[k], self.YR[k] = y, yr
 
     def result(self, sched: _Schedule, wall: float) -> SimulationResult:
         robot, n = self.robot, len(self.T)
@@ -415,15 +516,13 @@ class _Recorder:
             "real_time_factor": duration / wall if wall > 0 else float("inf"),
             **self.opts.meta,
         }
-
-        def stack(rows: list[FloatArray]) -> FloatArray:
-            return np.array(rows) if rows else np.zeros((n, 0))
-
+        empty = np.zeros((n, 0))
         return SimulationResult(
-            t=self.T, q=self.Q, nu=self.NU, tau=self.TAU, velocity_names=robot.velocity_names,
+            t=self.T, q=self.X[:, :self.nq].copy(), nu=self.X[:, self.nq:self.nx].copy(),
+            tau=self.TAU, velocity_names=robot.velocity_names,
             reduced_names=robot.reduced_names, input_names=robot.input_names,
-            y=stack(self.Y), y_ref=stack(self.YR), y_names=tuple(self.opts.y_names),
-            logs={k: np.array(v) for k, v in self.logs.items()}, meta=info)
+            y=empty if self.Y is None else self.Y, y_ref=empty if self.YR is None else self.YR,
+            y_names=tuple(self.opts.y_names), logs=self.logs.result(), meta=info)
 
 
 class _Progress:
@@ -456,23 +555,33 @@ def _integrate(robot: Robot, law: ControlLaw, x: FloatArray, sched: _Schedule,
     rhs = PlantRHS(robot, law, forces)
     nq, nx = robot.nq, robot.nq + robot.n_reduced
     bar = _Progress(sched.steps, robot.name, opts.progress)
-    t = sched.t0
+    steps, hold, every, chunk = sched.steps, sched.hold, sched.record_every, bar.chunk
+    t0, dt, continuous, evaluate = sched.t0, sched.dt, law.continuous, law.evaluate
+    t = t0
     try:
-        for i in range(sched.steps):
+        for i in range(steps):
             k1 = None
-            if law.continuous:
+            if continuous:
                 k1 = rhs(t, x)
-            elif i % sched.hold == 0:
-                rhs.tau, _ = law.evaluate(t, x[:nq], x[nq:nx], _EMPTY)
-                _check_tau(rhs.tau, t, law)
-            record(i, t, x[:nq], x[nq:nx], rhs.tau)
-            x = rk4_step(rhs, t, x, sched.dt if i + 1 < sched.steps else sched.h_last, k1)
-            t = sched.time(i + 1)
-            _check_state(x, t, robot)
-            bar.update(i + 1)
-        if law.continuous and sched.steps % sched.record_every == 0:
-            rhs.tau, _ = law.evaluate(t, x[:nq], x[nq:nx], x[nx:])
-        record(sched.steps, t, x[:nq], x[nq:nx], rhs.tau)
+            elif i % hold == 0:
+                tau, _ = evaluate(t, x[:nq], x[nq:nx], _EMPTY)
+                if not math.isfinite(tau.dot(tau)):
+                    _check_tau(tau, t, law)
+                rhs.tau = tau
+            if i % every == 0:
+                record(i // every, t, x, rhs.tau)
+            if i + 1 < steps:
+                x, t = rk4_step(rhs, t, x, dt, k1), t0 + (i + 1) * dt  # = sched.time(i + 1)
+            else:
+                x, t = rk4_step(rhs, t, x, sched.h_last, k1), sched.time(steps)
+            if not math.isfinite(x.dot(x)):
+                _check_state(x, t, robot)
+            if (i + 1) % chunk == 0:
+                bar.update(i + 1)
+        if steps % every == 0:
+            if continuous:
+                rhs.tau, _ = evaluate(t, x[:nq], x[nq:nx], x[nx:])
+            record(steps // every, t, x, rhs.tau)
     except ControllerError as exc:
         if exc.time is None:
             exc.time = t
@@ -541,7 +650,7 @@ def simulate(
     if reset:
         law.reset()
     x = np.concatenate((q, nu, law.initial_state(sched.t0, q, nu)))
-    record = _Recorder(robot, sched, law, opts)
+    record = _Recorder(robot, sched, law, opts, x.shape[0])
     wall0 = time.perf_counter()
     _integrate(robot, law, x, sched, opts, record)
     return record.result(sched, time.perf_counter() - wall0)
