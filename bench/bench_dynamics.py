@@ -108,18 +108,41 @@ def bench_robot(label: str, robot: mmrbd.Robot, closed_form=None) -> None:
         print(f"  hand-written numpy closed form           : {cf:8.2f} µs   "
               f"(closed form / generic = {cf / generic:.2f}; ≥ 1 means generic is no slower)")
     steps = 4000 if robot.nv < 10 else 1000
-    rtf, rtf_cf = 0.0, 0.0
-    for _ in range(3):  # alternately, the best of 3: both see the same machine
-        cpu0 = CPU()
-        mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, steps * 1e-3, 1e-3, progress=False)
-        rtf = max(rtf, steps * 1e-3 / (CPU() - cpu0))
-        if closed_form is not None:
-            rtf_cf = max(rtf_cf, rk4_loop(closed_form, x, tau, steps, 1e-3))
-    print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {rtf:8.1f}   (per CPU second)")
+    t_sim, t_cf = open_loop_times(robot, closed_form, q, nu, tau, steps)
+    print(f"  1 kHz RK4 real-time factor, mmrbd.simulate: {steps * 1e-3 / t_sim:8.1f}   "
+          f"(per CPU second)")
     if closed_form is not None:
-        print(f"  1 kHz RK4 real-time factor, closed form   : {rtf_cf:8.1f}")
-        print(f"  open loop, time simulate / closed form   : {rtf_cf / rtf:8.2f}×   "
+        print(f"  1 kHz RK4 real-time factor, closed form   : {steps * 1e-3 / t_cf:8.1f}")
+        print(f"  open loop, time simulate / closed form   : {t_sim / t_cf:8.2f}×   "
               f"(target ≤ 1.0×)")
+
+
+def open_loop_times(robot: mmrbd.Robot, closed_form, q: np.ndarray, nu: np.ndarray,
+                    tau: np.ndarray, steps: int, repeat: int = 5) -> tuple[float, float]:
+    """CPU seconds of ``steps`` 1 kHz RK4 steps (zero-order-held τ, from the same state): an
+    open-loop ``mmrbd.simulate`` (recording every step, as a user runs it) and the closed form
+    in the bare :func:`rk4_loop` (no recording, no checks: the baseline at its best). Both are
+    warmed up first (imports, compiled kernels, caches), then timed alternately, the best of
+    ``repeat`` each, so that a change in the machine's load affects both alike."""
+    x = np.concatenate((q, nu))
+
+    def sim(n: int) -> float:
+        cpu0 = CPU()
+        mmrbd.simulate(robot, lambda t, q, nu: tau, q, nu, n * 1e-3, 1e-3, progress=False)
+        return CPU() - cpu0
+
+    def cf(n: int) -> float:
+        return n * 1e-3 / rk4_loop(closed_form, x, tau, n, 1e-3)
+
+    sim(50)
+    if closed_form is not None:
+        cf(50)
+    t_sim, t_cf = math.inf, math.inf
+    for _ in range(repeat):
+        t_sim = min(t_sim, sim(steps))
+        if closed_form is not None:
+            t_cf = min(t_cf, cf(steps))
+    return t_sim, t_cf
 
 
 def main() -> None:

@@ -25,8 +25,15 @@ the last step is shortened so that the run ends at t0 + duration.
 
 Every callback (controller, friction, disturbance, outputs) has its return checked on its first
 call: a wrong shape stops the run with a :class:`SimulationError` naming the callback, the
-expected and received shapes, and the time. Later calls are trusted (except the controller's
-τ, which is checked at every sample, and for non-finite values).
+expected and received shapes, and the time. Later force-hook returns are trusted; the
+controller's τ is checked at every sample (shape, and for non-finite values). What is recorded
+goes into buffers preallocated for the run's rows at the first recorded row: every later row of
+the outputs and of the controller's ``log()`` must have that row's keys and shapes, else a
+SimulationError names the key (or y / y_ref), the shapes and the time.
+
+The hot path (the plant's right-hand side and the RK4 combinations) runs in compiled kernels
+(:mod:`mmrbd._jit`) between the Pinocchio calls; each call still returns new arrays, so a
+callback may keep what it is given.
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 Outputs = Callable[[float, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 _EMPTY = np.zeros(0)
 _NO_MASS = np.zeros((0, 0))
+_F64 = np.dtype(np.float64)
 #: the most steps one run may take: 10⁹ RK4 steps are hours of computation and, recorded,
 #: tens of GB; more is a unit slip (duration in ms, dt in s) and would fail in numpy's allocator
 MAX_STEPS = 10**9
@@ -120,7 +128,7 @@ def _first_return(who: str, what: str, value: Any, shape: tuple[int, ...], t: fl
 
 
 def _fast(value: Any, shape: tuple[int, ...]) -> bool:
-    return value.__class__ is np.ndarray and value.dtype == np.float64 and value.shape == shape
+    return value.__class__ is np.ndarray and value.shape == shape and value.dtype is _F64
 
 
 def _check_arity(who: str, fn: Any, signature: str) -> None:
@@ -234,8 +242,10 @@ class PlantRHS:
         xcd = None
         if self.continuous:
             assert self.law is not None
-            self.tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
-            _check_tau(self.tau, t, self.law)
+            tau, xcd = self.law.evaluate(t, q, nu, x[nx:])
+            if not math.isfinite(tau.dot(tau)):
+                _check_tau(tau, t, self.law)
+            self.tau = tau
         ev = self.ev
         v, gen = ev.motion(q, nu, self.tau)
         for hook in self.forces:
@@ -357,9 +367,6 @@ def _check_callbacks(opts: SimulationOptions) -> None:
         fn = getattr(opts, name)
         if fn is not None:
             _check_arity(f"the {name} callback", as_callable(name, fn, signature), signature)
-
-
-_F64 = np.dtype(np.float64)
 
 
 class _LogColumns:
