@@ -146,61 +146,72 @@ def _motion(S: FloatArray, Td: FloatArray, B: FloatArray, nu: FloatArray, w: Flo
 
 @jit
 def _project_solve(M: FloatArray, T: FloatArray, h: FloatArray, gen: FloatArray,
-                   extra: FloatArray, v: FloatArray, out: FloatArray) -> int:
+                   extra: FloatArray, head: FloatArray, out: FloatArray) -> int:
     """Solve (TᵀMT + E) ẇ = Tᵀ(gen − h) by Cholesky (E = ``extra`` (k, k) added to the leading
-    block, k ≥ 0); write ``out[:nv'] = v`` (nv' = v.size, 0 or nv) and ``out[nv':nv' + m] = ẇ``.
-    Returns 0, or j + 1 when the leading (j + 1)-minor is not positive (LAPACK's info; a NaN
-    passes through to ẇ as in LAPACK's dposv)."""
+    block, k ≥ 0); write ``out[:n] = head`` (n = head.size: 0, or nv for q̇) and
+    ``out[n:n + m] = ẇ``. Returns 0, or j + 1 when the leading (j + 1)-minor is not positive
+    (LAPACK's info; a NaN passes through to ẇ, as in OpenBLAS's dposv).
+
+    T (nv, m) is mostly zeros (S = blkdiag(S_b, I)): the products skip its zero entries (the
+    same sums, as adding 0·x leaves a finite sum unchanged); the Cholesky factor A = L Lᵀ is
+    computed in place in A's lower triangle by rows (contiguous dot products)."""
     nv, m = T.shape
-    A = np.empty((m, m))
-    MT = np.empty(nv)
-    for j in range(m):  # column j of M T, then the upper triangle of column j of TᵀMT
-        for i in range(nv):
-            s = 0.0
-            for k in range(nv):
-                s += M[i, k] * T[k, j]
-            MT[i] = s
-        for i in range(j + 1):
-            s = 0.0
-            for k in range(nv):
-                s += T[k, i] * MT[k]
-            A[i, j] = s
-    ke = extra.shape[0]
-    for j in range(ke):
-        for i in range(j + 1):
-            A[i, j] += extra[i, j]
-    b = np.empty(m)
+    nz = np.empty((m, nv), np.int64)  # the rows of T's non-zero entries, per column
+    cnt = np.zeros(m, np.int64)
     for j in range(m):
+        for r in range(nv):
+            if T[r, j] != 0.0:
+                nz[j, cnt[j]] = r
+                cnt[j] += 1
+    MT = np.empty((nv, m))
+    for i in range(nv):
+        for j in range(m):
+            s = 0.0
+            for c in range(cnt[j]):
+                r = nz[j, c]
+                s += M[i, r] * T[r, j]
+            MT[i, j] = s
+    A = np.empty((m, m))  # TᵀMT + E, lower triangle
+    b = np.empty(m)  # Tᵀ(gen − h)
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for c in range(cnt[i]):
+                r = nz[i, c]
+                s += T[r, i] * MT[r, j]
+            A[i, j] = s
         s = 0.0
-        for i in range(nv):
-            s += T[i, j] * (gen[i] - h[i])
-        b[j] = s
-    for j in range(m):  # A = Uᵀ U, U upper triangular, stored in A's upper triangle
-        d = A[j, j]
-        for k in range(j):
-            d -= A[k, j] * A[k, j]
-        if d <= 0.0:
-            return j + 1
-        d = math.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, m):
-            s = A[j, i]
+        for c in range(cnt[i]):
+            r = nz[i, c]
+            s += T[r, i] * (gen[r] - h[r])
+        b[i] = s
+    for i in range(extra.shape[0]):
+        for j in range(i + 1):
+            A[i, j] += extra[i, j]
+    for j in range(m):  # A = L Lᵀ, L lower triangular, in place (rows: contiguous dot products)
+        for i in range(j, m):
+            s = A[i, j]
             for k in range(j):
-                s -= A[k, j] * A[k, i]
-            A[j, i] = s / d
-    for j in range(m):  # Uᵀ y = b
+                s -= A[i, k] * A[j, k]
+            if i > j:
+                A[i, j] = s / A[j, j]
+            elif s > 0.0 or s != s:  # a NaN passes through
+                A[j, j] = math.sqrt(s)
+            else:
+                return j + 1
+    for j in range(m):  # L y = b
         s = b[j]
         for k in range(j):
-            s -= A[k, j] * b[k]
-        b[j] = s / A[j, j]
-    for j in range(m - 1, -1, -1):  # U ẇ = y
-        s = b[j]
-        for k in range(j + 1, m):
             s -= A[j, k] * b[k]
         b[j] = s / A[j, j]
-    n0 = v.shape[0]
+    for j in range(m - 1, -1, -1):  # Lᵀ ẇ = y
+        s = b[j]
+        for k in range(j + 1, m):
+            s -= A[k, j] * b[k]
+        b[j] = s / A[j, j]
+    n0 = head.shape[0]
     for i in range(n0):
-        out[i] = v[i]
+        out[i] = head[i]
     for j in range(m):
         out[n0 + j] = b[j]
     return 0
