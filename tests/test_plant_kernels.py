@@ -25,10 +25,23 @@ def _spd(n):
     return A @ A.T + n * np.eye(n)
 
 
-@pytest.mark.parametrize("nv, m, k", [(5, 4, 0), (6, 5, 2), (9, 6, 3), (3, 3, 3), (4, 1, 1)])
-def test_project_solve_is_the_projected_linear_solve(nv, m, k):
+def _basis(nv, m, sparse):
+    """A full-rank (nv, m) basis: dense, or shaped like S = blkdiag(S_b, I) (mostly zeros)."""
+    if not sparse:
+        return RNG.standard_normal((nv, m))
+    T = np.zeros((nv, m))
+    nb, mb = nv - m + 1, 1  # a base block (nb, 1) and an identity for the rest
+    T[:nb, :mb] = RNG.standard_normal((nb, mb))
+    T[nb:, mb:] = np.eye(m - mb)
+    return T
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+@pytest.mark.parametrize("nv, m, k", [(5, 4, 0), (6, 5, 2), (9, 6, 3), (3, 3, 3), (4, 1, 1),
+                                      (49, 48, 5)])
+def test_project_solve_is_the_projected_linear_solve(nv, m, k, sparse):
     for _ in range(5):
-        M, T = _spd(nv), RNG.standard_normal((nv, m))
+        M, T = _spd(nv), _basis(nv, m, sparse)
         h, gen, v = RNG.standard_normal(nv), RNG.standard_normal(nv), RNG.standard_normal(nv)
         E = _spd(k) if k else np.zeros((0, 0))
         A = T.T @ M @ T
