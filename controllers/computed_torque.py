@@ -18,7 +18,6 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import (
     FloatArray,
@@ -29,10 +28,12 @@ from mmrbd._checks import (
     call_checked,
 )
 from mmrbd.bases import DifferentialDrive, Holonomic
-from mmrbd.errors import ModelError
+from mmrbd._jit import jit
+from mmrbd.errors import ControllerError, ModelError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.robot import Robot
 
+from ._linsolve import lu_solve
 from .references import RefSample
 
 __all__ = ["ComputedTorque"]
@@ -91,61 +92,98 @@ class ComputedTorque:
         # at the same q; B̄ = SᵀB square (every reduced coordinate actuated once) → LU solve
         self._ev = ProjectedDynamics(model)
         self._square = Bbar.shape[0] == Bbar.shape[1]
-        self._kp_base, self._kd_base = self.kp[:2].tolist(), self.kd[:2].tolist()
-        # the arm's kp, every channel's kd (the base's entries of a are overwritten), and where
-        # the arm sits in q and in q* (their last n_arm entries)
-        n_arm = model.n_reduced - 2
-        self._arm = (self.kp[2:].copy(), self.kd.copy(), slice(model.nq - n_arm, None),
-                     slice(nq_ref - n_arm, None))
+        self._A = np.empty((Bbar.shape[0], Bbar.shape[0]))  # scratch of the solve
+        self._ref_shapes = RefSample.shapes(nq_ref, model.n_reduced)
+        f64 = np.dtype(float)
+        self._ref_key = ((nq_ref,), (model.n_reduced,), (model.n_reduced,), f64, f64, f64)
         self._last: dict[str, FloatArray] = {}
 
     def reset(self) -> None:
         self._last = {}
 
-    def _lookahead(self, q: FloatArray, nu: FloatArray, nudot: FloatArray | None = None
-                   ) -> tuple[float, float, float, float, float, float, float, float]:
-        """p_L, ṗ_L = T ν_I and T ν̇_I + Ṫ ν_I (Ṫ ν_I alone without ``nudot``), as floats
-        (px, py, ṗx, ṗy, ax, ay), plus cos θ, sin θ; Ṫ = ω [[−sθ, −L cθ], [cθ, −L sθ]]."""
-        L = self.L
-        c, s = math.cos(q[2]), math.sin(q[2])
-        v, w = float(nu[0]), float(nu[1])
-        ax, ay = w * (-s * v - L * c * w), w * (c * v - L * s * w)
-        if nudot is not None:
-            vd, wd = float(nudot[0]), float(nudot[1])
-            ax, ay = ax + c * vd - L * s * wd, ay + s * vd + L * c * wd
-        return (float(q[0]) + L * c, float(q[1]) + L * s, c * v - L * s * w, s * v + L * c * w,
-                ax, ay, c, s)
-
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         q, nu = self.model.check_q(q), self.model.check_nu(nu)
-        ref = self.reference(t)
+        ref = self._sample(t)
+        a = np.empty(self.model.n_reduced)
         if self._dd:
-            a = self._desired_dd(q, nu, ref)
+            _desired_dd(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, self.L, a)
         else:  # holonomic: ν = q̇
-            a = ref.nudot + self.kd * (ref.nu - nu) + self.kp * (ref.q - q)
+            _desired_joints(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, a)
         ev = self._ev
-        w = ev.inverse(q, nu, a)
-        Bbar = ev.S.T.dot(ev.B)  # S, B filled at q by inverse()
-        tau = _dgesv(Bbar, w)[2] if self._square else np.linalg.lstsq(Bbar, w, rcond=None)[0]
+        w = ev.inverse(q, nu, a)  # also fills S, B at q
+        if self._square:
+            tau = np.empty(w.size)
+            if _input_solve(ev.S, ev.B, w, self._A, tau) != 0:
+                raise ControllerError(f"the reduced input matrix SᵀB is singular at t = {t:g} s")
+        else:
+            tau = np.linalg.lstsq(ev.S.T.dot(ev.B), w, rcond=None)[0]
         self._last = {"nudot_des": a, "q_ref": ref.q}
-        return np.asarray(tau)
+        return tau
 
-    def _desired_dd(self, q: FloatArray, nu: FloatArray, ref: RefSample) -> FloatArray:
-        """ν̇_d (m,) on a differential drive: the look-ahead point's law through T⁻¹, the arm's
-        joint by joint."""
-        px, py, pdx, pdy, tnx, tny, c, s = self._lookahead(q, nu)
-        psx, psy, pdsx, pdsy, pddx, pddy, _, _ = self._lookahead(ref.q, ref.nu, ref.nudot)
-        (kpx, kpy), (kdx, kdy) = self._kp_base, self._kd_base
-        # p̈_L,d − Ṫ ν_I, then [v̇, ω̇]_d = T⁻¹ (·) with T⁻¹ = [[cθ, sθ], [−sθ/L, cθ/L]]
-        r0 = pddx + kdx * (pdsx - pdx) + kpx * (psx - px) - tnx
-        r1 = pddy + kdy * (pdsy - pdy) + kpy * (psy - py) - tny
-        # arm joints: ν[2:] = q̇[n_base:] (after the wheel angles with wheels="coordinates");
-        # the reference's arm is its last entries (q* = [x, y, θ, arm] or the robot's layout)
-        kp, kd, q_arm, ref_arm = self._arm
-        a = ref.nudot + kd * (ref.nu - nu)  # the arm's entries; the base's two overwritten
-        a[2:] += kp * (ref.q[ref_arm] - q[q_arm])
-        a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / self.L
-        return a
+    def _sample(self, t: float) -> RefSample:
+        """reference(t), its fields float64 arrays of the shapes checked at construction (the
+        kernels read them unchecked); a sample of other types is converted or refused."""
+        ref = self.reference(t)
+        try:
+            key = (ref.q.shape, ref.nu.shape, ref.nudot.shape,
+                   ref.q.dtype, ref.nu.dtype, ref.nudot.dtype)
+        except AttributeError:
+            key = None
+        if key != self._ref_key:
+            as_sample(f"reference({t:g})", ref, self._ref_shapes)
+            ref = RefSample(*(np.asarray(x, dtype=float) for x in (ref.q, ref.nu, ref.nudot)))
+        return ref
 
     def log(self) -> dict[str, FloatArray]:
         return dict(self._last)
+
+
+@jit
+def _desired_dd(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
+                rnudot: FloatArray, kp: FloatArray, kd: FloatArray, L: float,
+                a: FloatArray) -> None:
+    """ν̇_d (m,) into ``a`` on a differential drive: the look-ahead point's law through T⁻¹,
+    the arm's joint by joint (ν[2:] = q̇'s last m − 2 entries, the arm of q* its last ones).
+
+    p_L = (x, y) + L (cθ, sθ), ṗ_L = T ν_I, p̈_L = T ν̇_I + Ṫ ν_I with
+    T = [[cθ, −L sθ], [sθ, L cθ]], Ṫ ν_I = ω (−sθ v − L cθ ω, cθ v − L sθ ω);
+    [v̇, ω̇]_d = T⁻¹ (p̈_L,d − Ṫ ν_I), T⁻¹ = [[cθ, sθ], [−sθ/L, cθ/L]]."""
+    c, s, v, w = math.cos(q[2]), math.sin(q[2]), nu[0], nu[1]
+    px, py = q[0] + L * c, q[1] + L * s
+    pdx, pdy = c * v - L * s * w, s * v + L * c * w
+    tnx, tny = w * (-s * v - L * c * w), w * (c * v - L * s * w)  # Ṫ ν_I
+    cr, sr, vr, wr = math.cos(rq[2]), math.sin(rq[2]), rnu[0], rnu[1]
+    psx, psy = rq[0] + L * cr, rq[1] + L * sr
+    pdsx, pdsy = cr * vr - L * sr * wr, sr * vr + L * cr * wr
+    pddx = wr * (-sr * vr - L * cr * wr) + cr * rnudot[0] - L * sr * rnudot[1]
+    pddy = wr * (cr * vr - L * sr * wr) + sr * rnudot[0] + L * cr * rnudot[1]
+    r0 = pddx + kd[0] * (pdsx - pdx) + kp[0] * (psx - px) - tnx  # p̈_L,d − Ṫ ν_I
+    r1 = pddy + kd[1] * (pdsy - pdy) + kp[1] * (psy - py) - tny
+    m = a.shape[0]
+    dq, dr = q.shape[0] - m, rq.shape[0] - m  # arm joint i at q[dq + i], q*[dr + i]
+    for i in range(2, m):
+        a[i] = rnudot[i] + kd[i] * (rnu[i] - nu[i]) + kp[i] * (rq[dr + i] - q[dq + i])
+    a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / L
+
+
+@jit
+def _desired_joints(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
+                    rnudot: FloatArray, kp: FloatArray, kd: FloatArray, a: FloatArray) -> None:
+    """ν̇_d = ν̇* + K_d (ν* − ν) + K_p (q* − q) into ``a`` (a holonomic base: ν = q̇)."""
+    for i in range(a.shape[0]):
+        a[i] = rnudot[i] + kd[i] * (rnu[i] - nu[i]) + kp[i] * (rq[i] - q[i])
+
+
+@jit
+def _input_solve(S: FloatArray, B: FloatArray, w: FloatArray, A: FloatArray,
+                 tau: FloatArray) -> int:
+    """τ (m,) with (Sᵀ B) τ = w, Sᵀ B square (m, m); ``A`` (m, m) and ``w`` are scratch
+    (overwritten). Returns :func:`lu_solve`'s info (0, or the singular column + 1)."""
+    m = A.shape[0]
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for r in range(S.shape[0]):
+                s += S[r, i] * B[r, j]
+            A[i, j] = s
+    return lu_solve(A, w, tau)

@@ -217,6 +217,16 @@ def _project_solve(M: FloatArray, T: FloatArray, h: FloatArray, gen: FloatArray,
     return 0
 
 
+@jit
+def _project(T: FloatArray, h: FloatArray, p: FloatArray, out: FloatArray) -> None:
+    """out = Tᵀ (h − p), (m,), for T (nv, m) and h, p (nv,)."""
+    for j in range(T.shape[1]):
+        s = 0.0
+        for r in range(T.shape[0]):
+            s += T[r, j] * (h[r] - p[r])
+        out[j] = s
+
+
 class ProjectedDynamics:
     """Preallocated evaluator of Tᵀ(M T ẇ + (M Ṫ + C T) w + G + K(q − q_rest) + D q̇) for one
     robot and one basis (``basis=None``: T = S, w = ν). Holds its own ``pin.Data`` and scratch
@@ -247,6 +257,9 @@ class ProjectedDynamics:
         self.w = np.zeros(self.T.shape[1])
         self._a0 = np.zeros(robot.nv)  # Ṫ w of the last motion(): RNEA's acceleration
         self._gen = np.zeros(robot.nv)  # the generalized force of the last motion()
+        # inverse()'s own scratch (a call between motion() and solve() leaves theirs alone);
+        # _zero is never written
+        self._acc, self._Tw, self._zero = (np.zeros(robot.nv) for _ in range(3))
 
     def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w. The base fills read only the
@@ -339,13 +352,21 @@ class ProjectedDynamics:
         return Tt.dot(pin.crba(self.model, self.data, q)).dot(T), Tt.dot(h), Tt.dot(self.B)
 
     def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:
-        """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,): one RNEA."""
+        """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,), a new array: one RNEA
+        between two compiled kernels (q̇ = S ν, T ẇ and Ṫ w by :func:`_motion` with T in B's
+        place; then :func:`_project`). ``wdot``: float64 (m,)."""
         w = self._fill(q, nu)
-        v = self.S.dot(nu)
-        full = pin.rnea(self.model, self.data, q, v, self.T.dot(wdot) + self.Td.dot(w))
-        if self.passive:
-            full -= self.robot.passive_forces(q, v, add_to=np.zeros_like(v))
-        return np.asarray(self.T.T.dot(full))
+        v, acc, Tw = np.empty(self.nv), self._acc, self._Tw
+        _motion(self.S, self.Td, self.T, nu, w, wdot, v, acc, Tw)  # acc = Ṫ w, Tw = T ẇ
+        acc += Tw
+        full = pin.rnea(self.model, self.data, q, v, acc)
+        out = np.empty(self.T.shape[1])
+        if self.passive:  # Tᵀ(full − p), p = −K(q − q_rest) − D q̇
+            Tw.fill(0.0)
+            _project(self.T, full, self.robot.passive_forces(q, v, add_to=Tw), out)
+        else:
+            _project(self.T, full, self._zero, out)
+        return out
 
     def multiplier(self, q: FloatArray, nu: FloatArray, tau: FloatArray,
                    f: FloatArray | None) -> FloatArray:
