@@ -64,9 +64,16 @@ def rigatos_ct_nominal(duration: float = 10.0, dt: float = 1e-3, kp: float = 9.0
     w = np.array([0.3, 0.3, 0.2, 0.5, 0.7])
     off = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
 
+    aw, aww = amp * w, -amp * w * w
+    memo: dict[float, RefSample] = {}  # the last t's sample: the outputs hook asks again
+
     def ref(t: float) -> RefSample:
-        return RefSample(off + amp * np.sin(w * t), amp * w * np.cos(w * t),
-                         -amp * w * w * np.sin(w * t))
+        hit = memo.get(t)
+        if hit is None:
+            s = np.sin(w * t)
+            memo.clear()
+            hit = memo[t] = RefSample(off + amp * s, aw * np.cos(w * t), aww * s)
+        return hit
 
     ctrl = ComputedTorque(robot, ref, kp=kp, kd=kd)
     q0 = ref(0.0).q + np.array([0.2, -0.2, 0.1, -0.2, 0.2])
