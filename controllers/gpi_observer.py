@@ -23,11 +23,12 @@ import numpy as np
 from scipy.linalg import expm
 
 from mmrbd._checks import FloatArray, as_array, as_positive, as_positive_int
+from mmrbd._jit import jit
 from mmrbd.errors import ConfigurationError, ShapeError
 
 from .polynomials import coefficients_from_roots, repeated_root
 
-__all__ = ["GPIObserver", "GPIObserverBank"]
+__all__ = ["GPIObserver", "GPIObserverBank", "bank_update"]
 
 
 class GPIObserver:
@@ -179,14 +180,31 @@ class GPIObserverBank:
 
     def update(self, y: Sequence[float], bu: Sequence[float]) -> FloatArray:
         """Advance every channel one period to the measurements ``y`` (k,) with the held input
-        terms ``bu`` (k,); returns ``z`` (updated in place)."""
-        x, n, k, yp = self._x, self._n, self._k, self._y_prev
-        x[:n] = self.z
-        x[n : n + k] = bu
-        x[n + k : n + 2 * k] = yp
-        rate = x[n + 2 * k :]
-        np.subtract(y, yp, out=rate)
-        rate /= self.dt  # (y − y⁻)/T
-        np.dot(self._step, x, out=self.z)
-        yp[:] = y
+        terms ``bu`` (k,); returns ``z`` (updated in place, by :func:`bank_update`)."""
+        k = self._k
+        y, bu = np.asarray(y, dtype=float), np.asarray(bu, dtype=float)
+        if y.shape != (k,) or bu.shape != (k,):
+            bad = ("y", y) if y.shape != (k,) else ("bu", bu)
+            raise ShapeError(f"{bad[0]} (one value per channel, {k})", (k,), bad[1].shape)
+        bank_update(self._step, self.z, self._x, y, bu, self._y_prev, self.dt)
         return self.z
+
+
+@jit
+def bank_update(step: FloatArray, z: FloatArray, x: FloatArray, y: FloatArray,
+                bu: FloatArray, y_prev: FloatArray, dt: float) -> None:
+    """One period of a bank: z ← S [z, bu, y⁻, (y − y⁻)/T] (S = ``step`` (n, n + 3k)), then
+    y⁻ ← y; ``x`` (n + 3k,) is scratch. Unchecked (:meth:`GPIObserverBank.update` checks)."""
+    n, k = z.shape[0], y.shape[0]
+    for i in range(n):
+        x[i] = z[i]
+    for i in range(k):
+        x[n + i] = bu[i]
+        x[n + k + i] = y_prev[i]
+        x[n + 2 * k + i] = (y[i] - y_prev[i]) / dt
+        y_prev[i] = y[i]
+    for i in range(n):
+        s = 0.0
+        for j in range(x.shape[0]):
+            s += step[i, j] * x[j]
+        z[i] = s

@@ -41,8 +41,6 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dgetrf as _dgetrf
-from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from mmrbd._checks import (
     FloatArray,
@@ -50,13 +48,16 @@ from mmrbd._checks import (
     as_instance,
     as_positive,
     as_positive_int,
+    as_sample,
     call_checked,
 )
+from mmrbd._jit import jit
 from mmrbd.bases import DifferentialDrive
 from mmrbd.errors import ControllerError, ModelError
 from mmrbd.reduced import ProjectedDynamics, reduced_dynamics
 from mmrbd.robot import Robot
 
+from ._linsolve import lu_solve
 from .clutch import Clutch
 from .gpi_observer import GPIObserver, GPIObserverBank
 from .tracking import ChainTracker
@@ -90,6 +91,9 @@ def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float 
 
     return ref
 
+
+_F64 = np.dtype(float)
+_REF_KEY = ((4,), (4,), (5,), _F64, _F64, _F64)  # a FlatReference's shapes and dtypes
 
 #: the values of ``GPIFlatController(feedback=...)``
 FEEDBACK = ("state", "output")
@@ -138,7 +142,7 @@ class GPIFlatController:
         self.dt = float(dt)
         red = reduced_dynamics(model, model.neutral(), np.zeros(4))
         self.a4 = float(red.M[3, 3])
-        self._lu, self._piv = _input_rows(model, red.B)
+        self._B3, self._A3 = _input_rows(model, red.B), np.empty((3, 3))  # B̄[:3], scratch
         self.k2 = float(model.stiffness[4])
         p = disturbance_order
         self.obs = [GPIObserver(3, p, dt, rate=observer_rate),
@@ -147,16 +151,8 @@ class GPIFlatController:
         self.bank = GPIObserverBank(self.obs)  # the three advanced as one block
         self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
                       ChainTracker(4, rate=tracking_rate)]
-        # (60) for the three channels at once: ϑ = r_top − s_f (K_z ẑ − K_r r), ẑ the bank's
-        # state, r = [x*, y*, F*] concatenated (4 + 4 + 5), K_z rows [k, 1 at φ̂], K_r rows [k]
-        self._Kz, self._Kr = np.zeros((3, self.bank.z.size)), np.zeros((3, 13))
-        self._top = np.array([3, 7, 12])
-        z0 = r0 = 0
-        for i, (o, tr) in enumerate(zip(self.obs, self.track)):
-            self._Kz[i, z0 : z0 + tr.n] = tr.k
-            self._Kz[i, z0 + tr.n] = 1.0
-            self._Kr[i, r0 : r0 + tr.n] = tr.k
-            z0, r0 = z0 + o.N, r0 + tr.n + 1
+        # (60) per channel: the tracking gains k_j of ŷ⁽ʲ⁾ − y*⁽ʲ⁾ (the kernel _flat_law)
+        self._k = tuple(np.ascontiguousarray(tr.k, dtype=float) for tr in self.track)
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -165,7 +161,9 @@ class GPIFlatController:
     def reset(self) -> None:
         self._t0: float | None = None
         self.tau_a = 0.0
-        self._bu: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._bu = np.zeros(3)  # the observers' input terms Δ [τ̇a, τb, τc] of the last step
+        self._meas = np.zeros(3)  # the flat outputs x, y, F measured now
+        self._law = np.zeros(4)  # [τa, τb, τc, 0] (ν̇ at θ̈2 = 0), then τ̇a: see _flat_law
         # what log() reports of the last step besides the observers' states (log() copies
         # those): the scalars; the dict is built only when asked
         self._logged: tuple[float, ...] | None = None
@@ -181,7 +179,8 @@ class GPIFlatController:
     def _observe(self, t: float, q: FloatArray, nu: FloatArray) -> None:
         """Feed the measured flat outputs x, y, F = θ + θ1 + θ2 to the observers (62)-(64);
         at the first call start them there, with ẋ, ẏ, Ḟ from the measured velocity."""
-        meas = (float(q[0]), float(q[1]), float(q[2] + q[3] + q[4]))
+        meas = self._meas
+        meas[0], meas[1], meas[2] = q[0], q[1], q[2] + q[3] + q[4]
         if self._t0 is None:
             self._t0 = t
             th, v = float(q[2]), float(nu[0])
@@ -201,42 +200,47 @@ class GPIFlatController:
                 f"{self.v_min} m/s (det Δ = v k2/a4; v from {self.feedback} feedback)"
             )
         sf = self.clutch(t - (self._t0 or 0.0))
-        # (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂]
-        r = np.concatenate(self.reference(t))
-        tx, ty, tF = (r.take(self._top)
-                      - sf * (self._Kz.dot(self.bank.z) - self._Kr.dot(r))).tolist()
-        c, s = math.cos(th), math.sin(th)
+        r = self._sample(t)
         g = self.k2 / self.a4
-        # Δ⁻¹ (46) written out: [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb
-        tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
-        tau_c = tF / g - tau_b
-        tau = self._torques(t, q, nu, tau_b, tau_c)
-        # input terms of (62)-(64): Δ(θ, v) [τ̇a, τb, τc] (46)
-        self._bu = (c * tau_a_dot - v * s * tau_b, s * tau_a_dot + v * c * tau_b,
-                    g * tau_b + g * tau_c)
+        zx, zy, zF = (o.z for o in self.obs)  # views of the bank's state
+        law = self._law
+        law[0] = self.tau_a
+        _flat_law(zx, zy, zF, *self._k, r.x, r.y, r.F, sf, th, v, g, law, self._bu)
+        tau_b, tau_c, tau_a_dot = law[1:].tolist()
+        law[3] = 0.0  # ν̇ = [τa, τb, τc, θ̈2 = 0] for the torque map
+        tau = self._torques(t, q, nu, law)
         self._logged = (sf, self.tau_a, tau_a_dot, tau_b, tau_c, th, v)
         self.tau_a += self.dt * tau_a_dot
         return tau
 
-    def _torques(self, t: float, q: FloatArray, nu: FloatArray, tau_b: float,
-                 tau_c: float) -> FloatArray:
+    def _sample(self, t: float) -> FlatReference:
+        """reference(t) with float64 fields of the shapes checked at construction (the
+        kernel reads them unchecked); a sample of other types is converted or refused."""
+        r = self.reference(t)
+        try:
+            key = (r.x.shape, r.y.shape, r.F.shape, r.x.dtype, r.y.dtype, r.F.dtype)
+        except AttributeError:
+            key = None
+        if key != _REF_KEY:
+            as_sample(f"reference({t:g})", r, {"x": (4,), "y": (4,), "F": (5,)})
+            r = FlatReference(*(np.asarray(f, dtype=float) for f in (r.x, r.y, r.F)))
+        return r
+
+    def _torques(self, t: float, q: FloatArray, nu: FloatArray, nudot0: FloatArray
+                 ) -> FloatArray:
         """τ from the nominal reduced model (43), rows 1-3, the passive row closing ν̇:
 
             f(ν̇) = M̄ ν̇ + C̄ ν + Ḡ (+ Sᵀ D q̇) = B̄ τ,   ν̇ = [τa, τb, τc, θ̈2],  f₃ = 0.
 
         f is affine in θ̈2 with slope M̄[:, 3] = Sᵀ M[:, 4] (joint 2's column), so one RNEA
-        (f at θ̈2 = 0) and one CRBA column give θ̈2 = −f₃ / M̄₃₃ and B̄[:3] τ = f[:3] + θ̈2 M̄[:3, 3]."""
+        (f at θ̈2 = 0, ``nudot0``) and one CRBA column give θ̈2 (:func:`_input_rows_solve`)."""
         ev = self._ev  # q, ν: the simulator's checked arrays
-        f0 = ev.inverse(q, nu, np.array([self.tau_a, tau_b, tau_c, 0.0]))
-        # joint 2's column of M̄ = Sᵀ M[:, 4], with S at q (inverse filled it)
-        m = pin.crba(ev.model, ev.data, q)[:, 4].dot(ev.S).tolist()
-        f = f0.tolist()
-        a = f[3] / m[3]  # −θ̈2
-        rhs = [f[0] - a * m[0], f[1] - a * m[1], f[2] - a * m[2]]
-        tau, info = _dgetrs(self._lu, self._piv, rhs)
-        if info != 0:  # pragma: no cover - LAPACK argument error only
-            raise ControllerError(f"LAPACK dgetrs failed (info {info}) at t = {t:g} s")
-        return np.asarray(tau)
+        f0 = ev.inverse(q, nu, nudot0)
+        tau = np.empty(3)
+        M = pin.crba(ev.model, ev.data, q)  # its column 4, with S at q (inverse filled it)
+        if _input_rows_solve(f0, M, ev.S, self._B3, self._A3, tau) != 0:  # pragma: no cover
+            raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
+        return tau
 
     def log(self) -> dict[str, FloatArray]:
         """The last step: observer estimates, φ̂, clutch, τa, τ̇a, the virtual inputs and the
@@ -256,15 +260,63 @@ class GPIFlatController:
         }
 
 
-def _input_rows(model: Robot, B_neutral: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """LU factors of B̄[:3] (wheel and joint-1 rows of Sᵀ B), constant for a differential
-    drive (Sᵀ E_A has no θ in it): checked at a second configuration, and for rank."""
+def _input_rows(model: Robot, B_neutral: FloatArray) -> FloatArray:
+    """B̄[:3] (wheel and joint-1 rows of Sᵀ B), constant for a differential drive (Sᵀ E_A has
+    no θ in it): checked at a second configuration, and for rank."""
     q = model.neutral()
     q[2:5] = (1.1, 0.7, -0.4)
     B = reduced_dynamics(model, q, np.zeros(4)).B[:3]
     if not np.allclose(B, B_neutral[:3], rtol=0.0, atol=1e-12 * np.abs(B).max()):
         raise ModelError(f"the input rows B̄[:3] depend on q:\n{B_neutral[:3]}\nvs\n{B}")
-    lu, piv, info = _dgetrf(B_neutral[:3])
-    if info != 0:
+    if B_neutral.shape[1] != 3 or np.linalg.matrix_rank(B_neutral[:3]) < 3:
         raise ModelError(f"the input rows B̄[:3] are singular:\n{B_neutral[:3]}")
-    return lu, piv
+    return np.ascontiguousarray(B_neutral[:3], dtype=float)
+
+
+@jit
+def _tracking(z: FloatArray, k: FloatArray, r: FloatArray, sf: float) -> float:
+    """One channel of (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ_j k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂], n = k.size, with
+    z = [ŷ, ŷ', …, ŷ⁽ⁿ⁻¹⁾, φ̂, …] (the observer's state) and r = [y*, …, y*⁽ⁿ⁾]."""
+    n = k.shape[0]
+    e = 0.0
+    for j in range(n):
+        e += k[j] * (z[j] - r[j])
+    return r[n] - sf * (e + z[n])
+
+
+@jit
+def _flat_law(zx: FloatArray, zy: FloatArray, zF: FloatArray, kx: FloatArray,
+              ky: FloatArray, kF: FloatArray, rx: FloatArray, ry: FloatArray, rF: FloatArray,
+              sf: float, th: float, v: float, g: float, law: FloatArray,
+              bu: FloatArray) -> None:
+    """(60) for the three channels, then Δ⁻¹ (46) written out (g = k2/a4):
+    [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb, into law[1:4] =
+    [τb, τc, τ̇a] (law[0] = τa is left); the observers' input terms Δ(θ, v) [τ̇a, τb, τc]
+    ((62)-(64)) into bu (3,)."""
+    tx, ty, tF = _tracking(zx, kx, rx, sf), _tracking(zy, ky, ry, sf), _tracking(zF, kF, rF, sf)
+    c, s = math.cos(th), math.sin(th)
+    tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
+    tau_c = tF / g - tau_b
+    law[1], law[2], law[3] = tau_b, tau_c, tau_a_dot
+    bu[0], bu[1], bu[2] = c * tau_a_dot - v * s * tau_b, s * tau_a_dot + v * c * tau_b, \
+        g * tau_b + g * tau_c
+
+
+@jit
+def _input_rows_solve(f0: FloatArray, M: FloatArray, S: FloatArray, B3: FloatArray,
+                      A: FloatArray, tau: FloatArray) -> int:
+    """τ (3,) of (43): with m = Sᵀ M[:, 4] (M̄'s column of θ̈2) and f0 = f at θ̈2 = 0,
+    θ̈2 = −f0₃ / m₃ and B̄[:3] τ = f0[:3] + θ̈2 m[:3]. ``A`` (3, 3) scratch; f0 is
+    overwritten. Returns :func:`lu_solve`'s info."""
+    m = np.empty(S.shape[1])
+    for j in range(S.shape[1]):
+        s = 0.0
+        for r in range(S.shape[0]):
+            s += M[r, 4] * S[r, j]
+        m[j] = s
+    a = f0[3] / m[3]  # −θ̈2
+    for i in range(3):
+        f0[i] = f0[i] - a * m[i]
+        for j in range(3):
+            A[i, j] = B3[i, j]
+    return lu_solve(A, f0, tau)
