@@ -27,8 +27,8 @@ from mmrbd._checks import (
     as_sample,
     call_checked,
 )
-from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd._jit import jit
+from mmrbd.bases import DifferentialDrive, Holonomic
 from mmrbd.errors import ControllerError, ModelError
 from mmrbd.reduced import ProjectedDynamics
 from mmrbd.robot import Robot

@@ -161,7 +161,8 @@ class GPIObserverBank:
         for o, rows in zip(self.channels, self._blocks):
             o.z = self.z[rows]
 
-    def reset(self, y0: Sequence[float], derivatives: Sequence[Sequence[float]]) -> None:
+    def reset(self, y0: Sequence[float] | FloatArray,
+              derivatives: Sequence[Sequence[float]]) -> None:
         """Start channel i at output y0[i] with known derivatives[i] (see GPIObserver.reset)."""
         k = len(self.channels)
         y = as_array(f"y0 (one output per channel, {k})", y0, (k,))
@@ -178,15 +179,16 @@ class GPIObserverBank:
         self._y_prev[:] = y
         self._share()
 
-    def update(self, y: Sequence[float], bu: Sequence[float]) -> FloatArray:
+    def update(self, y: Sequence[float] | FloatArray, bu: Sequence[float] | FloatArray
+               ) -> FloatArray:
         """Advance every channel one period to the measurements ``y`` (k,) with the held input
         terms ``bu`` (k,); returns ``z`` (updated in place, by :func:`bank_update`)."""
         k = self._k
-        y, bu = np.asarray(y, dtype=float), np.asarray(bu, dtype=float)
-        if y.shape != (k,) or bu.shape != (k,):
-            bad = ("y", y) if y.shape != (k,) else ("bu", bu)
+        ya, ba = np.asarray(y, dtype=float), np.asarray(bu, dtype=float)
+        if ya.shape != (k,) or ba.shape != (k,):
+            bad = ("y", ya) if ya.shape != (k,) else ("bu", ba)
             raise ShapeError(f"{bad[0]} (one value per channel, {k})", (k,), bad[1].shape)
-        bank_update(self._step, self.z, self._x, y, bu, self._y_prev, self.dt)
+        bank_update(self._step, self.z, self._x, ya, ba, self._y_prev, self.dt)
         return self.z
 
 

@@ -152,7 +152,8 @@ class GPIFlatController:
         self.track = [ChainTracker(3, rate=tracking_rate), ChainTracker(3, rate=tracking_rate),
                       ChainTracker(4, rate=tracking_rate)]
         # (60) per channel: the tracking gains k_j of ŷ⁽ʲ⁾ − y*⁽ʲ⁾ (the kernel _flat_law)
-        self._k = tuple(np.ascontiguousarray(tr.k, dtype=float) for tr in self.track)
+        kx, ky, kF = (np.ascontiguousarray(tr.k, dtype=float) for tr in self.track)
+        self._k = (kx, ky, kF)
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -205,7 +206,8 @@ class GPIFlatController:
         zx, zy, zF = (o.z for o in self.obs)  # views of the bank's state
         law = self._law
         law[0] = self.tau_a
-        _flat_law(zx, zy, zF, *self._k, r.x, r.y, r.F, sf, th, v, g, law, self._bu)
+        kx, ky, kF = self._k
+        _flat_law(zx, zy, zF, kx, ky, kF, r.x, r.y, r.F, sf, th, v, g, law, self._bu)
         tau_b, tau_c, tau_a_dot = law[1:].tolist()
         law[3] = 0.0  # ν̇ = [τa, τb, τc, θ̈2 = 0] for the torque map
         tau = self._torques(t, q, nu, law)
@@ -281,7 +283,7 @@ def _tracking(z: FloatArray, k: FloatArray, r: FloatArray, sf: float) -> float:
     e = 0.0
     for j in range(n):
         e += k[j] * (z[j] - r[j])
-    return r[n] - sf * (e + z[n])
+    return float(r[n] - sf * (e + z[n]))
 
 
 @jit
