@@ -77,16 +77,11 @@ def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float 
                         w2: float = 0.06) -> Callable[[float], FlatReference]:
     """(69): x* = R1 cos(ω1 t), y* = R1 sin(ω1 t), F* = A cos(ω2 t) (ERRATA: ω2 = 0.06 rad/s)."""
 
+    radius, w1, amplitude, w2 = float(radius), float(w1), float(amplitude), float(w2)
+
     def ref(t: float) -> FlatReference:
-        c, s = math.cos(w1 * t), math.sin(w1 * t)
-        c2, s2 = math.cos(w2 * t), math.sin(w2 * t)
-        # one array, three views: the same products as R·[c, −ω1 s, …] element by element
-        a = np.array([radius * c, radius * (-w1 * s), radius * (-w1**2 * c),
-                      radius * (w1**3 * s),
-                      radius * s, radius * (w1 * c), radius * (-w1**2 * s),
-                      radius * (-w1**3 * c),
-                      amplitude * c2, amplitude * (-w2 * s2), amplitude * (-w2**2 * c2),
-                      amplitude * (w2**3 * s2), amplitude * (w2**4 * c2)])
+        a = np.empty(13)  # one array, three views
+        _circle_and_sinusoid(float(t), radius, w1, amplitude, w2, a)
         return FlatReference(a[0:4], a[4:8], a[8:13])
 
     return ref
@@ -94,6 +89,20 @@ def circle_and_sinusoid(radius: float = 15.0, w1: float = 0.1, amplitude: float 
 
 _F64 = np.dtype(float)
 _REF_KEY = ((4,), (4,), (5,), _F64, _F64, _F64)  # a FlatReference's shapes and dtypes
+
+@jit
+def _circle_and_sinusoid(t: float, radius: float, w1: float, amplitude: float, w2: float,
+                         a: FloatArray) -> None:
+    """(69) and its derivatives into ``a`` (13,): [x*, ẋ*, ẍ*, x⃛*, y*, …, y⃛*, F*, …, F*⁽⁴⁾]."""
+    c, s = math.cos(w1 * t), math.sin(w1 * t)
+    c2, s2 = math.cos(w2 * t), math.sin(w2 * t)
+    a[0], a[1], a[2], a[3] = (radius * c, radius * (-w1 * s), radius * (-w1**2 * c),
+                              radius * (w1**3 * s))
+    a[4], a[5], a[6], a[7] = (radius * s, radius * (w1 * c), radius * (-w1**2 * s),
+                              radius * (-w1**3 * c))
+    a[8], a[9], a[10] = amplitude * c2, amplitude * (-w2 * s2), amplitude * (-w2**2 * c2)
+    a[11], a[12] = amplitude * (w2**3 * s2), amplitude * (w2**4 * c2)
+
 
 #: the values of ``GPIFlatController(feedback=...)``
 FEEDBACK = ("state", "output")

@@ -218,6 +218,22 @@ def _project_solve(M: FloatArray, T: FloatArray, h: FloatArray, gen: FloatArray,
 
 
 @jit
+def _inverse_point(S: FloatArray, T: FloatArray, Td: FloatArray, nu: FloatArray,
+                   w: FloatArray, wdot: FloatArray, v: FloatArray, acc: FloatArray) -> None:
+    """v = S ν (q̇) and acc = Ṫ w + T ẇ (q̈), both (nv,), into the given arrays."""
+    for i in range(S.shape[0]):
+        s = 0.0
+        for j in range(S.shape[1]):
+            s += S[i, j] * nu[j]
+        v[i] = s
+        s, s2 = 0.0, 0.0
+        for j in range(T.shape[1]):
+            s += Td[i, j] * w[j]
+            s2 += T[i, j] * wdot[j]
+        acc[i] = s + s2
+
+
+@jit
 def _project(T: FloatArray, h: FloatArray, p: FloatArray, out: FloatArray) -> None:
     """out = Tᵀ (h − p), (m,), for T (nv, m) and h, p (nv,)."""
     for j in range(T.shape[1]):
@@ -259,7 +275,7 @@ class ProjectedDynamics:
         self._gen = np.zeros(robot.nv)  # the generalized force of the last motion()
         # inverse()'s own scratch (a call between motion() and solve() leaves theirs alone);
         # _zero is never written
-        self._acc, self._Tw, self._zero = (np.zeros(robot.nv) for _ in range(3))
+        self._v, self._acc, self._p, self._zero = (np.zeros(robot.nv) for _ in range(4))
 
     def _fill(self, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Refresh S, Ṡ, B (and T, Ṫ) at (q, ν); returns w. The base fills read only the
@@ -353,17 +369,17 @@ class ProjectedDynamics:
 
     def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:
         """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,), a new array: one RNEA
-        between two compiled kernels (q̇ = S ν, T ẇ and Ṫ w by :func:`_motion` with T in B's
-        place; then :func:`_project`). ``wdot``: float64 (m,)."""
+        between two compiled kernels (:func:`_inverse_point`, :func:`_project`).
+        ``wdot``: float64 (m,)."""
         w = self._fill(q, nu)
-        v, acc, Tw = np.empty(self.nv), self._acc, self._Tw
-        _motion(self.S, self.Td, self.T, nu, w, wdot, v, acc, Tw)  # acc = Ṫ w, Tw = T ẇ
-        acc += Tw
+        v, acc = self._v, self._acc
+        _inverse_point(self.S, self.T, self.Td, nu, w, wdot, v, acc)
         full = pin.rnea(self.model, self.data, q, v, acc)
         out = np.empty(self.T.shape[1])
         if self.passive:  # Tᵀ(full − p), p = −K(q − q_rest) − D q̇
-            Tw.fill(0.0)
-            _project(self.T, full, self.robot.passive_forces(q, v, add_to=Tw), out)
+            p = self._p
+            p.fill(0.0)
+            _project(self.T, full, self.robot.passive_forces(q, v, add_to=p), out)
         else:
             _project(self.T, full, self._zero, out)
         return out

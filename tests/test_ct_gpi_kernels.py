@@ -1,7 +1,7 @@
 """The compiled kernels of ComputedTorque, the GPI controller and ProjectedDynamics.inverse
 against independent numpy / Pinocchio evaluations written here (random inputs, tight tolerances).
 
-``reduced.ProjectedDynamics.inverse`` (``_motion`` + RNEA + ``_project``) vs
+``reduced.ProjectedDynamics.inverse`` (``_inverse_point`` + RNEA + ``_project``) vs
 Sᵀ(M(Sν̇ + Ṡν) + C Sν + G + K(q − q_rest) + D Sν) from pin.crba / computeCoriolisMatrix /
 computeGeneralizedGravity; ``_linsolve.lu_solve`` vs np.linalg.solve; ComputedTorque's
 ``_desired_dd`` (the look-ahead law written with the matrices T, Ṫ and a solve),

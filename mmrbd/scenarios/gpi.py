@@ -33,20 +33,11 @@ NOISE_SEED = 1
 def _setup(duration: float, dt: float, noise: float, velocity_noise: float | None,
            masses: dict[str, float] | None, record_every: int,
            feedback: str = "state") -> ScenarioSetup:
-    from mmrbd.controllers.gpi_wmm import FlatReference, GPIFlatController, circle_and_sinusoid
+    from mmrbd.controllers.gpi_wmm import GPIFlatController, circle_and_sinusoid
 
     nominal = load_paper_robot("gpi")
     plant = nominal.with_parameters(masses=masses) if masses else nominal
-    flat = circle_and_sinusoid(radius=15.0, w1=0.1, amplitude=math.pi / 2, w2=0.06)
-    memo: dict[float, FlatReference] = {}  # the last t's sample: the outputs hook asks again
-
-    def ref(t: float) -> FlatReference:
-        hit = memo.get(t)
-        if hit is None:
-            memo.clear()
-            hit = memo[t] = flat(t)
-        return hit
-
+    ref = circle_and_sinusoid(radius=15.0, w1=0.1, amplitude=math.pi / 2, w2=0.06)
     ctrl = GPIFlatController(nominal, ref, dt, feedback=feedback)
     noise = as_nonnegative("noise (σ of the measured coordinates [m, rad])", noise)
     nu_std = noise if velocity_noise is None else as_nonnegative(
