@@ -88,11 +88,12 @@ class ComputedTorque:
                 f"rank is {np.linalg.matrix_rank(Bbar)} < m = {model.n_reduced}"
                 + (f" (passive joints: {passive})" if passive else "")
             )
-        # the controller's own evaluator (its pin.Data): M̄ ν̇ + C̄ ν + Ḡ in one RNEA, and S, B
-        # at the same q; B̄ = SᵀB square (every reduced coordinate actuated once) → LU solve
+        # the controller's own evaluator (its pin.Data): M̄ ν̇ + C̄ ν + Ḡ in one RNEA, and S at
+        # the same q; B̄ = SᵀB square (every reduced coordinate actuated once) → LU solve
         self._ev = ProjectedDynamics(model)
         self._square = Bbar.shape[0] == Bbar.shape[1]
         self._A = np.empty((Bbar.shape[0], Bbar.shape[0]))  # scratch of the solve
+        self._B = model.input_matrix(model.neutral())  # arm block constant; base block refilled
         self._ref_shapes = RefSample.shapes(nq_ref, model.n_reduced)
         f64 = np.dtype(float)
         self._ref_key = ((nq_ref,), (model.n_reduced,), (model.n_reduced,), f64, f64, f64)
@@ -109,14 +110,15 @@ class ComputedTorque:
             _desired_dd(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, self.L, a)
         else:  # holonomic: ν = q̇
             _desired_joints(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, a)
-        ev = self._ev
-        w = ev.inverse(q, nu, a)  # also fills S, B at q
+        ev, B = self._ev, self._B
+        w = ev.inverse(q, nu, a)  # also fills S at q
+        self.model.base_model.fill_input_matrix(q, B)
         if self._square:
             tau = np.empty(w.size)
-            if _input_solve(ev.S, ev.B, w, self._A, tau) != 0:
+            if _input_solve(ev.S, B, w, self._A, tau) != 0:
                 raise ControllerError(f"the reduced input matrix SᵀB is singular at t = {t:g} s")
         else:
-            tau = np.linalg.lstsq(ev.S.T.dot(ev.B), w, rcond=None)[0]
+            tau = np.linalg.lstsq(ev.S.T.dot(B), w, rcond=None)[0]
         self._last = {"nudot_des": a, "q_ref": ref.q}
         return tau
 

@@ -370,8 +370,12 @@ class ProjectedDynamics:
     def inverse(self, q: FloatArray, nu: FloatArray, wdot: FloatArray) -> FloatArray:
         """Tᵀ [RNEA(q, q̇, T ẇ + Ṫ w) + K(q − q_rest) + D q̇], (m,), a new array: one RNEA
         between two compiled kernels (:func:`_inverse_point`, :func:`_project`).
-        ``wdot``: float64 (m,)."""
-        w = self._fill(q, nu)
+        ``wdot``: float64 (m,). Refreshes S, Ṡ (and T, Ṫ), not B."""
+        if self.basis is None:
+            self.base.fill_null_space(q, nu, self.S, self.Sd)
+            w = nu
+        else:
+            w = self._fill(q, nu)
         v, acc = self._v, self._acc
         _inverse_point(self.S, self.T, self.Td, nu, w, wdot, v, acc)
         full = pin.rnea(self.model, self.data, q, v, acc)
