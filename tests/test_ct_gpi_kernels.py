@@ -7,7 +7,7 @@ computeGeneralizedGravity; ``_linsolve.lu_solve`` vs np.linalg.solve; ComputedTo
 ``_desired_dd`` (the look-ahead law written with the matrices T, Ṫ and a solve),
 ``_desired_joints``, ``_input_solve``; GPI's ``bank_update`` (block product), ``_flat_law``
 (Δ as a matrix, (60) with the tracker gains) and ``_input_rows_solve`` (the passive row, then
-a solve with B̄[:3]).
+a solve with B̄[:3]), ``_circle_and_sinusoid`` ((69) as cos/sin with phase shifts).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import mmrbd
 from mmrbd.controllers._linsolve import lu_solve
 from mmrbd.controllers.computed_torque import _desired_dd, _desired_joints, _input_solve
 from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank, bank_update
-from mmrbd.controllers.gpi_wmm import _flat_law, _input_rows_solve
+from mmrbd.controllers.gpi_wmm import _flat_law, _input_rows_solve, circle_and_sinusoid
 from mmrbd.reduced import ProjectedDynamics
 
 RNG = np.random.default_rng(13)
@@ -155,3 +155,64 @@ def test_input_rows_solve_closes_the_passive_row():
     tau = np.empty(3)
     assert _input_rows_solve(f0.copy(), M, S, B3, np.empty((3, 3)), tau) == 0
     np.testing.assert_allclose(tau, want, rtol=1e-10, atol=1e-12)
+
+
+def test_circle_and_sinusoid_kernel_is_69_and_its_derivatives():
+    R, w1, A, w2 = 15.0, 0.1, math.pi / 2, 0.06
+    ref = circle_and_sinusoid(R, w1, A, w2)
+    for t in RNG.uniform(0.0, 200.0, 5):
+        r = ref(t)
+        x = [R * w1**k * math.cos(w1 * t + k * math.pi / 2) for k in range(4)]
+        y = [R * w1**k * math.sin(w1 * t + k * math.pi / 2) for k in range(4)]
+        F = [A * w2**k * math.cos(w2 * t + k * math.pi / 2) for k in range(5)]
+        np.testing.assert_allclose(r.x, x, rtol=1e-12, atol=1e-12 * R)
+        np.testing.assert_allclose(r.y, y, rtol=1e-12, atol=1e-12 * R)
+        np.testing.assert_allclose(r.F, F, rtol=1e-12, atol=1e-12 * A)
+
+
+def test_computed_torque_checks_each_reference_sample_for_its_kernels():
+    from mmrbd.controllers import ComputedTorque
+    from mmrbd.controllers.references import RefSample
+    from mmrbd.errors import ShapeError
+
+    robot = mmrbd.load_paper_robot("rigatos", geometry=False)
+    n = robot.nq
+    calls = []
+
+    def ref(t):
+        calls.append(t)
+        if t < 1.0:
+            return RefSample(np.zeros(n), np.zeros(n), np.zeros(n))
+        if t < 2.0:  # lists of ints: converted
+            return RefSample([0] * n, [0] * n, [0] * n)
+        return RefSample(np.zeros(n - 1), np.zeros(n), np.zeros(n))  # wrong shape
+
+    ctrl = ComputedTorque(robot, ref, kp=9.0, kd=6.0)
+    q, nu = robot.neutral() + 0.1, np.full(n, 0.2)
+    np.testing.assert_array_equal(ctrl(1.5, q, nu), ctrl(0.5, q, nu))
+    with pytest.raises(ShapeError, match=r"reference\(2.5\)\.q"):
+        ctrl(2.5, q, nu)
+
+
+@pytest.mark.parametrize("name", ["dongxu", "rigatos"])
+def test_computed_torque_step_solves_the_reduced_model(name):
+    """τ with Sᵀ B(q) τ = M̄ ν̇_d + C̄ ν + Ḡ at the logged ν̇_d, the terms from Pinocchio."""
+    from mmrbd.controllers import ComputedTorque
+    from mmrbd.controllers.references import RefSample
+
+    robot = mmrbd.load_paper_robot(name, geometry=False)
+    m, model, data = robot.n_reduced, robot.model, robot.model.createData()
+    n_ref = 3 + len(robot.arm_joint_names) if name == "dongxu" else robot.nq
+    sample = RefSample(RNG.standard_normal(n_ref), RNG.standard_normal(m),
+                       RNG.standard_normal(m))
+    ctrl = ComputedTorque(robot, lambda t: sample, kp=4.0, kd=3.0)
+    for _ in range(3):
+        q, nu = _state(robot)
+        tau = ctrl(0.0, q, nu)
+        a = ctrl.log()["nudot_des"]
+        S, Sd_b = robot.null_space(q), robot.base_model.null_space_dot(q, nu)
+        Sd = np.zeros_like(S)
+        Sd[: Sd_b.shape[0], : Sd_b.shape[1]] = Sd_b
+        h = pin.rnea(model, data, q, S @ nu, S @ a + Sd @ nu)
+        want = np.linalg.solve(S.T @ robot.input_matrix(q), S.T @ h)
+        np.testing.assert_allclose(tau, want, rtol=1e-10, atol=1e-10 * np.abs(want).max())
