@@ -33,6 +33,8 @@ u1* Σ ψ_{s,i} (z_{i+1} − z*_{i+1}) as printed. For s = 3 (Ψ = I, W_2 = z3, 
 are the differential drive's formulas: η2 = u2* − μ3 e3 − k1 u1* e2, ṗ = −μ2 p − μ1 e1 − e2 z3,
 Λ_I = [μ1 e1 + e2 z3, e3/k1], V_I = ½ (p² + μ1 e1² + e2² + e3²/k1) — and evaluated here with the
 same floating-point operations in the same order (tests/test_chain_tracking.py checks equality).
+The layer is compiled (:func:`.dongxu_kernels.chain_errors`), the one code of the controller's
+step and of :meth:`ChainTracking.evaluate`.
 
 Lyapunov property (the oracle of the tests): with u = η_I + ũ_I, along (10) and ṗ,
 
@@ -60,6 +62,8 @@ import numpy as np
 
 from mmrbd._checks import FloatArray, as_array, as_positive, as_positive_int, as_scalar
 from mmrbd.errors import ConfigurationError, ModelError
+
+from .dongxu_kernels import chain_errors
 
 __all__ = ["ChainError", "ChainGains", "ChainTracking", "psi_matrix"]
 
@@ -136,10 +140,14 @@ class ChainError(NamedTuple):
 
 
 class ChainTracking:
-    """η_I, η̇_I, ṗ, Λ_I and V_I of a chain of length s = ``gains.s`` (module docstring).
+    """η_I, η̇_I, ṗ, Λ_I and V_I of a chain of length s = ``gains.s`` (module docstring),
+    compiled (:func:`~.dongxu_kernels.chain_errors`, also the controller's step).
 
-    Ψ is stored by its non-zero entries below the diagonal, so each step sums only those
-    (s = 3: none, and the formulas are the differential drive's, operation for operation).
+    Only Ψ's non-zero entries below the diagonal are summed (s = 3: none, and the formulas
+    are the differential drive's, operation for operation).
+
+    Attributes: ``gains``, ``s``, ``psi`` (Ψ (s, s)), ``params`` (the kernel's constants
+    [μ1, μ2, μ3, k_1, …, k_{s−2}], (s + 1,)).
     """
 
     def __init__(self, gains: ChainGains) -> None:
@@ -148,24 +156,7 @@ class ChainTracking:
         self.gains = gains
         self.s = s = gains.s
         self.psi = psi_matrix(gains.k, s)
-        P = self.psi
-        # rows with entries below the diagonal: (j, [(i, ψ_ji), …]), ψ_ji ≠ 0, i < j (0-based)
-        self._lower = [(j, [(i, float(P[j, i])) for i in range(j) if P[j, i] != 0.0])
-                       for j in range(s) if np.any(P[j, :j] != 0.0)]
-        # T's terms (x index i + 1, ψ_{s,i}) for 2 ≤ i ≤ s − 1 (1-based)
-        self._tail = [(i + 1, float(P[s - 1, i])) for i in range(1, s - 1) if P[s - 1, i] != 0.0]
-        # P_j = k_0 k_1 ⋯ k_{j−2} (1-based j ≥ 2), c_j = 1/P_j; and W_j's terms
-        # (z index i + 1, ψ_ji) for 2 ≤ i ≤ min(j, s − 1) (1-based), rows with W_j ≢ 0
-        prods, acc = [1.0, 1.0], 1.0
-        for v in gains.k:
-            acc *= v
-            prods.append(acc)
-        self._prod = prods[:s]
-        self._w = [(j, self._prod[j], [(i + 1, float(P[j, i]))
-                                       for i in range(1, min(j, s - 2) + 1) if P[j, i] != 0.0])
-                   for j in range(1, s)]
-        self._w = [row for row in self._w if row[2]]
-        self._evaluate = self._evaluate_s3 if s == 3 else self._evaluate_general
+        self.params = np.array([gains.mu1, gains.mu2, gains.mu3, *gains.k])
 
     def evaluate(self, z: FloatArray, u: FloatArray, zs: FloatArray, us: FloatArray,
                  uds: FloatArray, p: float) -> ChainError:
@@ -177,81 +168,13 @@ class ChainTracking:
                 NaN/inf.
         """
         s = self.s
-        zl, ul, zsl, usl, udsl = (_vector(name, val, n).tolist() for name, val, n in (
+        za, ua, zsa, usa, udsa = (_vector(name, val, n) for name, val, n in (
             ("z", z, s), ("u", u, 2), ("z*", zs, s), ("u*", us, 2), ("u̇*", uds, 2)))
-        e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, V = self.evaluate_floats(
-            zl, ul, zsl, usl, udsl, as_scalar("p", p))
-        return ChainError(np.array(e), np.array([eta1, eta2]), np.array([etad1, etad2]), pdot,
+        e = np.empty(s)
+        eta1, eta2, etad1, etad2, pdot, lam1, lam2, V = chain_errors(
+            self.params, self.psi, za, ua, zsa, usa, udsa, as_scalar("p", p), e)
+        return ChainError(e, np.array([eta1, eta2]), np.array([etad1, etad2]), pdot,
                           np.array([lam1, lam2]), V)
-
-    def evaluate_floats(self, z: list[float], u: list[float], zs: list[float],
-                        us: list[float], uds: list[float], p: float) -> tuple[Any, ...]:
-        """:meth:`evaluate` on lists of Python floats, unchecked (a controller's hot path:
-        pass lengths s, 2, s, 2, 2): (e (s,) list, η1, η2, η̇1, η̇2, ṗ, Λ1, Λ2, V_I) floats."""
-        return self._evaluate(z, u, zs, us, uds, p)
-
-    def _evaluate_s3(self, zl: list[float], u: list[float], zsl: list[float], us: list[float],
-                     uds: list[float], p: float) -> tuple[Any, ...]:
-        """s = 3 (Ψ = I, W_2 = z3, W_3 = 0, T = 0): the general formulas' operations in
-        their order, without the loops (tests/test_reference_fast_paths.py checks equality)."""
-        g = self.gains
-        (z1, z2, z3), (zs1, zs2, zs3) = zl, zsl
-        (u1, u2), (us1, us2), (uds1, uds2) = u, us, uds
-        e1, e2, e3 = z1 - zs1, z2 - zs2, z3 - zs3
-        ed2, ed3 = z3 * u1 - zs3 * us1, u2 - us2
-        k1, mu1, mu3 = g.k[0], g.mu1, g.mu3
-        eta2 = us2 - mu3 * e3 - k1 * us1 * e2
-        eta2d = uds2 - mu3 * ed3 - k1 * (uds1 * e2 + us1 * ed2)
-        S = e2 * z3
-        pdot = -g.mu2 * p - mu1 * e1 - S
-        V = p * p + mu1 * e1 ** 2
-        V += e2 ** 2
-        V += e3 ** 2 / k1
-        return ([e1, e2, e3], us1 + p, eta2, uds1 + pdot, eta2d, pdot, mu1 * e1 + S, e3 / k1,
-                0.5 * V)
-
-    def _evaluate_general(self, zl: list[float], u: list[float], zsl: list[float],
-                          us: list[float], uds: list[float], p: float) -> tuple[Any, ...]:
-        """Any s: Ψ's, T's and W's non-zero terms only (module docstring)."""
-        g, s = self.gains, self.s
-        (u1, u2), (us1, us2), (uds1, uds2) = u, us, uds
-        x = [a - b for a, b in zip(zl, zsl)]
-        xd = [u1 - us1]  # ẋ
-        for i in range(2, s):
-            xd.append(zl[i] * u1 - zsl[i] * us1)
-        xd.append(u2 - us2)
-        e, ed = x[:], xd[:]  # Ψ x, Ψ ẋ: the diagonal, then the terms below it
-        for j, terms in self._lower:
-            a, b = x[j], xd[j]
-            for i, c in terms:
-                a += c * x[i]
-                b += c * xd[i]
-            e[j], ed[j] = a, b
-        k_last, mu1, mu3 = g.k[-1], g.mu1, g.mu3
-        es, es1 = e[s - 1], e[s - 2]
-        eta2 = us2 - mu3 * es - k_last * us1 * es1
-        eta2d = uds2 - mu3 * ed[s - 1] - k_last * (uds1 * es1 + us1 * ed[s - 2])
-        if self._tail:  # T = Σ ψ_{s,i} x_{i+1}, Ṫ (s ≥ 4)
-            T = Td = 0.0
-            for i, c in self._tail:
-                T += c * x[i]
-                Td += c * xd[i]
-            eta2 = eta2 - us1 * T
-            eta2d = eta2d - (uds1 * T + us1 * Td)
-        S = 0.0  # Σ c_j e_j W_j (s = 3: e2 z3)
-        for j, prod, terms in self._w:
-            W = 0.0
-            for i, c in terms:
-                W += c * zl[i]
-            S += e[j] * W / prod
-        e1 = e[0]
-        pdot = -g.mu2 * p - mu1 * e1 - S
-        V = p * p + mu1 * e1 ** 2  # then + Σ c_j e_j², left to right (s = 3: as before)
-        prods = self._prod
-        for j in range(1, s):
-            V += e[j] ** 2 / prods[j]
-        return (e, us1 + p, eta2, uds1 + pdot, eta2d, pdot, mu1 * e1 + S, es / prods[s - 1],
-                0.5 * V)
 
 
 def _vector(name: str, value: Any, n: int) -> FloatArray:

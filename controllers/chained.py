@@ -26,6 +26,8 @@ from mmrbd._checks import FloatArray, as_array, as_nonnegative
 from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
 from mmrbd.errors import ControllerError, ModelError
 
+from .dongxu_kernels import theta_maps, theta_reference, theta_z
+
 __all__ = ["CarLikeChain", "ChainedForm", "ThetaChain", "XChain", "solve2"]
 
 
@@ -44,6 +46,11 @@ def solve2(A: FloatArray, b: FloatArray) -> FloatArray:
         raise ControllerError("singular chained-form map φ2 (det φ2 = 0)")
     x2 = (b2 - piv * b1) / u22
     return np.array([(b1 - a12 * x2) / a11, x2])
+
+
+def _floats(x: FloatArray) -> FloatArray:
+    """x as a float64 array (what the compiled maps take)."""
+    return np.asarray(x, dtype=float)
 
 
 class ChainedForm(ABC):
@@ -146,9 +153,9 @@ class ThetaChain(ChainedForm):
                                                           (2,)).tolist()))
 
     def z(self, qI: FloatArray) -> FloatArray:
-        x, y, th = qI[0] - self.origin[0], qI[1] - self.origin[1], qI[2]
-        c, s = math.cos(th), math.sin(th)
-        return np.array([th, x * s - y * c, x * c + y * s])
+        z = np.empty(3)
+        theta_z(*self.origin, _floats(qI), z)
+        return z
 
     def pose(self, z: FloatArray) -> FloatArray:
         th = z[0]
@@ -165,32 +172,24 @@ class ThetaChain(ChainedForm):
         z2dot = z[2] * nuI[1]  # ż2 = z3 u1, u1 = ω
         return np.array([[z2dot, 0.0], [0.0, 0.0]])
 
-    # closed forms of the generic maps (a controller's hot path; tests check them against
-    # ChainedForm's): φ2 = [[z2, 1], [1, 0]], φ2⁻¹ = [[0, 1], [1, −z2]], f = S_b (unicycle)
-    def _trig(self, qI: FloatArray) -> tuple[float, float, float, float, float]:
-        x, y, th = float(qI[0]) - self.origin[0], float(qI[1]) - self.origin[1], float(qI[2])
-        c, s = math.cos(th), math.sin(th)
-        return th, c, s, x * s - y * c, x * c + y * s
-
+    # closed forms of the generic maps, compiled (:mod:`.dongxu_kernels`, shared with the
+    # controller's step; tests check them against ChainedForm's): φ2 = [[z2, 1], [1, 0]],
+    # φ2⁻¹ = [[0, 1], [1, −z2]], f = S_b (unicycle)
     def maps(self, qI: FloatArray, nuI: FloatArray
              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """u = [ω, v − z2 ω], Ω_I = [[c z2, c], [s z2, s], [1, 0]],
         Ω̇_I = ω [[z3 c − z2 s, −s], [z3 s + z2 c, c], [0, 0]]  (c, s = cos θ, sin θ)."""
-        th, c, s, z2, z3 = self._trig(qI)
-        v, w = float(nuI[0]), float(nuI[1])
-        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
-                np.array([[c * z2, c], [s * z2, s], [1.0, 0.0]]),
-                np.array([[w * (z3 * c - z2 * s), -s * w], [w * (z3 * s + z2 * c), c * w],
-                          [0.0, 0.0]]))
+        z, u, Om, Omd = np.empty(3), np.empty(2), np.empty((3, 2)), np.empty((3, 2))
+        theta_maps(*self.origin, _floats(qI), _floats(nuI), z, u, Om, Omd)
+        return z, u, Om, Omd
 
     def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """u* = [ω*, v* − z2* ω*], u̇* = φ2⁻¹ (ν̇* − φ̇2 u*) = [ω̇*, v̇* − z3* ω*² − z2* ω̇*]."""
-        th, _, _, z2, z3 = self._trig(qI)
-        v, w = float(nuI[0]), float(nuI[1])
-        vd, wd = float(nuI_dot[0]), float(nuI_dot[1])
-        return (np.array([th, z2, z3]), np.array([w, v - z2 * w]),
-                np.array([wd, vd - z3 * w * w - z2 * wd]))
+        z, u, ud = np.empty(3), np.empty(2), np.empty(2)
+        theta_reference(*self.origin, _floats(qI), _floats(nuI), _floats(nuI_dot), z, u, ud,
+                        np.empty((3, 2)))
+        return z, u, ud
 
 
 @dataclass(frozen=True)

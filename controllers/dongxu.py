@@ -63,7 +63,6 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _dgesv
 
 from mmrbd._checks import (
     FloatArray,
@@ -93,6 +92,21 @@ from mmrbd.robot import Robot
 
 from .chain_tracking import ChainGains, ChainTracking
 from .chained import CarLikeChain, ChainedForm, ThetaChain
+from .dongxu_kernels import (
+    KIND_GIVEN,
+    KIND_THETA,
+    NON_FINITE,
+    SMALL_RATE,
+    all_finite,
+    finish_certainty,
+    out_layout,
+    par_layout,
+    prepare_step,
+    project_regressor,
+    project_torque,
+    solve_step,
+    work_layout,
+)
 from .references import RefSample
 from .robust_terms import (
     AxisDisturbanceTerms,
@@ -353,14 +367,54 @@ class DongXuRobust:
         self._ws = model.workspace()
         self._regressor = SlotineLiRegressor(model, self.bodies, self._ws)
         self._B = model.input_matrix(model.neutral())
-        self._Sb, self._Sbd = np.zeros((nb, 2)), np.zeros((nb, 2))
-        self._min_rate = float(getattr(self.chain, "min_rate", 0.0))
+        if self._B.shape != (model.nv, self.m):
+            raise ModelError(f"DongXuRobust needs as many inputs as reduced velocities (B2 = Ωᵀ B "
+                             f"square): B is {self._B.shape}, m = {self.m}")
         self._no_columns = np.zeros((self.m, 0))
         self._no_deltas = np.zeros(0)
-        self._Om, self._Omd = np.zeros((model.nv, self.m)), np.zeros((model.nv, self.m))
-        ChainedBasis(self.chain, model.nv).fill(model.neutral(), np.zeros(self.m), self._Om,
-                                                self._Omd)
+        self._step_arrays()
         self.reset()
+
+    def _step_arrays(self) -> None:
+        """The compiled step's packed arrays (:mod:`.dongxu_kernels`): dims, the constants
+        par (a snapshot of the chain's origin and min_rate, the gains, Ψ, K_II, Kp, a0: K_II
+        and Kp are made read-only), the scratch w with its views (Ω, Ω̇, the chain's buffers,
+        q̇, ξ, ξ̇, ũ, rhs) and the offsets of a step's results."""
+        model, chain, tr = self.model, self.chain, self._tracking
+        s, nb, nv, m, p = tr.s, self.n_base, model.nv, self.m, self.a0.size
+        theta = type(chain) is ThetaChain  # its maps are compiled; any other chain's: Python
+        self._dims = np.array([KIND_THETA if theta else KIND_GIVEN, s, nb, nv, m, p],
+                              dtype=np.int64)
+        P = par_layout(s, nv - nb, m, p)
+        par = np.zeros(P.size)
+        if isinstance(chain, ThetaChain):
+            par[P.origin:P.origin + 2] = chain.origin
+        par[P.min_rate] = self._min_rate = float(getattr(chain, "min_rate", 0.0))
+        par[P.g:P.g + s + 1] = tr.params
+        par[P.psi:P.psi + s * s] = tr.psi.ravel()
+        par[P.K_II:P.K_II + nv - nb] = self.K_II
+        par[P.Kp:P.Kp + m] = self.Kp
+        par[P.a0:P.a0 + p] = self.a0
+        self.K_II.flags.writeable = self.Kp.flags.writeable = False  # par holds them
+        self._par = par
+        W = work_layout(s, nb, nv, m)
+        self._w = w = np.zeros(W.size)
+        self._Om = w[W.Om:W.Om + nv * m].reshape(nv, m)
+        self._Omd = w[W.Omd:W.Omd + nv * m].reshape(nv, m)
+        ChainedBasis(chain, nv).fill(model.neutral(), np.zeros(m), self._Om, self._Omd)
+        self._given = None if theta else (
+            w[W.z:W.z + s], w[W.uI:W.uI + 2], w[W.zs:W.zs + s], w[W.us:W.us + 2],
+            w[W.uds:W.uds + 2], w[W.OmR:W.OmR + 2 * nb].reshape(nb, 2))
+        self._us = w[W.us:W.us + 2]
+        self._qd, self._xi, self._xid = (w[o:o + nv] for o in (W.qd, W.xi, W.xid))
+        self._ut, self._rhs = w[W.ut:W.ut + m], w[W.rhs:W.rhs + m]
+        self._M2 = np.empty((m, m))
+        O = out_layout(s, nv, m)
+        self._n_out = O.size
+        self._cuts = tuple(slice(a, a + n) for a, n in (
+            (O.e, s), (O.eta, m), (O.eta_dot, m), (O.ut, m), (O.qdot, nv), (O.qdot_ref, nv),
+            (O.tau, m), (O.pdot, 1)))
+        self._scalars = (O.p, O.V)
 
     @property
     def dt(self) -> float:
@@ -488,7 +542,7 @@ class DongXuRobust:
     def reset(self) -> None:
         self.p = 0.0
         self.guard.reset()
-        self._log: dict[str, Any] = {}
+        self._last: tuple[FloatArray, FloatArray, float, float, float] | None = None
 
     def initial_state(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Initial internal state [p] for the continuous mode."""
@@ -496,40 +550,6 @@ class DongXuRobust:
         return np.zeros(1)
 
     # ------------------------------------------------------------------ the law
-    def _chain_block(self, t: float, q: FloatArray, nu: FloatArray, p: float
-                     ) -> tuple[Any, ...]:
-        """The chain's tracking part at (t, q, ν) with internal state p: (reference sample,
-        e (s,), η, η̇, Λ, u (m,), ṗ, Ω_I, Ω̇_I, and the chain's share of 2V,
-        2 V_I + e_IIᵀ e_II), from :class:`ChainTracking` (any chain length s)."""
-        chain, nb = self.chain, self.n_base
-        qI, nuI = q[:nb], nu[:2]
-        chain.check(qI)
-        ref = self.reference(t)
-        rq, rnu, rnud = ref.q, ref.nu, ref.nudot
-        chain.check(rq[:nb])
-        z, uI, OmI, OmdI = chain.maps(qI, nuI)
-        zs, us, uds = chain.reference(rq[:nb], rnu[:2], rnud[:2])
-        us1 = float(us[0])
-        if abs(us1) < self._min_rate:
-            raise ControllerError(
-                f"reference u1* = {us1:.3g} is too small (|u1*| < {self._min_rate}): the z1 = "
-                f"{chain.name} chain needs u1* bounded away from zero (ω* ≠ 0 for z1 = θ, "
-                f"ẋ* ≠ 0 for z1 = x)"
-            )
-        e, eta1, eta2, etad1, etad2, pdot, lam1, lam2, VI = self._tracking.evaluate_floats(
-            z.tolist(), uI.tolist(), zs.tolist(), us.tolist(), uds.tolist(), p)  # η_I … V_I
-        eII = q[nb:] - rq[nb:]
-        # the arm rows entry by entry in Python floats (the same operations as numpy's)
-        el, rl, rdl, nl = eII.tolist(), rnu[2:].tolist(), rnud[2:].tolist(), nu[2:].tolist()
-        K = self.K_II.tolist()
-        eta = np.array([eta1, eta2, *[r - k * x for r, k, x in zip(rl, K, el)]])
-        eta_dot = np.array([etad1, etad2,
-                            *[rd - k * (n - r) for rd, k, n, r in zip(rdl, K, nl, rl)]])
-        Lam = np.array([lam1, lam2, *el])
-        u = np.array([*uI.tolist(), *nl])
-        v2 = 2.0 * VI + eII @ eII
-        return ref, np.array(e), eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2
-
     def evaluate(self, t: float, q: FloatArray, nu: FloatArray, xc: FloatArray,
                  sampled: bool = False) -> tuple[FloatArray, FloatArray]:
         """τ (n_inputs,) and ṗ (1,) at (t, q, ν) with internal state xc = [p].
@@ -537,61 +557,86 @@ class DongXuRobust:
         ``sampled``: the result will be held over the control period (digital mode). δ is
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         The hot path: q, ν, xc must be float arrays of shapes (nq,), (m,), (1,) (not checked
-        here beyond finiteness; ``__call__`` checks q and ν).
+        here beyond finiteness; ``__call__`` checks q and ν). Two compiled kernels
+        (:mod:`.dongxu_kernels`) around the Pinocchio calls (two RNEA or two RNEA regressors,
+        the mass matrix) and, with robust terms, the terms and the guard.
         """
+        ref = self.reference(t)
+        rq, rnu, rnud = ref
+        if self._given is not None:  # a chain without compiled maps: its maps in Python
+            self._given_chain(q, nu, xc, rq, rnu, rnud)
+        out = np.empty(self._n_out)
+        status = prepare_step(self._dims, self._par, self._w, q, nu, xc, rq, rnu, rnud, out)
+        if status:
+            self._refuse(status)
         model, terms = self.model, self.terms
-        if not math.isfinite(q.dot(q) + nu.dot(nu) + xc.dot(xc)) and not (
-                np.all(np.isfinite(q)) and np.all(np.isfinite(nu)) and np.all(np.isfinite(xc))):
-            raise ControllerError("non-finite state given to the controller (the integration "
-                                  "diverged: step too large for the gains?)")
-        p = float(xc[0])
-        ref, e, eta, eta_dot, Lam, u, pdot, OmI, OmdI, v2 = self._chain_block(t, q, nu, p)
-        Om, Omd = self._Om, self._Omd  # Ω = diag(Ω_I, I): only the base blocks change
-        nb = self.n_base
-        Om[:nb, :2] = OmI
-        Omd[:nb, :2] = OmdI
-        qdot = Om @ u
-        xi, xi_dot = Om @ eta, Omd @ eta + Om @ eta_dot
-        if terms.needs_regressor:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
-            Y2 = Om.T @ self._regressor(q, qdot, xi, xi_dot)
-            rhs = Y2 @ self.a0
-        else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
-            Y2 = self._no_columns
-            rhs = Om.T @ self._regressor.torque(q, qdot, xi, xi_dot)
-        model.base_model.fill_input_matrix(q[:nb], self._B)  # arm block constant
-        B2 = Om.T @ self._B
-        ut = u - eta
-        M2 = Om.T @ model.mass_matrix(q, self._ws) @ Om
+        model.base_model.fill_input_matrix(q, self._B)  # the arm block is constant
+        M = model.mass_matrix(q, self._ws)
         delta = self.delta(t)
-        if terms.empty:  # certainty equivalence: no terms, no guard
+        if terms.empty:  # certainty equivalence: Y a0 = M2 η̇ + C2 η + G2 from two RNEA
+            tn = self._regressor.torque(q, self._qd, self._xi, self._xid)
+            status = finish_certainty(self._dims, self._par, self._w, tn, M, self._B, out)
             deltas, delta_c = self._no_deltas, 0.0
         else:
-            terms.bind(Y2, Om, qdot)
-            deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
-                                                t if self.guard.period > 0 else None)
-            terms.subtract_from(rhs, ut, deltas)  # Y2 a0 − the robust terms
-        rhs -= self.Kp * ut
-        rhs -= Lam
-        _, _, tau, info = _dgesv(B2, rhs)
-        if info != 0:
-            raise ControllerError(f"B2 = Ωᵀ B is singular (chain {self.chain.name})")
-        V = 0.5 * (v2 + ut @ M2 @ ut)
-        # e, ũ, η, η̇, q̇ and the read-only reference arrays are this step's own: no copies
-        self._log = {"V": V, "p": p, "e_chain": e, "u_tilde": ut, "eta": eta,
-                     "eta_dot": eta_dot,
-                     "delta": float(deltas.max()) if deltas.size else delta,
-                     "delta_c": delta_c, "chi1": terms.disturbance.chi_norm(),
-                     "q_ref": ref.q, "qdot": qdot, "qdot_ref": self._qdot_ref(ref.q, ref.nu)}
-        return tau, np.array([pdot])
+            deltas, delta_c = self._robust_terms(t, q, M, delta, sampled, out)
+            status = solve_step(self._dims, self._par, self._w, self._M2, out)
+        if status:
+            self._refuse(status)
+        self._last = (out, ref.q, float(deltas.max()) if deltas.size else delta, delta_c,
+                      terms.disturbance.chi_norm())
+        cuts = self._cuts
+        return out[cuts[6]], out[cuts[7]]
 
-    def _qdot_ref(self, q: FloatArray, nu: FloatArray) -> FloatArray:
-        """q̇* = [S_b(q_I*) ν_I*, ν_II*] (nv,), S_b filled by the base model into scratch."""
-        nb = self.n_base
-        self.model.base_model.fill_null_space(q[:nb], nu[:2], self._Sb, self._Sbd)
-        out = np.empty(self.model.nv)
-        out[:nb] = self._Sb.dot(nu[:2])
-        out[nb:] = nu[2:]
-        return out
+    def _robust_terms(self, t: float, q: FloatArray, M: FloatArray, delta: float,
+                      sampled: bool, out: FloatArray) -> tuple[FloatArray, float]:
+        """Y2 (or no columns), rhs = Y2 a0 − the robust terms, M2 (``self._M2``), ũ, and the
+        guard's (δ per term, δ_c)."""
+        terms, m = self.terms, self.m
+        self._M2 = M2 = np.empty((m, m))  # this step's own (the terms and guard may keep it)
+        if terms.needs_regressor:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
+            Y2 = np.empty((m, self.a0.size))
+            project_regressor(self._dims, self._par, self._w,
+                              self._regressor(q, self._qd, self._xi, self._xid), M, self._B,
+                              Y2, M2, out)
+        else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
+            Y2 = self._no_columns
+            project_torque(self._dims, self._par, self._w,
+                           self._regressor.torque(q, self._qd, self._xi, self._xid), M,
+                           self._B, M2, out)
+        terms.bind(Y2, self._Om, out[self._cuts[4]])
+        deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
+                                            t if self.guard.period > 0 else None)
+        terms.subtract_from(self._rhs, self._ut, deltas)  # Y2 a0 − the robust terms
+        return deltas, delta_c
+
+    def _given_chain(self, q: FloatArray, nu: FloatArray, xc: FloatArray, rq: FloatArray,
+                     rnu: FloatArray, rnud: FloatArray) -> None:
+        """The maps of a chain without a compiled form into the step's scratch: z, u_I, Ω_I,
+        Ω̇_I at (q_I, ν_I), z*, u*, u̇*, Ω_I(q_I*) of the reference (after the finiteness
+        check and the chain's own singularity check)."""
+        if not all_finite(q, nu, xc):
+            self._refuse(NON_FINITE)
+        chain, nb = self.chain, self.n_base
+        assert self._given is not None
+        z, uI, zs, us, uds, OmR = self._given
+        chain.check(q[:nb])
+        chain.check(rq[:nb])
+        z[:], uI[:], self._Om[:nb, :2], self._Omd[:nb, :2] = chain.maps(q[:nb], nu[:2])
+        zs[:], us[:], uds[:] = chain.reference(rq[:nb], rnu[:2], rnud[:2])
+        OmR[:] = chain.omega(rq[:nb])
+
+    def _refuse(self, status: int) -> None:
+        """The ControllerError of a kernel's status."""
+        if status == NON_FINITE:
+            raise ControllerError("non-finite state given to the controller (the integration "
+                                  "diverged: step too large for the gains?)")
+        if status == SMALL_RATE:
+            us1, rate = float(self._us[0]), self._min_rate
+            raise ControllerError(
+                f"reference u1* = {us1:.3g} is too small (|u1*| < {rate}): the z1 = "
+                f"{self.chain.name} chain needs u1* bounded away from zero (ω* ≠ 0 for z1 = θ, "
+                f"ẋ* ≠ 0 for z1 = x)")
+        raise ControllerError(f"B2 = Ωᵀ B is singular (chain {self.chain.name})")
 
     def __call__(self, t: float, q: FloatArray, nu: FloatArray) -> FloatArray:
         """Digital mode: τ at the sample, then p ← p + T ṗ. q (nq,) and ν (m,) are checked
@@ -603,7 +648,16 @@ class DongXuRobust:
         return tau
 
     def log(self) -> dict[str, Any]:
-        return dict(self._log)
+        """This step's V, p, e_chain, u_tilde, η, η̇, δ, δ_c, χ1, q*, q̇, q̇* (the arrays are the
+        step's own, views of one fresh array; {} before the first step)."""
+        if self._last is None:
+            return {}
+        out, q_ref, delta, delta_c, chi = self._last
+        e, eta, etad, ut, qd, qdr = self._cuts[:6]
+        ip, iv = self._scalars
+        return {"V": float(out[iv]), "p": float(out[ip]), "e_chain": out[e], "u_tilde": out[ut],
+                "eta": out[eta], "eta_dot": out[etad], "delta": delta, "delta_c": delta_c,
+                "chi1": chi, "q_ref": q_ref, "qdot": out[qd], "qdot_ref": out[qdr]}
 
 
 def certainty_equivalence_law(inner: Any, who: str) -> DongXuRobust:

@@ -25,6 +25,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ._checks import FloatArray, as_array
+from ._jit import jit
 
 if TYPE_CHECKING:
     from .robot import Robot, Workspace
@@ -69,40 +70,71 @@ def _columns(bodies: tuple[int, ...]) -> NDArray[np.intp]:
 class SlotineLiRegressor:
     """Y(q, q̇, ξ, ξ̇) of one robot and body set, with its own ``pin.Data``: the hot path of a
     controller that evaluates the regressor every step (two RNEA regressors, the columns of
-    ``bodies`` only, no argument checks: pass finite (nv,) float arrays). Not shared across
-    threads (one per controller)."""
+    ``bodies`` only, no argument checks: pass finite (nv,) float arrays). The arithmetic
+    around the two Pinocchio calls is compiled (:func:`_polarisation_arguments`,
+    :func:`_polarise`, :func:`_polarise_columns`). Not shared across threads (one per
+    controller: the RNEA arguments are its scratch)."""
 
     def __init__(self, robot: Robot, bodies: tuple[int, ...] | None = None,
                  ws: Workspace | None = None) -> None:
         self.model = robot.model
         self.data = (robot.workspace() if ws is None else ws).data
         self.cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
-        c = self.cols  # consecutive columns (the usual case): a slice, not a fancy index
-        self._cols: slice | NDArray[np.intp] = (
-            slice(int(c[0]), int(c[-1]) + 1) if c.size and np.array_equal(
-                c, np.arange(c[0], c[-1] + 1)) else c)
         self._zero = np.zeros(robot.nv)
+        self._args = np.zeros((3, robot.nv))  # K (q̇ + ξ), ½ ξ̇, ½ (q̇ − ξ)
 
     def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
                  ) -> FloatArray:
         """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
-        m, d, cols = self.model, self.data, self._cols
-        Y = 2.0 * pin.computeJointTorqueRegressor(m, d, q, _K * (v + xi), 0.5 * xi_dot)[:, cols]
-        Y -= pin.computeJointTorqueRegressor(m, d, q, 0.5 * (v - xi), self._zero)[:, cols]
-        return np.asarray(Y)
+        m, d, args = self.model, self.data, self._args
+        _polarisation_arguments(v, xi, xi_dot, args)
+        Ya = pin.computeJointTorqueRegressor(m, d, q, args[0], args[1])
+        Yb = pin.computeJointTorqueRegressor(m, d, q, args[2], self._zero)
+        Y = np.empty((Ya.shape[0], self.cols.size))
+        _polarise_columns(Ya, Yb, self.cols, Y)
+        return Y
 
     def torque(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
                ) -> FloatArray:
         """Y a for the robot's own parameters a, (nv,): M ξ̇ + C(q, q̇) ξ + G from two RNEA
         (the same polarisation; no regressor needed when only the nominal torque is)."""
-        m, d = self.model, self.data
-        out = 2.0 * pin.rnea(m, d, q, _K * (v + xi), 0.5 * xi_dot)
-        out -= pin.rnea(m, d, q, 0.5 * (v - xi), self._zero)
+        m, d, args = self.model, self.data, self._args
+        _polarisation_arguments(v, xi, xi_dot, args)
+        out = pin.rnea(m, d, q, args[0], args[1])
+        _polarise(out, pin.rnea(m, d, q, args[2], self._zero))
         return np.asarray(out)
 
 
 #: k = 1/(2√2): Γ(k x, k x) = Γ(x, x)/8, so 2 Γ(k (q̇+ξ)) = ¼ Γ(q̇+ξ)
 _K = 1.0 / (2.0 * math.sqrt(2.0))
+
+
+@jit
+def _polarisation_arguments(v: FloatArray, xi: FloatArray, xi_dot: FloatArray,
+                           out: FloatArray) -> None:
+    """The RNEA arguments of the polarisation into out (3, nv): K (q̇ + ξ), ½ ξ̇ (the first
+    call's velocity and acceleration) and ½ (q̇ − ξ) (the second's velocity; acceleration 0)."""
+    for i in range(v.shape[0]):
+        out[0, i] = _K * (v[i] + xi[i])
+        out[1, i] = 0.5 * xi_dot[i]
+        out[2, i] = 0.5 * (v[i] - xi[i])
+
+
+@jit
+def _polarise(a: FloatArray, b: FloatArray) -> None:
+    """a ← 2 a − b (nv,): the two RNEA torques combined, Y a = M ξ̇ + C ξ + G."""
+    for i in range(a.shape[0]):
+        a[i] = 2.0 * a[i] - b[i]
+
+
+@jit
+def _polarise_columns(Ya: FloatArray, Yb: FloatArray, cols: NDArray[np.intp],
+                     out: FloatArray) -> None:
+    """out[:, k] = 2 Ya[:, cols[k]] − Yb[:, cols[k]] (the two RNEA regressors combined)."""
+    for i in range(Ya.shape[0]):
+        for k in range(cols.shape[0]):
+            c = cols[k]
+            out[i, k] = 2.0 * Ya[i, c] - Yb[i, c]
 
 
 def slotine_li_regressor(robot: Robot, q: Any, v: Any, xi: Any, xi_dot: Any,

@@ -1,5 +1,6 @@
-"""Oracles for the float fast paths of the references (controllers/references.py) and of the
-chain layer (controllers/chain_tracking.py): each equals the general path it short-cuts."""
+"""Oracles for the float fast paths of the references (controllers/references.py): each equals
+the general path it short-cuts; and the chain layer's checked entry (controllers/chain_tracking.py;
+its compiled kernel against the formulas written out: tests/test_dongxu_kernels.py)."""
 
 from __future__ import annotations
 
@@ -99,22 +100,6 @@ def test_sinusoid_lists_equal_arrays_and_closed_form():
         np.testing.assert_allclose(lists[0], np.array(off) + np.array(amp) * np.sin(arg))
         np.testing.assert_allclose(lists[1], np.array(amp) * np.array(freq) * np.cos(arg))
         np.testing.assert_allclose(lists[2], -np.array(amp) * np.array(freq) ** 2 * np.sin(arg))
-
-
-def test_chain_s3_fast_path_equals_general_path():
-    """s = 3: the loop-free formulas are the general ones' operations, so equal bit for bit."""
-    from mmrbd.controllers.chain_tracking import ChainGains, ChainTracking
-
-    ct = ChainTracking(ChainGains(k=(1.7,), mu1=4.0, mu2=3.0, mu3=2.5))
-    assert ct._evaluate == ct._evaluate_s3
-    rng = np.random.default_rng(3)
-    for _ in range(200):
-        z, zs = rng.normal(size=3).tolist(), rng.normal(size=3).tolist()
-        u, us, uds = (rng.normal(size=2).tolist() for _ in range(3))
-        p = float(rng.normal())
-        fast = ct._evaluate_s3(z, u, zs, us, uds, p)
-        slow = ct._evaluate_general(z, u, zs, us, uds, p)
-        assert fast == slow
 
 
 def test_chain_evaluate_accepts_lists_and_checks_its_inputs():
