@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mmrbd._checks import FloatArray, as_array, as_callable, as_positive, as_scalar
+from mmrbd._jit import jit
 from mmrbd.errors import ConfigurationError, ControllerError
 
 __all__ = ["CirclePath", "FigureEightPath", "HolonomicReference", "LinePath", "PlanarPath",
@@ -61,18 +62,14 @@ class CirclePath:
         if as_scalar("CirclePath.radius", self.radius) == 0.0:
             raise ConfigurationError("CirclePath.radius must be ≠ 0 (a point has no heading)")
         as_scalar("CirclePath.rate", self.rate)
-        as_array("CirclePath.start", self.start, (2,))
+        x0, y0 = as_array("CirclePath.start", self.start, (2,)).tolist()
+        # (r, rate, x0, y0) as floats: the compiled kernel's arguments
+        object.__setattr__(self, "_params", (float(self.radius), float(self.rate), x0, y0))
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        x, y, x1, y1, x2, y2, x3, y3 = self._floats(t)
-        return np.array([x, y]), np.array([x1, y1]), np.array([x2, y2]), np.array([x3, y3])
-
-    def _floats(self, t: float) -> tuple[float, ...]:
-        """(x, y, ẋ, ẏ, ẍ, ÿ, x⃛, y⃛) at t as Python floats (UnicycleReference's hot path)."""
-        r, w = self.radius, self.rate
-        s, c = math.sin(w * t), math.cos(w * t)
-        return (self.start[0] + r * s, self.start[1] + r * (1.0 - c), r * w * c, r * w * s,
-                -r * w * w * s, r * w * w * c, -r * w**3 * c, -r * w**3 * s)
+        out = np.empty((4, 2))
+        _circle(*self._params, float(t), out)  # type: ignore[attr-defined]
+        return out[0], out[1], out[2], out[3]
 
     def heading(self, t: float) -> float:
         """Continuous tangent heading [rad] (π added when travelling backwards)."""
@@ -276,40 +273,84 @@ class SinusoidJoints:
     frequency: Sequence[float]
     phase: Sequence[float] | None = None
 
-    def __post_init__(self) -> None:  # the arrays once, not per call (a controller's hot path)
+    def __post_init__(self) -> None:  # the table once, not per call (a controller's hot path)
         n = np.size(self.offset)
         for name in ("offset", "amplitude", "frequency", "phase"):
             val = getattr(self, name)
             if val is not None:
                 as_array(f"SinusoidJoints.{name} (one value per arm joint)", val, (n,))
-        # copies (an ndarray argument mutated later must change neither __call__ nor the
-        # float rows of _lists), read-only
+        # a copy (an ndarray argument mutated later must not change the joints): rows
+        # [o, a, ω, φ, a ω, −a ω²] per joint, the compiled kernel's table
         o, a, w = (np.array(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.array(self.phase, float)
-        arrays = (o, a, w, ph, a * w, -a * w * w)
-        for x in arrays:
-            x.flags.writeable = False
-        object.__setattr__(self, "_arrays", arrays)
-        object.__setattr__(self, "_rows", list(zip(*(np.broadcast_to(x, (n,)).tolist()
-                                                       for x in arrays))))
+        object.__setattr__(self, "_table", np.stack(
+            [np.broadcast_to(x, (n,)) for x in (o, a, w, ph, a * w, -a * w * w)], axis=1))
+
+    @property
+    def n(self) -> int:
+        """The number of joints."""
+        return int(self._table.shape[0])  # type: ignore[attr-defined]
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        o, a, w, ph, aw, aww = self._arrays  # type: ignore[attr-defined]
-        arg = w * t + ph
-        s = np.sin(arg)
-        return o + a * s, aw * np.cos(arg), aww * s
+        out = np.empty((3, self.n))
+        _sinusoids(self._table, float(t), out[0], out[1], out[2])  # type: ignore[attr-defined]
+        return out[0], out[1], out[2]
 
-    def _lists(self, t: float) -> tuple[list[float], list[float], list[float]]:
-        """:meth:`__call__` as lists of Python floats, the same operations entry by entry
-        (UnicycleReference's hot path: a few joints cost less in floats than in ufuncs)."""
-        q, qd, qdd = [], [], []
-        for o, a, w, ph, aw, aww in self._rows:  # type: ignore[attr-defined]
-            arg = w * t + ph
-            s = math.sin(arg)
-            q.append(o + a * s)
-            qd.append(aw * math.cos(arg))
-            qdd.append(aww * s)
-        return q, qd, qdd
+
+@jit
+def _circle(r: float, w: float, x0: float, y0: float, t: float, out: FloatArray) -> None:
+    """Rows p, ṗ, p̈, p⃛ (4, 2) of :class:`CirclePath` at t."""
+    s, c = math.sin(w * t), math.cos(w * t)
+    out[0, 0], out[0, 1] = x0 + r * s, y0 + r * (1.0 - c)
+    out[1, 0], out[1, 1] = r * w * c, r * w * s
+    out[2, 0], out[2, 1] = -r * w * w * s, r * w * w * c
+    out[3, 0], out[3, 1] = -r * w**3 * c, -r * w**3 * s
+
+
+@jit
+def _sinusoids(table: FloatArray, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray
+               ) -> None:
+    """q_i* = o + a sin(ω t + φ), q̇_i* = a ω cos(…), q̈_i* = −a ω² sin(…) for the rows
+    [o, a, ω, φ, a ω, −a ω²] of ``table`` (n, 6) into q, qd, qdd (n,)."""
+    for i in range(table.shape[0]):
+        arg = table[i, 2] * t + table[i, 3]
+        s = math.sin(arg)
+        q[i] = table[i, 0] + table[i, 1] * s
+        qd[i] = table[i, 4] * math.cos(arg)
+        qdd[i] = table[i, 5] * s
+
+
+@jit
+def _flat_unicycle(x1: float, y1: float, x2: float, y2: float, x3: float, y3: float,
+                   min_speed: float) -> tuple[float, float, float, float]:
+    """(v*, ω*, v̇*, ω̇*) of the flat output's derivatives ṗ*, p̈*, p⃛*: v* = |ṗ*|,
+    ω* = (ẋ ÿ − ẏ ẍ)/v*², v̇* = ṗ*·p̈*/v*, ω̇* = (ẋ y⃛ − ẏ x⃛)/v*² − 2 (ẋ ÿ − ẏ ẍ)(ṗ*·p̈*)/v*⁴;
+    (v*, 0, 0, 0) if v* < min_speed (the caller refuses it)."""
+    v = math.hypot(x1, y1)
+    if v < min_speed:
+        return v, 0.0, 0.0, 0.0
+    cross = x1 * y2 - y1 * x2
+    dot = x1 * x2 + y1 * y2
+    # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
+    crossd = x1 * y3 - y1 * x3
+    return v, cross / v**2, dot / v, crossd / v**2 - 2.0 * cross * dot / v**4
+
+
+@jit
+def _circle_sinusoid_sample(r: float, w: float, x0: float, y0: float, table: FloatArray,
+                            t: float, heading: float, min_speed: float, out: FloatArray
+                            ) -> float:
+    """One :class:`UnicycleReference` sample of a :class:`CirclePath` and
+    :class:`SinusoidJoints` into the rows q* (3 + n), ν*, ν̇* (the first 2 + n entries) of out
+    (3, 3 + n); returns v*."""
+    p = np.empty((4, 2))
+    _circle(r, w, x0, y0, t, p)
+    v, om, vd, omd = _flat_unicycle(p[1, 0], p[1, 1], p[2, 0], p[2, 1], p[3, 0], p[3, 1],
+                                    min_speed)
+    out[0, 0], out[0, 1], out[0, 2] = p[0, 0], p[0, 1], heading
+    out[1, 0], out[1, 1], out[2, 0], out[2, 1] = v, om, vd, omd
+    _sinusoids(table, t, out[0, 3:], out[1, 2:], out[2, 2:])
+    return v
 
 
 @dataclass
@@ -339,43 +380,43 @@ class UnicycleReference:
         if memo is not None and memo[0] == t and memo[1] is self.path and memo[2] is self.arm:
             return memo[3]
         sample = self._sample(t)
-        for a in sample:
-            a.flags.writeable = False
         self._memo = (t, self.path, self.arm, sample)
         return sample
 
     def _sample(self, t: float) -> RefSample:
+        """The sample at t, its arrays read-only."""
         path, arm = self.path, self.arm
-        if type(path) is CirclePath:  # floats throughout (this runs every control step)
-            x, y, x1, y1, x2, y2, x3, y3 = path._floats(t)
-        else:  # Python floats: numpy scalars cost more per operation
-            p, pd, pdd, pddd = path(t)
-            x, y, x1, y1 = float(p[0]), float(p[1]), float(pd[0]), float(pd[1])
-            x2, y2, x3, y3 = float(pdd[0]), float(pdd[1]), float(pddd[0]), float(pddd[1])
-        v = math.hypot(x1, y1)
+        if type(path) is CirclePath and type(arm) is SinusoidJoints:  # one compiled call
+            table = arm._table  # type: ignore[attr-defined]
+            m = 2 + table.shape[0]
+            out = np.empty((3, m + 1))
+            v = _circle_sinusoid_sample(*path._params, table,  # type: ignore[attr-defined]
+                                        float(t), path.heading(t), self.min_speed, out)
+            self._check_speed(v)
+            out.flags.writeable = False  # and so its rows
+            return RefSample(out[0], out[1, :m], out[2, :m])
+        p, pd, pdd, pddd = path(t)  # Python floats: numpy scalars cost more per operation
+        x1, y1 = float(pd[0]), float(pd[1])
+        v, w, vd, wd = _flat_unicycle(x1, y1, float(pdd[0]), float(pdd[1]), float(pddd[0]),
+                                      float(pddd[1]), self.min_speed)
+        self._check_speed(v)
+        th = self._heading(t, x1, y1)
+        qa, qad, qadd = arm(t)
+        sample = RefSample(
+            q=np.concatenate(((float(p[0]), float(p[1]), th), qa)),
+            nu=np.concatenate(((v, w), qad)),
+            nudot=np.concatenate(((vd, wd), qadd)),
+        )
+        for a in sample:
+            a.flags.writeable = False
+        return sample
+
+    def _check_speed(self, v: float) -> None:
         if v < self.min_speed:
             raise ControllerError(
                 f"reference speed |ṗ*| = {v:.3g} m/s: the heading of a differential drive is "
                 "undefined at rest (the flat parameterisation needs v* ≠ 0)"
             )
-        th = self._heading(t, x1, y1)
-        cross = x1 * y2 - y1 * x2
-        dot = x1 * x2 + y1 * y2
-        w = cross / v**2
-        vd = dot / v
-        # d/dt (cross / v²) with cross' = ẋ y⃛ − ẏ x⃛ and (v²)' = 2 dot
-        crossd = x1 * y3 - y1 * x3
-        wd = crossd / v**2 - 2.0 * cross * dot / v**4
-        if type(arm) is SinusoidJoints:
-            la, lad, ladd = arm._lists(t)
-            return RefSample(q=np.array([x, y, th, *la]), nu=np.array([v, w, *lad]),
-                             nudot=np.array([vd, wd, *ladd]))
-        qa, qad, qadd = arm(t)
-        return RefSample(
-            q=np.concatenate(((x, y, th), qa)),
-            nu=np.concatenate(((v, w), qad)),
-            nudot=np.concatenate(((vd, wd), qadd)),
-        )
 
     def _heading(self, t: float, x1: float, y1: float) -> float:
         """θ*(t): the path's own continuous heading if it has one, else atan2(ẏ*, ẋ*) on the

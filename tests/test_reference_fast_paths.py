@@ -9,7 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from mmrbd.controllers.references import CirclePath, SinusoidJoints, UnicycleReference
+from mmrbd.controllers.references import (
+    CirclePath,
+    FigureEightPath,
+    SinusoidJoints,
+    UnicycleReference,
+)
 
 TIMES = (0.0, 0.013, 0.37, 1.9, 7.25, 31.4)
 
@@ -48,17 +53,15 @@ def test_unicycle_reference_circle_sinusoid_fast_path_equals_general(radius, rat
 
 
 def test_sinusoid_copies_its_arrays_so_both_paths_ignore_later_mutation():
-    """An ndarray offset / amplitude mutated after construction: __call__ and the float rows
-    of the fast path must both keep the constructed values (they disagreed: 9.24 vs 0.34)."""
+    """An ndarray offset / amplitude mutated after construction: __call__ and the compiled
+    fast path must both keep the constructed values (they once disagreed: 9.24 vs 0.34)."""
     off, amp = np.array([0.1, -0.2]), np.array([0.5, 0.3])
     arm = SinusoidJoints(off, amp, [0.5, 0.4], [0.1, 0.0])
     t = 0.7
     expect = 0.1 + 0.5 * math.sin(0.5 * t + 0.1)  # closed form, joint 0
     off[0], amp[0] = 9.0, 4.0
     q_arr, _, _ = arm(t)
-    q_list, _, _ = arm._lists(t)
     assert q_arr[0] == pytest.approx(expect, abs=1e-15)
-    assert q_list[0] == pytest.approx(expect, abs=1e-15)
     path = CirclePath(radius=2.0, rate=0.2)
     np.testing.assert_allclose(UnicycleReference(path, arm)(t).q, _general(path, arm)(t).q,
                                rtol=1e-14, atol=1e-15)
@@ -89,17 +92,49 @@ def test_circle_floats_match_closed_form():
         np.testing.assert_allclose(pddd, [-r * w**3 * c, -r * w**3 * s], atol=1e-14)
 
 
-def test_sinusoid_lists_equal_arrays_and_closed_form():
+def test_sinusoid_arrays_equal_closed_form():
     off, amp, freq, ph = [0.1, -0.5], [0.5, 0.3], [0.5, 1.4], [0.0, 0.3]
     arm = SinusoidJoints(off, amp, freq, ph)
     for t in TIMES:
-        lists, arrays = arm._lists(t), arm(t)
-        for x, y in zip(lists, arrays):
-            np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-15)
+        q, qd, qdd = arm(t)
         arg = np.array(freq) * t + np.array(ph)
-        np.testing.assert_allclose(lists[0], np.array(off) + np.array(amp) * np.sin(arg))
-        np.testing.assert_allclose(lists[1], np.array(amp) * np.array(freq) * np.cos(arg))
-        np.testing.assert_allclose(lists[2], -np.array(amp) * np.array(freq) ** 2 * np.sin(arg))
+        np.testing.assert_allclose(q, np.array(off) + np.array(amp) * np.sin(arg),
+                                   rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(qd, np.array(amp) * np.array(freq) * np.cos(arg),
+                                   rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(qdd, -np.array(amp) * np.array(freq) ** 2 * np.sin(arg),
+                                   rtol=1e-14, atol=1e-15)
+
+
+def test_unicycle_reference_flat_output_closed_form_on_a_circle():
+    """The flat map on a circle of radius R at rate w: v* = |R w|, ω* = w, v̇* = ω̇* = 0,
+    (x*, y*) on the circle; both code paths."""
+    path = CirclePath(radius=1.3, rate=0.6, start=(0.2, -0.1))
+    arm = SinusoidJoints([0.0], [0.5], [0.5])
+    for ref in (UnicycleReference(path, arm), _general(path, arm)):
+        for t in TIMES:
+            s = ref(t)
+            assert s.nu[0] == pytest.approx(1.3 * 0.6, rel=1e-14)
+            assert s.nu[1] == pytest.approx(0.6, rel=1e-14)
+            np.testing.assert_allclose(s.nudot[:2], 0.0, atol=1e-14)
+            assert math.hypot(s.q[0] - 0.2, s.q[1] - 1.2) == pytest.approx(1.3, rel=1e-14)
+            assert not (s.q.flags.writeable or s.nu.flags.writeable
+                        or s.nudot.flags.writeable)
+
+
+def test_unicycle_reference_refuses_a_path_at_rest():
+    import mmrbd
+
+    class Still:
+        def __call__(self, t):
+            z = np.zeros(2)
+            return z, z, z, z
+
+    arm = SinusoidJoints([0.0], [0.5], [0.5])
+    with pytest.raises(mmrbd.ControllerError, match="undefined at rest"):
+        UnicycleReference(Still(), arm)(0.0)
+    with pytest.raises(mmrbd.ControllerError, match="undefined at rest"):
+        UnicycleReference(CirclePath(radius=1.0, rate=0.0), arm)(0.0)
 
 
 def test_chain_evaluate_accepts_lists_and_checks_its_inputs():
@@ -171,3 +206,19 @@ def test_measurement_noise_checks_shapes_once_per_shape():
         np.testing.assert_array_equal(nu, 0.5 * rng.standard_normal(2))
     with pytest.raises(mmrbd.ShapeError, match="q_std"):  # a new shape is checked again
         noisy(0.0, np.zeros(4), np.zeros(2))
+
+
+@pytest.mark.parametrize("path", [FigureEightPath(4.0, 2.0, 20.0, start=(0.3, -0.2)),
+                                  CirclePath(radius=-1.5, rate=0.7)], ids=["eight", "circle"])
+def test_unicycle_reference_derivatives_by_central_differences(path):
+    """ν̇* = dν*/dt and q̇* = S_b(q*) ν* = dq*/dt (central differences), on a path whose
+    speed and curvature change (the general path's flat map) and on the circle (fast path)."""
+    from mmrbd.bases import unicycle_null_space
+
+    ref = UnicycleReference(path, SinusoidJoints([0.0, 0.3], [0.5, 0.2], [0.5, 1.1]))
+    h = 1e-5
+    for t in (0.3, 2.9, 6.1, 13.7):
+        s, sp, sm = ref(t), ref(t + h), ref(t - h)
+        np.testing.assert_allclose(s.nudot, (sp.nu - sm.nu) / (2 * h), rtol=1e-6, atol=1e-8)
+        qd = np.concatenate((unicycle_null_space(s.q) @ s.nu[:2], s.nu[2:]))
+        np.testing.assert_allclose(qd, (sp.q - sm.q) / (2 * h), rtol=1e-6, atol=1e-8)
