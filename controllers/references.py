@@ -57,18 +57,20 @@ class CirclePath:
     radius: float
     rate: float
     start: tuple[float, float] = (0.0, 0.0)
+    #: (r, rate, x0, y0) as floats: the compiled kernel's arguments
+    _params: tuple[float, float, float, float] = field(
+        default=(0.0, 0.0, 0.0, 0.0), init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if as_scalar("CirclePath.radius", self.radius) == 0.0:
             raise ConfigurationError("CirclePath.radius must be ≠ 0 (a point has no heading)")
         as_scalar("CirclePath.rate", self.rate)
         x0, y0 = as_array("CirclePath.start", self.start, (2,)).tolist()
-        # (r, rate, x0, y0) as floats: the compiled kernel's arguments
         object.__setattr__(self, "_params", (float(self.radius), float(self.rate), x0, y0))
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         out = np.empty((4, 2))
-        _circle(*self._params, float(t), out)  # type: ignore[attr-defined]
+        _circle(*self._params, float(t), out)
         return out[0], out[1], out[2], out[3]
 
     def heading(self, t: float) -> float:
@@ -272,6 +274,8 @@ class SinusoidJoints:
     amplitude: Sequence[float]
     frequency: Sequence[float]
     phase: Sequence[float] | None = None
+    #: rows [o, a, ω, φ, a ω, −a ω²] per joint (n, 6): the compiled kernel's table
+    _table: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:  # the table once, not per call (a controller's hot path)
         n = np.size(self.offset)
@@ -279,8 +283,7 @@ class SinusoidJoints:
             val = getattr(self, name)
             if val is not None:
                 as_array(f"SinusoidJoints.{name} (one value per arm joint)", val, (n,))
-        # a copy (an ndarray argument mutated later must not change the joints): rows
-        # [o, a, ω, φ, a ω, −a ω²] per joint, the compiled kernel's table
+        # a copy (an ndarray argument mutated later must not change the joints)
         o, a, w = (np.array(x, float) for x in (self.offset, self.amplitude, self.frequency))
         ph = np.zeros_like(o) if self.phase is None else np.array(self.phase, float)
         object.__setattr__(self, "_table", np.stack(
@@ -289,11 +292,11 @@ class SinusoidJoints:
     @property
     def n(self) -> int:
         """The number of joints."""
-        return int(self._table.shape[0])  # type: ignore[attr-defined]
+        return int(self._table.shape[0])
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         out = np.empty((3, self.n))
-        _sinusoids(self._table, float(t), out[0], out[1], out[2])  # type: ignore[attr-defined]
+        _sinusoids(self._table, float(t), out[0], out[1], out[2])
         return out[0], out[1], out[2]
 
 
@@ -387,11 +390,11 @@ class UnicycleReference:
         """The sample at t, its arrays read-only."""
         path, arm = self.path, self.arm
         if type(path) is CirclePath and type(arm) is SinusoidJoints:  # one compiled call
-            table = arm._table  # type: ignore[attr-defined]
+            table = arm._table
             m = 2 + table.shape[0]
             out = np.empty((3, m + 1))
-            v = _circle_sinusoid_sample(*path._params, table,  # type: ignore[attr-defined]
-                                        float(t), path.heading(t), self.min_speed, out)
+            v = _circle_sinusoid_sample(*path._params, table, float(t), path.heading(t),
+                                        self.min_speed, out)
             self._check_speed(v)
             out.flags.writeable = False  # and so its rows
             return RefSample(out[0], out[1, :m], out[2, :m])
