@@ -270,6 +270,8 @@ class DongXuConfig:
 
 
 _OPTIONS = tuple(f.name for f in dataclasses.fields(DongXuConfig))
+#: DongXuRobust's views of its scratch (rebuilt, not copied, by copy and pickle)
+_VIEWS = ("_Om", "_Omd", "_given", "_us", "_qd", "_xi", "_xid", "_ut", "_rhs")
 
 
 def _check_model(model: Robot) -> None:
@@ -397,17 +399,9 @@ class DongXuRobust:
         par[P.a0:P.a0 + p] = self.a0
         self.K_II.flags.writeable = self.Kp.flags.writeable = False  # par holds them
         self._par = par
-        W = work_layout(s, nb, nv, m)
-        self._w = w = np.zeros(W.size)
-        self._Om = w[W.Om:W.Om + nv * m].reshape(nv, m)
-        self._Omd = w[W.Omd:W.Omd + nv * m].reshape(nv, m)
+        self._w = np.zeros(work_layout(s, nb, nv, m).size)
+        self._views()
         ChainedBasis(chain, nv).fill(model.neutral(), np.zeros(m), self._Om, self._Omd)
-        self._given = None if theta else (
-            w[W.z:W.z + s], w[W.uI:W.uI + 2], w[W.zs:W.zs + s], w[W.us:W.us + 2],
-            w[W.uds:W.uds + 2], w[W.OmR:W.OmR + 2 * nb].reshape(nb, 2))
-        self._us = w[W.us:W.us + 2]
-        self._qd, self._xi, self._xid = (w[o:o + nv] for o in (W.qd, W.xi, W.xid))
-        self._ut, self._rhs = w[W.ut:W.ut + m], w[W.rhs:W.rhs + m]
         self._M2 = np.empty((m, m))
         O = out_layout(s, nv, m)
         self._n_out = O.size
@@ -415,6 +409,28 @@ class DongXuRobust:
             (O.e, s), (O.eta, m), (O.eta_dot, m), (O.ut, m), (O.qdot, nv), (O.qdot_ref, nv),
             (O.tau, m), (O.pdot, 1)))
         self._scalars = (O.p, O.V)
+
+    def _views(self) -> None:
+        """The views of the scratch w that Python passes on (Ω, Ω̇, the given chain's
+        buffers, u*, q̇, ξ, ξ̇, ũ, rhs); rebuilt after a copy or unpickling (a copied view is
+        no longer a view of the copied w)."""
+        s, nb, nv, m = (int(v) for v in self._dims[1:5])
+        W, w = work_layout(s, nb, nv, m), self._w
+        self._Om = w[W.Om:W.Om + nv * m].reshape(nv, m)
+        self._Omd = w[W.Omd:W.Omd + nv * m].reshape(nv, m)
+        self._given = None if self._dims[0] == KIND_THETA else (
+            w[W.z:W.z + s], w[W.uI:W.uI + 2], w[W.zs:W.zs + s], w[W.us:W.us + 2],
+            w[W.uds:W.uds + 2], w[W.OmR:W.OmR + 2 * nb].reshape(nb, 2))
+        self._us = w[W.us:W.us + 2]
+        self._qd, self._xi, self._xid = (w[o:o + nv] for o in (W.qd, W.xi, W.xid))
+        self._ut, self._rhs = w[W.ut:W.ut + m], w[W.rhs:W.rhs + m]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in _VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._views()
 
     @property
     def dt(self) -> float:
@@ -561,8 +577,7 @@ class DongXuRobust:
         (:mod:`.dongxu_kernels`) around the Pinocchio calls (two RNEA or two RNEA regressors,
         the mass matrix) and, with robust terms, the terms and the guard.
         """
-        ref = self.reference(t)
-        rq, rnu, rnud = ref
+        rq, rnu, rnud = self.reference(t)
         if self._given is not None:  # a chain without compiled maps: its maps in Python
             self._given_chain(q, nu, xc, rq, rnu, rnud)
         out = np.empty(self._n_out)
@@ -582,7 +597,7 @@ class DongXuRobust:
             status = solve_step(self._dims, self._par, self._w, self._M2, out)
         if status:
             self._refuse(status)
-        self._last = (out, ref.q, float(deltas.max()) if deltas.size else delta, delta_c,
+        self._last = (out, rq, float(deltas.max()) if deltas.size else delta, delta_c,
                       terms.disturbance.chi_norm())
         cuts = self._cuts
         return out[cuts[6]], out[cuts[7]]

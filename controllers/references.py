@@ -395,7 +395,8 @@ class UnicycleReference:
             out = np.empty((3, m + 1))
             v = _circle_sinusoid_sample(*path._params, table, float(t), path.heading(t),
                                         self.min_speed, out)
-            self._check_speed(v)
+            if v < self.min_speed:
+                self._check_speed(v)
             out.flags.writeable = False  # and so its rows
             return RefSample(out[0], out[1, :m], out[2, :m])
         p, pd, pdd, pddd = path(t)  # Python floats: numpy scalars cost more per operation

@@ -432,3 +432,26 @@ def test_log_arrays_are_each_steps_own(dongxu):
         np.testing.assert_array_equal(held[key], val)
     ctrl.reset()
     assert ctrl.log() == {}
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_controller_computes_what_the_original_does(dongxu, how):
+    """The step's scratch is one array and Python holds views of it: a deep copy or an
+    unpickled controller (a sweep copies its setup) must rebuild them on its own copy, and
+    compute exactly the original's τ and log, robust terms included."""
+    import copy
+    import pickle
+
+    for rho in (0.0, 3.0):
+        ctrl = _ct_controller(dongxu)
+        if rho:
+            ctrl = DongXuRobust(dongxu, ctrl.reference, 1e-3, rho=rho, c1=0.5, c2=0.2,
+                                gains=ctrl.g, chain=ctrl.chain)
+        _, q, nu, xc = _near_reference(ctrl, np.random.default_rng(98), 0.6)
+        ctrl.evaluate(0.5, q, nu, xc)
+        twin = copy.deepcopy(ctrl) if how == "deepcopy" else pickle.loads(pickle.dumps(ctrl))
+        for t, dq in ((0.6, 0.0), (0.7, 0.03), (0.8, -0.02)):
+            a, b = ctrl.evaluate(t, q + dq, nu, xc)[0], twin.evaluate(t, q + dq, nu, xc)[0]
+            np.testing.assert_array_equal(a, b)
+            for key, val in ctrl.log().items():
+                np.testing.assert_array_equal(twin.log()[key], val)
