@@ -27,6 +27,12 @@ terms (a few 5 × 10 blocks: one numpy call per family, not one per term):
 :class:`RobustTerms` composes the families with a δ per term (split form) or one δ shared by
 all terms (the paper's law). Call ``bind`` once per step (it reads the step's Y2, Ω, q̇), then
 the other methods; a family keeps only this step's views.
+
+The per-step arithmetic (χ from Ω and q̇, the terms' contributions, the weighted trace, the
+shapes H_k) is in compiled kernels (:func:`mmrbd._jit.jit`, the ``_k_*`` functions) on Y2's
+columns: a group is its first column and a width (10 per body, or all p), so one kernel covers
+the paper's one group, every body, and any subset of the bodies. The methods check nothing on
+the hot path: ``bind`` takes the controller's arrays (float64, C-contiguous Y2).
 """
 
 from __future__ import annotations
@@ -39,16 +45,157 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mmrbd._checks import FloatArray, as_gains, as_nonnegative, as_positive_int
+from mmrbd._jit import jit
 from mmrbd.errors import ConfigurationError, ModelError
 
 __all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "ParameterTerms",
            "RobustTerms"]
 
 
-def _norm(x: FloatArray) -> float:
-    """‖x‖₂ of a real vector: √(x·x), numpy's own formula for ``np.linalg.norm(x)`` (so the
-    same number) without its dispatch (≈ 1 µs per call on the hot path)."""
-    return math.sqrt(float(x.dot(x)))
+@jit
+def _k_project(Y2: FloatArray, start: int, width: int, ut: FloatArray, w: FloatArray) -> float:
+    """w = Y2kᵀ ũ (width,) for the group's columns [start, start + width) of Y2 (m, p), into
+    ``w``; returns ‖w‖²."""
+    m = Y2.shape[0]
+    norm2 = 0.0
+    for j in range(width):
+        acc = 0.0
+        for i in range(m):
+            acc += Y2[i, start + j] * ut[i]
+        w[j] = acc
+        norm2 += acc * acc
+    return norm2
+
+
+@jit
+def _k_group_subtract(out: FloatArray, Y2: FloatArray, starts: NDArray[np.intp], width: int,
+                      rho: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
+                      shared: bool) -> None:
+    """out −= Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ (Dong–Xu (13), ERRATA), the sum
+    formed first; δ_k = deltas[0] if ``shared`` else deltas[first + k]."""
+    m = Y2.shape[0]
+    r = np.zeros(m)
+    w = np.empty(width)
+    for k in range(starts.size):
+        s0 = starts[k]
+        norm = math.sqrt(_k_project(Y2, s0, width, ut, w))
+        c = rho[k] / (norm + (deltas[0] if shared else deltas[first + k]))
+        for j in range(width):
+            cw = c * w[j]
+            for i in range(m):
+                r[i] += Y2[i, s0 + j] * cw
+    for i in range(m):
+        out[i] -= r[i]
+
+
+@jit
+def _k_group_norms(Y2: FloatArray, starts: NDArray[np.intp], width: int,
+                   ut: FloatArray) -> FloatArray:
+    """‖Y2kᵀ ũ‖ per group (n,)."""
+    out = np.empty(starts.size)
+    w = np.empty(width)
+    for k in range(starts.size):
+        out[k] = math.sqrt(_k_project(Y2, starts[k], width, ut, w))
+    return out
+
+
+@jit
+def _k_group_trace(Y2: FloatArray, starts: NDArray[np.intp], width: int, rho: FloatArray,
+                   w: FloatArray) -> float:
+    """Σ_k ρ_k Σ_i w_i Σ_{j ∈ k} Y2_ij² = trace(diag(w) Σ_k ρ_k Y2k Y2kᵀ)."""
+    m = Y2.shape[0]
+    tr = 0.0
+    for k in range(starts.size):
+        s0 = starts[k]
+        acc = 0.0
+        for i in range(m):
+            row = 0.0
+            for j in range(s0, s0 + width):
+                row += Y2[i, j] * Y2[i, j]
+            acc += w[i] * row
+        tr += rho[k] * acc
+    return tr
+
+
+@jit
+def _k_group_shapes(Y2: FloatArray, starts: NDArray[np.intp], width: int) -> FloatArray:
+    """H_k = Y2k Y2kᵀ (n, m, m), both triangles computed the same way (symmetric exactly)."""
+    m = Y2.shape[0]
+    H = np.empty((starts.size, m, m))
+    for k in range(starts.size):
+        s0 = starts[k]
+        for a in range(m):
+            for b in range(a + 1):
+                acc = 0.0
+                for j in range(s0, s0 + width):
+                    acc += Y2[a, j] * Y2[b, j]
+                H[k, a, b] = acc
+                H[k, b, a] = acc
+    return H
+
+
+@jit
+def _k_axis_chi(Om: FloatArray, c1: FloatArray, c2: FloatArray,
+                qdot: FloatArray) -> tuple[FloatArray, int, int, float]:
+    """(χ (m,), live count, live mask Σ_{χ_i > 0} 2^i, ‖χ‖) with χ_i = Σ_j |Ω_ji| (c1_j +
+    c2_j |q̇_j|)."""
+    nv, m = Om.shape
+    chi = np.zeros(m)
+    for j in range(nv):
+        b = c1[j] + c2[j] * abs(qdot[j])
+        for i in range(m):
+            chi[i] += abs(Om[j, i]) * b
+    live, mask, norm2 = 0, 0, 0.0
+    for i in range(m):
+        if chi[i] > 0:
+            live += 1
+            mask += 1 << i
+        norm2 += chi[i] * chi[i]
+    return chi, live, mask, math.sqrt(norm2)
+
+
+@jit
+def _k_axis_subtract(out: FloatArray, chi: FloatArray, ut: FloatArray, deltas: FloatArray,
+                     first: int, shared: bool) -> None:
+    """out_i −= χ_i² ũ_i/(χ_i |ũ_i| + δ) on the live axes (χ_i > 0), the j-th live axis with
+    δ = deltas[0] if ``shared`` else deltas[first + j]."""
+    j = 0
+    for i in range(chi.size):
+        c = chi[i]
+        if c > 0:
+            d = deltas[0] if shared else deltas[first + j]
+            out[i] -= c * c * ut[i] / (c * abs(ut[i]) + d)
+            j += 1
+
+
+@jit
+def _k_norm_chi(Om: FloatArray, nb: int, c1: float, c2: float, qdot: FloatArray) -> float:
+    """χ1 = ‖Ω‖₂ [c1 + c2 (‖q̇_I‖ + ‖q̇_II‖)] for Ω = diag(Ω_I, I), Ω_I (nb, 2): ‖Ω‖₂ =
+    max(1, √λmax(Ω_Iᵀ Ω_I)), the 2 × 2 eigenvalue in closed form."""
+    a = b = d = 0.0
+    for i in range(nb):
+        a += Om[i, 0] * Om[i, 0]
+        b += Om[i, 0] * Om[i, 1]
+        d += Om[i, 1] * Om[i, 1]
+    norm = max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
+    s1 = s2 = 0.0
+    for i in range(qdot.size):
+        if i < nb:
+            s1 += qdot[i] * qdot[i]
+        else:
+            s2 += qdot[i] * qdot[i]
+    return norm * (c1 + c2 * (math.sqrt(s1) + math.sqrt(s2)))
+
+
+@jit
+def _k_norm_subtract(out: FloatArray, chi: float, ut: FloatArray, delta: float) -> None:
+    """out −= χ1² ũ/(χ1 ‖ũ‖ + δ)."""
+    s = 0.0
+    for i in range(ut.size):
+        s += ut[i] * ut[i]
+    den = chi * math.sqrt(s) + delta
+    for i in range(ut.size):
+        out[i] -= chi * chi * ut[i] / den
 
 
 @dataclass(frozen=True)
@@ -85,40 +232,19 @@ class ParameterTerms:
         self.groups = tuple(groups)
         self.rho = np.array([g.rho for g in groups], dtype=float)
         self.n = len(groups)
-        self._p = n_columns
         #: p, the regressor's column count (the parameter vector's size) it was built for
         self.n_columns = n_columns
-        self._whole = self.n == 1 and (groups[0].start, groups[0].stop) == (0, n_columns)
-        widths = {g.stop - g.start for g in groups}
-        self._width = widths.pop() if len(widths) == 1 and not self._whole else 0
-        if self.n and not self._whole and (self._width != 10 or any(
-                g.start % 10 for g in groups)):
+        whole = self.n == 1 and (groups[0].start, groups[0].stop) == (0, n_columns)
+        if self.n and not whole and any(g.stop - g.start != 10 or g.start % 10 for g in groups):
             raise ModelError("parameter groups are either all columns or one body's 10 each")
-        self._block = np.array([g.start // 10 for g in groups], dtype=np.intp)
-        self._all_blocks = bool(np.array_equal(self._block, np.arange(n_columns // 10)))
-        self._Yg = np.zeros((0, 0, 10))
+        #: the kernels' view of the groups: first columns (n,) and the common width
+        self._starts = np.array(starts, dtype=np.intp)
+        self._width = n_columns if whole else 10
         self._Y2 = np.zeros((0, n_columns))
-        #: ρ of each column's group (tiled groups only), (p,)
-        self._rho_columns = (np.repeat(self.rho, n_columns // self.n) if self._tiled
-                             else np.zeros(0))
 
     def bind(self, Y2: FloatArray) -> None:
-        """This step's Y2 (m, p): Y2k (n, m, w) as a view of it where possible."""
+        """This step's Y2 (m, p), float64 C-contiguous (kept, not copied)."""
         self._Y2 = Y2
-        if not self.n:
-            self._Yg = np.zeros((0, Y2.shape[0], 10))
-        elif self._whole:
-            self._Yg = Y2[None]
-        elif self._all_blocks:  # every body a group, in order: a view
-            self._Yg = Y2.reshape(Y2.shape[0], self.n, 10).transpose(1, 0, 2)
-        else:
-            self._Yg = Y2.reshape(Y2.shape[0], -1, 10)[:, self._block, :].transpose(1, 0, 2)
-
-    @property
-    def _tiled(self) -> bool:
-        """The groups tile Y2's columns in order (the paper's one group, or every body in the
-        split form): then the per-group sums are reshapes of whole-Y2 products."""
-        return self.n > 0 and (self._whole or self._all_blocks)
 
     @property
     def live(self) -> int:
@@ -127,39 +253,35 @@ class ParameterTerms:
     def trace(self, w: FloatArray | None = None) -> float:
         """trace(W Σ_k G_k) = Σ_k ρ_k Σ_i w_i ‖row i of Y2k‖² for W = diag(w) (m,), w = 1 if
         None (the held guard's trigger)."""
-        if self._tiled:  # Σ_ij ρ(j) w_i Y2_ij², ρ(j) the bound of column j's group
-            Y2 = self._Y2
-            Yw = Y2 if w is None else Y2 * w[:, None]
-            return float(np.vdot(Yw, Y2 * self._rho_columns))
-        Yg = self._Yg
-        rows = (Yg * Yg).sum(axis=2)  # (n, m)
-        return float(self.rho @ (rows.sum(axis=1) if w is None else rows @ w))
+        Y2 = self._Y2
+        return float(_k_group_trace(Y2, self._starts, self._width, self.rho,
+                                    np.ones(Y2.shape[0]) if w is None else w))
 
     def shapes(self) -> FloatArray:
         """H_k = Y2k Y2kᵀ (n, m, m), so that G_k = ρ_k H_k."""
-        Yg = self._Yg
-        return np.asarray(Yg @ Yg.transpose(0, 2, 1))
+        return np.asarray(_k_group_shapes(self._Y2, self._starts, self._width))
 
     def gains(self) -> FloatArray:
         """G_k = ρ_k Y2k Y2kᵀ (n, m, m)."""
         return self.rho[:, None, None] * self.shapes()
 
+    def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
+                 shared: bool) -> None:
+        """out −= Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k) in place, w_k = Y2kᵀ ũ, with δ_k =
+        deltas[0] if ``shared`` else deltas[first + k]."""
+        if self.n:
+            _k_group_subtract(out, self._Y2, self._starts, self._width, self.rho, ut, deltas,
+                              first, shared)
+
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
         """Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, for δ per term ``deltas`` (n,)."""
-        if self._tiled:  # w = Y2ᵀ ũ at once; Σ_k c_k Y2k w_k = Y2 (c_k w_k)_k, one gemv each
-            Y2 = self._Y2
-            W = (ut @ Y2).reshape(self.n, -1)  # (n, w): w_k = Y2kᵀ ũ
-            coef = self.rho / (np.sqrt((W * W).sum(axis=1)) + deltas)
-            return np.asarray(Y2 @ (W * coef[:, None]).ravel())
-        Yg = self._Yg
-        W = ut @ Yg  # (n, w): w_k = Y2kᵀ ũ
-        coef = self.rho / (np.sqrt((W * W).sum(axis=1)) + deltas)
-        return np.asarray(coef @ (Yg @ W[:, :, None])[:, :, 0])
+        out = np.zeros(self._Y2.shape[0])
+        self.subtract(out, ut, np.asarray(deltas, dtype=float), 0, False)
+        return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
         """ρ_k ‖Y2kᵀ ũ‖ (n,): the largest ũᵀ Y2k (a_k − a0_k) over ‖a_k − a0_k‖ ≤ ρ_k."""
-        W = ut @ self._Yg
-        return np.asarray(self.rho * np.sqrt((W * W).sum(axis=1)))
+        return np.asarray(self.rho * _k_group_norms(self._Y2, self._starts, self._width, ut))
 
     def vdot_bound(self, deltas: FloatArray) -> FloatArray:
         """ρ_k δ_k (n,): each term's share of V̇'s δ budget."""
@@ -201,11 +323,9 @@ class NormDisturbanceTerm(_DisturbanceTerms):
 
     def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
         """This step's χ1 from Ω (nv, m) and q̇ (nv,)."""
-        nb, c1, c2 = self._nb, self.c1, self.c2
+        c1, c2 = self.c1, self.c2
         assert isinstance(c1, float) and isinstance(c2, float)
-        self.chi = (_norm2(Om, nb) * (c1 + c2 * (math.sqrt(qdot[:nb].dot(qdot[:nb]))
-                                                 + math.sqrt(qdot[nb:].dot(qdot[nb:]))))
-                    if self.active else 0.0)
+        self.chi = _k_norm_chi(Om, self._nb, c1, c2, qdot) if self.active else 0.0
 
     @property
     def live(self) -> int:
@@ -226,11 +346,17 @@ class NormDisturbanceTerm(_DisturbanceTerms):
         """G = χ1² I (live, m, m)."""
         return np.full((self.live, 1, 1), self.chi ** 2) * np.eye(m)
 
+    def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
+                 shared: bool) -> None:
+        """out −= χ1² ũ/(χ1 ‖ũ‖ + δ) in place, δ = deltas[0] if ``shared`` else
+        deltas[first] (nothing if χ1 = 0)."""
+        if self.chi > 0:
+            _k_norm_subtract(out, self.chi, ut, float(deltas[0 if shared else first]))
+
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
-        chi = self.chi
-        if chi <= 0:
-            return np.zeros(ut.size)
-        return np.asarray(chi**2 * ut / (chi * _norm(ut) + float(deltas[0])))
+        out = np.zeros(ut.size)
+        self.subtract(out, ut, deltas, 0, False)
+        return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
         return np.full(self.live, self.chi * float(np.linalg.norm(ut)))
@@ -251,62 +377,67 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
                                      f"{c1!r}")
         super().__init__(as_gains("c1", c1, nv), as_gains("c2", c2, nv))
         self.m = m  # the axes of u
-        self.chi = np.zeros(m)
-        self.axes: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
-        self._zero, self._none = self.chi, self.axes
+        self._zero = np.zeros(m)
+        self.chi = self._zero
+        # this step's live count, live mask Σ_{χ_i > 0} 2^i and ‖χ‖ (from the bind kernel)
+        self._live, self._mask, self._norm = 0, 0, 0.0
 
     def bind(self, Om: FloatArray, qdot: FloatArray) -> None:
         """This step's χ (m,) and live axes from Ω (nv, m) and q̇ (nv,)."""
         if self.active:
-            self.chi = np.abs(Om).T @ (self.c1 + self.c2 * np.abs(qdot))
-            self.axes = np.flatnonzero(self.chi > 0)
+            c1, c2 = self.c1, self.c2
+            assert isinstance(c1, np.ndarray) and isinstance(c2, np.ndarray)
+            self.chi, self._live, self._mask, self._norm = _k_axis_chi(Om, c1, c2, qdot)
         else:
-            self.chi, self.axes = self._zero, self._none
+            self.chi, self._live, self._mask, self._norm = self._zero, 0, 0, 0.0
+
+    @property
+    def axes(self) -> NDArray[np.intp]:
+        """The live axes (χ_i > 0), in order."""
+        return np.flatnonzero(self.chi > 0)
 
     @property
     def live(self) -> int:
-        return int(self.axes.size)
+        return self._live
 
     def live_key(self) -> object:
-        """Which terms are live: the live axes (as bytes, comparable with ==)."""
-        return self.axes.tobytes()
+        """Which terms are live: the live axes as the mask Σ_{χ_i > 0} 2^i."""
+        return self._mask
 
     def chi_norm(self) -> float:
-        return _norm(self.chi) if self.active else 0.0
+        return self._norm
 
     def trace(self, m: int, w: FloatArray | None = None) -> float:
         """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None)."""
+        if not self._live:
+            return 0.0
         return float(self.chi @ self.chi if w is None else (self.chi * self.chi) @ w)
 
     def gains(self, m: int) -> FloatArray:
         """G_i = χ_i² e_i e_iᵀ (live, m, m)."""
-        G = np.zeros((self.live, m, m))
-        G[np.arange(self.live), self.axes, self.axes] = self.chi[self.axes] ** 2
+        axes = self.axes
+        G = np.zeros((axes.size, m, m))
+        G[np.arange(axes.size), axes, axes] = self.chi[axes] ** 2
         return G
 
+    def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
+                 shared: bool) -> None:
+        """out_i −= χ_i² ũ_i/(χ_i |ũ_i| + δ_i) in place on the live axes, δ_i = deltas[0] if
+        ``shared`` else deltas[first + j] for the j-th live axis."""
+        if self._live:
+            _k_axis_subtract(out, self.chi, ut, deltas, first, shared)
+
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
-        axes, chi = self.axes, self.chi
-        if axes.size == ut.size:  # every axis live (c1 > 0): the same numbers without indexing
-            return np.asarray(chi * chi * ut / (chi * np.abs(ut) + deltas))
         out = np.zeros(ut.size)
-        if axes.size:
-            c, ua = self.chi[axes], ut[axes]
-            out[axes] = c * c * ua / (c * np.abs(ua) + deltas)
-        return out
+        self.subtract(out, ut, np.asarray(deltas, dtype=float), 0, False)
+        return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
-        return np.asarray(self.chi[self.axes] * np.abs(ut[self.axes]))
+        axes = self.axes
+        return np.asarray(self.chi[axes] * np.abs(ut[axes]))
 
     def vdot_bound(self, deltas: FloatArray) -> FloatArray:
         return np.asarray(deltas, dtype=float).copy()
-
-
-def _norm2(Om: FloatArray, nb: int) -> float:
-    """‖Ω‖₂ of Ω = diag(Ω_I, I) with Ω_I (nb, 2): max(1, √λmax(Ω_Iᵀ Ω_I)) (the 2 × 2
-    eigenvalue in closed form)."""
-    OmI = Om[:nb, :2]
-    (a, b), (_, d) = (OmI.T @ OmI).tolist()
-    return max(1.0, math.sqrt(0.5 * (a + d) + math.hypot(0.5 * (a - d), b)))
 
 
 Disturbance = NormDisturbanceTerm | AxisDisturbanceTerms
@@ -363,23 +494,26 @@ class RobustTerms:
             return np.full(live, float(deltas[0])) if live else np.zeros(0)
         return deltas
 
+    def gain_sum(self) -> FloatArray:
+        """Σ G over all live terms (m, m): Σ_k ρ_k H_k, then the χ-terms' diagonal."""
+        G = self.parameters.gains().sum(axis=0) if self.parameters.n else np.zeros(
+            (self.m, self.m))
+        D = self.disturbance
+        if D.live:
+            G.flat[::self.m + 1] += np.asarray(D.chi) ** 2  # χ1² I, or χ_i² (0 off the live)
+        return np.asarray(G)
+
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
         """Σ of all terms' contributions r_k (m,) for ``deltas``."""
-        d = self.per_term(deltas)
-        n = self.parameters.n
-        out = self.parameters.rhs(ut, d[:n]) if n else np.zeros(self.m)
-        if self.disturbance.live:
-            out = out + self.disturbance.rhs(ut, d[n:])
-        return out
+        out = np.zeros(self.m)
+        self.subtract_from(out, ut, np.asarray(deltas, dtype=float))
+        return -out
 
     def subtract_from(self, rhs: FloatArray, ut: FloatArray, deltas: FloatArray) -> None:
-        """rhs −= each family's contribution, in place (the law's order of operations)."""
-        d = self.per_term(deltas)
-        n = self.parameters.n
-        if n:
-            rhs -= self.parameters.rhs(ut, d[:n])
-        if self.disturbance.live:
-            rhs -= self.disturbance.rhs(ut, d[n:])
+        """rhs −= each family's contribution, in place (the law's order of operations: the
+        parameter terms' sum, then the disturbance terms')."""
+        self.parameters.subtract(rhs, ut, deltas, 0, self.shared_delta)
+        self.disturbance.subtract(rhs, ut, deltas, self.parameters.n, self.shared_delta)
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
         """The uncertainty's largest ũᵀ (uncertainty) per live term, inside its bound."""

@@ -28,6 +28,13 @@ constant plain trace is seen), or when the live set changes (which terms are liv
 which axes, not only how many: in the paper's shared form there is one δ whether the χ1-term
 is live or not, and in the split form two live axes can swap at the same count). The hold is
 not part of the proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not.
+
+The generalised eigenvalues are compiled kernels (:func:`mmrbd._jit.jit`, the ``_k_*``
+functions): λmax(G, N) for N ≻ 0 is λmax(L⁻¹ G L⁻ᵀ) with N = L Lᵀ (Cholesky; the reduction
+scipy's dsygvd makes) and a symmetric eigensolver (cyclic Jacobi, :func:`_k_sym_top`, in place
+of LAPACK's dsyevd: the same eigenvalues to round-off, without LAPACK's per-call workspace
+queries on these m × m matrices, m = 5 on the paper robot);
+the held check (weights 1/(M2)_ii, min diag M2) is one kernel call too.
 """
 
 from __future__ import annotations
@@ -36,12 +43,10 @@ import math
 from typing import Protocol
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dsyevd as _dsyevd
 from scipy.linalg.lapack import dsygvd as _dsygvd
-from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from mmrbd._checks import FloatArray
+from mmrbd._jit import jit
 from mmrbd.errors import ControllerError, ModelError
 
 from .robust_terms import AxisDisturbanceTerms, RobustTerms
@@ -68,6 +73,169 @@ class SamplingGuard(Protocol):
         ...
 
 
+@jit
+def _k_diag_weights(M2: FloatArray) -> tuple[FloatArray, float]:
+    """(1/(M2)_ii (m,), min_i (M2)_ii): the held check's weights and its mass floor."""
+    m = M2.shape[0]
+    w = np.empty(m)
+    low = M2[0, 0]
+    for i in range(m):
+        w[i] = 1.0 / M2[i, i]
+        low = min(low, M2[i, i])
+    return w, low
+
+
+@jit
+def _k_cholesky_inverse(N: FloatArray) -> tuple[FloatArray, bool]:
+    """(L⁻¹ (m, m) lower triangular, True) for N = L Lᵀ (the lower triangle of N is read),
+    or (·, False) if N is not positive definite (a pivot ≤ 0 or NaN, LAPACK dpotrf's test)."""
+    m = N.shape[0]
+    L = np.zeros((m, m))
+    Li = np.zeros((m, m))
+    for j in range(m):
+        s = N[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return Li, False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, m):
+            s = N[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    for j in range(m):  # L Li = I column by column (forward substitution)
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, m):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * Li[k, j]
+            Li[i, j] = s / L[i, i]
+    return Li, True
+
+
+@jit
+def _k_rotate(a: FloatArray, i: int, j: int, k: int, l: int, s: float, tau: float) -> None:
+    """One Jacobi rotation of the pair (a_ij, a_kl)."""
+    g, h = a[i, j], a[k, l]
+    a[i, j] = g - s * (h + g * tau)
+    a[k, l] = h + s * (g - h * tau)
+
+
+@jit
+def _k_sym_top(C: FloatArray) -> float:
+    """λmax of a symmetric C (m, m) (its upper triangle is read) by cyclic Jacobi rotations
+    (Rutishauser's; Press et al., Numerical Recipes, ``jacobi``): backward stable, the
+    eigenvalues to round-off of ‖C‖, ≈ 5 sweeps for m ≤ 10; no allocation beyond three
+    (m,) vectors and one copy."""
+    m = C.shape[0]
+    a = C.copy()
+    d = np.empty(m)
+    for i in range(m):
+        d[i] = a[i, i]
+    b = d.copy()
+    z = np.zeros(m)
+    for sweep in range(1, 60):
+        off = 0.0
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                off += abs(a[p, q])
+        if off == 0.0:
+            break
+        tresh = 0.2 * off / (m * m) if sweep < 4 else 0.0
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                g = 100.0 * abs(a[p, q])
+                if sweep > 4 and abs(d[p]) + g == abs(d[p]) and abs(d[q]) + g == abs(d[q]):
+                    a[p, q] = 0.0
+                elif abs(a[p, q]) > tresh:
+                    h = d[q] - d[p]
+                    if abs(h) + g == abs(h):
+                        t = a[p, q] / h
+                    else:
+                        theta = 0.5 * h / a[p, q]
+                        t = 1.0 / (abs(theta) + math.sqrt(1.0 + theta * theta))
+                        if theta < 0.0:
+                            t = -t
+                    c = 1.0 / math.sqrt(1.0 + t * t)
+                    s = t * c
+                    tau = s / (1.0 + c)
+                    h = t * a[p, q]
+                    z[p] -= h
+                    z[q] += h
+                    d[p] -= h
+                    d[q] += h
+                    a[p, q] = 0.0
+                    for j in range(p):
+                        _k_rotate(a, j, p, j, q, s, tau)
+                    for j in range(p + 1, q):
+                        _k_rotate(a, p, j, j, q, s, tau)
+                    for j in range(q + 1, m):
+                        _k_rotate(a, p, j, q, j, s, tau)
+        for i in range(m):
+            b[i] += z[i]
+            d[i] = b[i]
+            z[i] = 0.0
+    return float(d.max())
+
+
+@jit
+def _k_top_congruent(Li: FloatArray, H: FloatArray) -> FloatArray:
+    """λmax(Li H_k Liᵀ) (n,) for a stack H (n, m, m) of symmetric matrices."""
+    n, m = H.shape[0], H.shape[1]
+    out = np.empty(n)
+    T = np.empty((m, m))
+    C = np.empty((m, m))
+    for k in range(n):
+        for a in range(m):  # T = Li H_k (Li lower triangular)
+            for b in range(m):
+                acc = 0.0
+                for c in range(a + 1):
+                    acc += Li[a, c] * H[k, c, b]
+                T[a, b] = acc
+        for a in range(m):  # C = T Liᵀ, one triangle, mirrored (symmetric exactly)
+            for b in range(a + 1):
+                acc = 0.0
+                for c in range(b + 1):
+                    acc += T[a, c] * Li[b, c]
+                C[a, b] = acc
+                C[b, a] = acc
+        out[k] = _k_sym_top(C)
+    return out
+
+
+@jit
+def _k_gain_scale(A: FloatArray, M2: FloatArray, Kp: FloatArray, limit: float) -> float:
+    """x = 1/λmax(A, limit·M2 − diag(Kp)) (∞ if λmax ≤ 0), or 0 if limit·M2 − diag(Kp) is not
+    positive definite."""
+    m = M2.shape[0]
+    N = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            N[i, j] = limit * M2[i, j] - (Kp[i] if i == j else 0.0)
+    Li, ok = _k_cholesky_inverse(N)
+    if not ok:
+        return 0.0
+    H = np.empty((1, m, m))
+    H[0] = A
+    lam = _k_top_congruent(Li, H)[0]
+    return math.inf if lam <= 0 else 1.0 / lam
+
+
+@jit
+def _k_normalised_sum(H: FloatArray, lam: FloatArray, m: int) -> FloatArray:
+    """Σ_{λ_k > 0} H_k/λ_k (m, m) (as H_k × (1/λ_k)) for a stack H (n, m, m)."""
+    A = np.zeros((m, m))
+    for k in range(H.shape[0]):
+        if lam[k] > 0:
+            wk = 1.0 / lam[k]
+            for a in range(m):
+                for b in range(m):
+                    A[a, b] += wk * H[k, a, b]
+    return A
+
+
 def _inv(x: float) -> float:
     """1/x with 1/0 = ∞ and 1/∞ = 0."""
     return math.inf if x == 0 else 1.0 / x
@@ -81,7 +249,8 @@ class _Guard:
         if not (period >= 0 and math.isfinite(period)):
             raise ModelError(f"guard_period must be ≥ 0 s, got {period}")
         self.dt, self.margin, self.period = float(dt), float(margin), float(period)
-        self._Kp = np.diag(np.asarray(Kp, float))
+        self._kp = np.array(Kp, dtype=float)  # diag(Kp) (m,), for the kernels
+        self._Kp = np.diag(self._kp)
         self.m = self._Kp.shape[0]
         self.reset()
 
@@ -103,17 +272,18 @@ class _Guard:
         if not n:
             return np.zeros(0), 0.0
         now = t if guarded else None  # the held result may be used and kept
-        d2 = M2.diagonal()
-        # the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: gain moving onto a light axis shows
-        trace = terms.trace(1.0 / d2) if now is not None else 0.0
-        mdiag = float(d2.min()) if now is not None else 0.0
-        key = terms.live_key() if now is not None else None
-        held = self._held
-        if now is not None and held is not None:
-            t0, g0, dc, tr0, m0, key0 = held
-            if (0.0 <= now - t0 < self.period and key == key0 and trace <= 1.05 * tr0
-                    and mdiag >= 0.95 * m0):
-                return np.maximum(delta, g0), dc
+        trace = mdiag = 0.0
+        key = None
+        if now is not None:
+            # the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: gain moving onto a light axis shows
+            w, mdiag = _k_diag_weights(M2)
+            trace, key = terms.trace(w), terms.live_key()
+            held = self._held
+            if held is not None:
+                t0, g0, dc, tr0, m0, key0 = held
+                if (0.0 <= now - t0 < self.period and key == key0 and trace <= 1.05 * tr0
+                        and mdiag >= 0.95 * m0):
+                    return np.maximum(delta, g0), dc
         g, delta_c = (self._shared if terms.shared_delta else self._per_term)(terms, M2, guarded)
         if g is None:
             return np.full(n, delta), delta_c
@@ -124,7 +294,7 @@ class _Guard:
     def _shared(self, terms: RobustTerms, M2: FloatArray, guarded: bool
                 ) -> tuple[FloatArray | None, float]:
         """One δ: the scales of G = Σ G_k directly."""
-        s_c, s_g = self.scales(terms.gains().sum(axis=0), M2, guarded)
+        s_c, s_g = self.scales(terms.gain_sum(), M2, guarded)
         return (None if s_g is None else np.array([s_g])), s_c
 
     def _per_term(self, terms: RobustTerms, M2: FloatArray, guarded: bool
@@ -138,8 +308,7 @@ class _Guard:
         lam_k = np.concatenate((P.rho * lam_h, lam_d))
         if not (lam_k > 0).any():
             return None, 0.0
-        wh = np.divide(1.0, lam_h, out=np.zeros(P.n), where=lam_h > 0)
-        A = (wh @ H.reshape(P.n, m * m)).reshape(m, m) if P.n else np.zeros((m, m))
+        A = _k_normalised_sum(H, lam_h, m)
         if lam_d.size:
             A += A_d
         s_c, s_g = self.scales(A, M2, guarded)
@@ -163,7 +332,7 @@ class _Metric:
     def disturbance(self, terms: RobustTerms) -> tuple[FloatArray, FloatArray]:
         """(λ_k of the live disturbance terms, Σ G_k/λ_k (m, m)) from the rank-one and identity
         closed forms λ(χ_i² e_i e_iᵀ) = χ_i² λ(e_i e_iᵀ), λ(χ1² I) = χ1² λ(I)."""
-        D, m = terms.disturbance, self.inv_diag.size
+        D, m = terms.disturbance, terms.m
         A = np.zeros((m, m))
         if not D.live:
             return np.zeros(0), A
@@ -179,24 +348,23 @@ class _GeneralizedMetric(_Metric):
     """λ(G) = λmax(G, M2) from one Cholesky factor M2 = L Lᵀ: λ(L⁻¹ G L⁻ᵀ), M2⁻¹ = L⁻ᵀ L⁻¹."""
 
     def __init__(self, M2: FloatArray) -> None:
-        L, info = _dpotrf(M2, lower=1, clean=1)
-        if info == 0:
-            Li, info = _dtrtri(L, lower=1)
-        if info != 0:
-            raise ControllerError(f"M2 = Ωᵀ M Ω is not positive definite (LAPACK info {info})")
+        Li, ok = _k_cholesky_inverse(M2)
+        if not ok:
+            raise ControllerError("M2 = Ωᵀ M Ω is not positive definite (its Cholesky "
+                                  "factorisation failed)")
         self._Li = Li
-        self.inv_diag = np.asarray((Li * Li).sum(axis=0), dtype=float)
         self._M2 = M2
+
+    @property
+    def inv_diag(self) -> FloatArray:  # type: ignore[override]
+        return np.asarray((self._Li * self._Li).sum(axis=0), dtype=float)
 
     @property
     def inv_min(self) -> float:  # type: ignore[override]
         return 1.0 / float(np.linalg.eigvalsh(self._M2)[0])
 
     def top(self, H: FloatArray) -> FloatArray:
-        Li = self._Li
-        # one LAPACK dsyevd per term: a batched np.linalg.eigvalsh costs more on a few 5 × 5
-        return np.array([_dsyevd(Hk, compute_v=0, lower=1)[0][-1] for Hk in Li @ H @ Li.T],
-                        dtype=float)
+        return np.asarray(_k_top_congruent(self._Li, H))
 
 
 class _ErrataMetric(_Metric):
@@ -241,13 +409,7 @@ class GeneralizedGuard(_Guard):
 
     def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
         """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
-        w, _, info = _dsygvd(A, limit * M2 - self._Kp, jobz="N")
-        if info > self.m:  # dsygvd: the metric's Cholesky factorisation failed
-            return 0.0
-        if info != 0:
-            raise ControllerError(f"the sampling guard's eigenproblem failed (dsygvd info {info})")
-        lam = float(w[-1])
-        return math.inf if lam <= 0 else 1.0 / lam
+        return float(_k_gain_scale(A, M2, self._kp, limit))
 
 
 class ErrataGuard(_Guard):
