@@ -155,6 +155,15 @@ def _k_axis_chi(Om: FloatArray, c1: FloatArray, c2: FloatArray,
 
 
 @jit
+def _k_axis_trace(chi: FloatArray, w: FloatArray) -> float:
+    """Σ_i w_i χ_i² = trace(diag(w) Σ_i χ_i² e_i e_iᵀ)."""
+    tr = 0.0
+    for i in range(chi.size):
+        tr += w[i] * (chi[i] * chi[i])
+    return tr
+
+
+@jit
 def _k_axis_subtract(out: FloatArray, chi: FloatArray, ut: FloatArray, deltas: FloatArray,
                      first: int, shared: bool) -> None:
     """out_i −= χ_i² ũ_i/(χ_i |ũ_i| + δ) on the live axes (χ_i > 0), the j-th live axis with
@@ -411,7 +420,7 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
         """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None)."""
         if not self._live:
             return 0.0
-        return float(self.chi @ self.chi if w is None else (self.chi * self.chi) @ w)
+        return float(_k_axis_trace(self.chi, np.ones(m) if w is None else w))
 
     def gains(self, m: int) -> FloatArray:
         """G_i = χ_i² e_i e_iᵀ (live, m, m)."""

@@ -19,7 +19,8 @@ Two strategies behind one protocol (:class:`SamplingGuard`):
 * :class:`GeneralizedGuard` (default): exact, with generalised eigenvalues: λ(G) = λmax(G, M2),
   and the scale in closed form, x = 1/λmax(A, L·M2 − Kp) for the limit L (see ``scales``).
 * :class:`ErrataGuard`: ERRATA's bound λ(G) = λmax(G)/λmin(M2), without Kp:
-  δ_c = λ(G) T/2, δ = margin × δ_c. Cruder (3.8 × δ_c on ``dongxu``).
+  δ_c = λ(G) T/2, δ = margin × δ_c. Cruder (3.8 × δ_c on ``dongxu``). It is the generalised
+  guard's eigenproblem with M2 replaced by λmin(M2) I and Kp by 0 (one code path for both).
 
 Both hold their result for ``period`` seconds between evaluations (0: every step), and
 re-evaluate early when the M2-weighted trace Σ_i (Σ G)_ii/(M2)_ii grows or min diag(M2) falls
@@ -29,12 +30,12 @@ which axes, not only how many: in the paper's shared form there is one δ whethe
 is live or not, and in the split form two live axes can swap at the same count). The hold is
 not part of the proof: V̇ ≤ … + Σ ρ_k δ_k holds for any δ_k > 0, held or not.
 
-The generalised eigenvalues are compiled kernels (:func:`mmrbd._jit.jit`, the ``_k_*``
-functions): λmax(G, N) for N ≻ 0 is λmax(L⁻¹ G L⁻ᵀ) with N = L Lᵀ (Cholesky; the reduction
-scipy's dsygvd makes) and a symmetric eigensolver (cyclic Jacobi, :func:`_k_sym_top`, in place
-of LAPACK's dsyevd: the same eigenvalues to round-off, without LAPACK's per-call workspace
-queries on these m × m matrices, m = 5 on the paper robot);
-the held check (weights 1/(M2)_ii, min diag M2) is one kernel call too.
+The evaluation is compiled (:func:`mmrbd._jit.jit`, the ``_k_*`` functions; one call,
+:func:`_k_per_term`, for the per-term guard): λmax(G, N) for N ≻ 0 is λmax(L⁻¹ G L⁻ᵀ) with
+N = L Lᵀ (Cholesky: the reduction scipy's dsygvd makes) and a symmetric eigensolver (cyclic
+Jacobi, :func:`_k_sym_eigvals`, in place of LAPACK's dsyevd: the same eigenvalues to round-off,
+without LAPACK's per-call workspace queries on these m × m matrices, m = 5 on the paper robot).
+The held check's weights 1/(M2)_ii and min diag M2 are one kernel call.
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ import math
 from typing import Protocol
 
 import numpy as np
-from scipy.linalg.lapack import dsygvd as _dsygvd
 
 from mmrbd._checks import FloatArray
 from mmrbd._jit import jit
@@ -124,8 +124,9 @@ def _k_rotate(a: FloatArray, i: int, j: int, k: int, l: int, s: float, tau: floa
 
 
 @jit
-def _k_sym_top(C: FloatArray) -> float:
-    """λmax of a symmetric C (m, m) (its upper triangle is read) by cyclic Jacobi rotations
+def _k_sym_eigvals(C: FloatArray) -> FloatArray:
+    """The eigenvalues (m,), unordered, of a symmetric C (m, m) (its upper triangle is read)
+    by cyclic Jacobi rotations
     (Rutishauser's; Press et al., Numerical Recipes, ``jacobi``): backward stable, the
     eigenvalues to round-off of ‖C‖, ≈ 5 sweeps for m ≤ 10; no allocation beyond three
     (m,) vectors and one copy."""
@@ -177,7 +178,7 @@ def _k_sym_top(C: FloatArray) -> float:
             b[i] += z[i]
             d[i] = b[i]
             z[i] = 0.0
-    return float(d.max())
+    return d
 
 
 @jit
@@ -201,7 +202,7 @@ def _k_top_congruent(Li: FloatArray, H: FloatArray) -> FloatArray:
                     acc += T[a, c] * Li[b, c]
                 C[a, b] = acc
                 C[b, a] = acc
-        out[k] = _k_sym_top(C)
+        out[k] = _k_sym_eigvals(C).max()
     return out
 
 
@@ -236,9 +237,59 @@ def _k_normalised_sum(H: FloatArray, lam: FloatArray, m: int) -> FloatArray:
     return A
 
 
-def _inv(x: float) -> float:
+@jit
+def _k_inv(x: float) -> float:
     """1/x with 1/0 = ∞ and 1/∞ = 0."""
     return math.inf if x == 0 else 1.0 / x
+
+
+@jit
+def _k_per_term(H: FloatArray, rho: FloatArray, chi: FloatArray, norm_term: bool,
+                B: FloatArray, kp: FloatArray, limit_c: float, limit_g: float
+                ) -> tuple[FloatArray, float, float, int]:
+    """The per-term guard (module docstring) in the metric B (M2, or ERRATA's λmin(M2) I):
+    (λ_k per live term, s_c, s_g, status). λ_k = ρ_k λ(H_k) for the parameter terms (H_k
+    (n, m, m)), then the χ-terms in closed form: the χ1-term (``norm_term``, χ1 = chi[0])
+    λ = χ1²/λmin(B), or the live axes (χ_i > 0 of chi (m,)) λ_i = χ_i² (B⁻¹)_ii;
+    A = Σ G_k/λ_k; s = 1/x, x = 1/λmax(A, limit·B − diag(kp)) for limit_c, and for limit_g if
+    limit_g > 0 (else s_g = 0). status: 0 ok, 1 no λ_k > 0, 2 B not positive definite,
+    3 limit_g·B − diag(kp) not positive definite (Kp alone past the guard's limit)."""
+    m = B.shape[0]
+    Li, ok = _k_cholesky_inverse(B)
+    if not ok:
+        return np.zeros(0), 0.0, 0.0, 2
+    n = H.shape[0]
+    lam_h = _k_top_congruent(Li, H)
+    A = _k_normalised_sum(H, lam_h, m)
+    nd = 0
+    for i in range(chi.size):
+        if chi[i] > 0:
+            nd += 1
+    lam = np.empty(n + nd)
+    for k in range(n):
+        lam[k] = rho[k] * lam_h[k]
+    if norm_term and nd:  # λ(χ1² I) = χ1² λ(I), λ(I) = 1/λmin(B); G/λ = λmin(B) I
+        inv_min = 1.0 / _k_sym_eigvals(B).min()
+        lam[n] = chi[0] ** 2 * inv_min
+        for i in range(m):
+            A[i, i] += 1.0 / inv_min
+    elif nd:  # λ(χ_i² e_i e_iᵀ) = χ_i² (B⁻¹)_ii, (B⁻¹)_ii = Σ_r (L⁻¹)_ri²; G_i/λ_i on e_i e_iᵀ
+        j = n
+        for i in range(m):
+            if chi[i] > 0:
+                inv_ii = 0.0
+                for r in range(m):
+                    inv_ii += Li[r, i] * Li[r, i]
+                lam[j] = chi[i] ** 2 * inv_ii
+                A[i, i] += 1.0 / inv_ii
+                j += 1
+    if not (lam > 0).any():
+        return lam, 0.0, 0.0, 1
+    s_c = _k_inv(_k_gain_scale(A, B, kp, limit_c))
+    if not limit_g > 0:
+        return lam, s_c, 0.0, 0
+    x_g = _k_gain_scale(A, B, kp, limit_g)
+    return lam, s_c, _k_inv(x_g), 3 if x_g == 0.0 else 0
 
 
 class _Guard:
@@ -259,12 +310,44 @@ class _Guard:
         # min diag M2, the live set's key)
         self._held: tuple[float, FloatArray, float, float, float, object] | None = None
 
+    def _problem(self, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(B, kp): the held-loop eigenproblem λmax(diag(kp) + G/δ, B) the guard solves at this
+        M2 (the subclasses: exact, or ERRATA's bound)."""
+        raise NotImplementedError
+
+    def _limits(self, guarded: bool) -> tuple[float, float]:
+        """(L_c, L_g): λmax at the stability limit, 2/T, and at 1/margin, 2/(T margin) (0:
+        no guard value, unless ``guarded`` and margin > 0)."""
+        return 2.0 / self.dt, (2.0 / (self.dt * self.margin) if guarded and self.margin > 0
+                               else 0.0)
+
     def scales(self, A: FloatArray, M2: FloatArray, guarded: bool
                ) -> tuple[float, float | None]:
         """(s_c, s_g): the 1/δ multipliers of A (⪰ 0, the held gain per unit 1/δ) that put
         the held loop at its stability limit and at 1/margin (None unless ``guarded`` and
-        margin > 0)."""
-        raise NotImplementedError
+        margin > 0). In closed form, one generalised eigenproblem per limit L:
+        λmax(Kp + x A, B) ≤ L ⟺ Kp + x A ⪯ L B ⟺ x A ⪯ N = L B − Kp, and for N ≻ 0 that holds
+        iff x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, B) at L exactly (∞ when
+        A = 0), s = 1/x. N not positive definite means λmax(Kp, B) ≥ L: Kp alone reaches the
+        limit, x = 0; for the guard that is a ``ControllerError``."""
+        B, kp = self._problem(M2)
+        L_c, L_g = self._limits(guarded)
+        s_c = _k_inv(_k_gain_scale(A, B, kp, L_c))
+        if not L_g > 0:
+            return s_c, None
+        x_g = _k_gain_scale(A, B, kp, L_g)
+        if x_g == 0.0:
+            raise self._too_stiff(M2)
+        return s_c, _k_inv(x_g)
+
+    def _too_stiff(self, M2: FloatArray) -> ControllerError:
+        """Kp alone past the margin at this M2: T λmax(Kp, M2)/2 ≥ 1/margin."""
+        lam = _k_inv(_k_gain_scale(self._Kp, M2, np.zeros(self.m), 1.0))  # λmax(Kp, M2)
+        return ControllerError(
+            f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
+            f"{self.dt * lam / 2:.3g} ≥ 1/sampling_margin = {1 / self.margin:.3g}"
+            f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()}); "
+            f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
 
     def deltas(self, terms: RobustTerms, M2: FloatArray, delta: float, guarded: bool,
                t: float | None) -> tuple[FloatArray, float]:
@@ -299,129 +382,43 @@ class _Guard:
 
     def _per_term(self, terms: RobustTerms, M2: FloatArray, guarded: bool
                   ) -> tuple[FloatArray | None, float]:
-        """δ_k = s λ_k: λ_k of each term, then one scale for A = Σ G_k/λ_k."""
-        m, P = self.m, terms.parameters
-        metric = self._metric(M2)
-        H = P.shapes()  # G_k = ρ_k H_k, so G_k/λ_k = H_k/λ(H_k)
-        lam_h = metric.top(H)
-        lam_d, A_d = metric.disturbance(terms)
-        lam_k = np.concatenate((P.rho * lam_h, lam_d))
-        if not (lam_k > 0).any():
-            return None, 0.0
-        A = _k_normalised_sum(H, lam_h, m)
-        if lam_d.size:
-            A += A_d
-        s_c, s_g = self.scales(A, M2, guarded)
-        delta_c = float(s_c * lam_k.max())
-        return (None if s_g is None else s_g * lam_k), delta_c
-
-    def _metric(self, M2: FloatArray) -> _Metric:
-        raise NotImplementedError
-
-
-class _Metric:
-    """λ(G) of the guard for G of the terms' shapes at this M2 (see the subclasses)."""
-
-    inv_diag: FloatArray  # λ(e_i e_iᵀ) (m,)
-    inv_min: float  # λ(I)
-
-    def top(self, H: FloatArray) -> FloatArray:
-        """λ(H_k) for a stack H (n, m, m)."""
-        raise NotImplementedError
-
-    def disturbance(self, terms: RobustTerms) -> tuple[FloatArray, FloatArray]:
-        """(λ_k of the live disturbance terms, Σ G_k/λ_k (m, m)) from the rank-one and identity
-        closed forms λ(χ_i² e_i e_iᵀ) = χ_i² λ(e_i e_iᵀ), λ(χ1² I) = χ1² λ(I)."""
-        D, m = terms.disturbance, terms.m
-        A = np.zeros((m, m))
-        if not D.live:
-            return np.zeros(0), A
+        """δ_k = s λ_k: λ_k of each term, then one scale for A = Σ G_k/λ_k (one kernel call,
+        :func:`_k_per_term`)."""
+        D = terms.disturbance
         if isinstance(D, AxisDisturbanceTerms):
-            axes, d = D.axes, self.inv_diag
-            A[axes, axes] = 1.0 / d[axes]
-            return np.asarray(D.chi[axes] ** 2 * d[axes]), A
-        A[np.diag_indices(m)] = 1.0 / self.inv_min
-        return np.array([D.chi ** 2 * self.inv_min]), A
-
-
-class _GeneralizedMetric(_Metric):
-    """λ(G) = λmax(G, M2) from one Cholesky factor M2 = L Lᵀ: λ(L⁻¹ G L⁻ᵀ), M2⁻¹ = L⁻ᵀ L⁻¹."""
-
-    def __init__(self, M2: FloatArray) -> None:
-        Li, ok = _k_cholesky_inverse(M2)
-        if not ok:
+            chi, norm_term = np.asarray(D.chi, dtype=float), False
+        else:
+            chi, norm_term = np.array([D.chi], dtype=float), True
+        B, kp = self._problem(M2)
+        L_c, L_g = self._limits(guarded)
+        lam_k, s_c, s_g, status = _k_per_term(terms.parameters.shapes(), terms.parameters.rho,
+                                              chi, norm_term, B, kp, L_c, L_g)
+        if status == 2:
             raise ControllerError("M2 = Ωᵀ M Ω is not positive definite (its Cholesky "
                                   "factorisation failed)")
-        self._Li = Li
-        self._M2 = M2
-
-    @property
-    def inv_diag(self) -> FloatArray:  # type: ignore[override]
-        return np.asarray((self._Li * self._Li).sum(axis=0), dtype=float)
-
-    @property
-    def inv_min(self) -> float:  # type: ignore[override]
-        return 1.0 / float(np.linalg.eigvalsh(self._M2)[0])
-
-    def top(self, H: FloatArray) -> FloatArray:
-        return np.asarray(_k_top_congruent(self._Li, H))
-
-
-class _ErrataMetric(_Metric):
-    """ERRATA: λ(G) = λmax(G)/λmin(M2)."""
-
-    def __init__(self, M2: FloatArray) -> None:
-        self._lmin = float(np.linalg.eigvalsh(M2)[0])
-        self.inv_diag = np.full(M2.shape[0], 1.0 / self._lmin)
-        self.inv_min = 1.0 / self._lmin
-
-    def top(self, H: FloatArray) -> FloatArray:
-        if not H.shape[0]:
-            return np.zeros(0)
-        return np.asarray(np.linalg.eigvalsh(H)[:, -1] / self._lmin, dtype=float)
+        if status == 3:
+            raise self._too_stiff(M2)
+        if status == 1:
+            return None, 0.0
+        delta_c = float(s_c * lam_k.max())
+        return (s_g * lam_k if L_g > 0 else None), delta_c
 
 
 class GeneralizedGuard(_Guard):
     """T λmax(Kp + Σ G_k/δ_k, M2)/2 = 1/margin exactly (generalised eigenvalues)."""
 
-    def _metric(self, M2: FloatArray) -> _Metric:
-        return _GeneralizedMetric(M2)
-
-    def scales(self, A: FloatArray, M2: FloatArray, guarded: bool
-               ) -> tuple[float, float | None]:
-        """In closed form, one generalised eigenproblem per limit L: λmax(Kp + x A, M2) ≤ L ⟺
-        Kp + x A ⪯ L M2 ⟺ x A ⪯ N = L M2 − Kp, and for N ≻ 0 that holds iff
-        x λmax(A, N) ≤ 1, so x = 1/λmax(A, N) puts λmax(Kp + x A, M2) at L exactly (∞ when
-        A = 0), s = 1/x. N not positive definite means λmax(Kp, M2) ≥ L: Kp alone reaches the
-        limit, x = 0; for the guard that is a ``ControllerError``."""
-        x_c = self._gain_scale(A, M2, 2.0 / self.dt)
-        if not (guarded and self.margin > 0):
-            return _inv(x_c), None
-        x_g = self._gain_scale(A, M2, 2.0 / (self.dt * self.margin))
-        if x_g == 0.0:
-            w, _, _ = _dsygvd(self._Kp, M2, jobz="N")
-            raise ControllerError(
-                f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
-                f"{self.dt * float(w[-1]) / 2:.3g} ≥ 1/sampling_margin = {1 / self.margin:.3g}"
-                f" at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()}); "
-                f"lower Kp on the light axes, raise the control rate, or lower sampling_margin")
-        return _inv(x_c), _inv(x_g)
-
-    def _gain_scale(self, A: FloatArray, M2: FloatArray, limit: float) -> float:
-        """x = 1/λmax(A, limit·M2 − Kp), or 0 if limit·M2 − Kp is not positive definite."""
-        return float(_k_gain_scale(A, M2, self._kp, limit))
+    def _problem(self, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return M2, self._kp
 
 
 class ErrataGuard(_Guard):
-    """ERRATA's bound: δ_c = λmax(A)/λmin(M2) · T/2, δ = margin × δ_c (Kp left out)."""
+    """ERRATA's bound: δ_c = λmax(A)/λmin(M2) · T/2, δ = margin × δ_c (Kp left out): the
+    generalised guard's eigenproblem with M2 replaced by λmin(M2) I and Kp by 0, so that
+    λ(G) = λmax(G)/λmin(M2) and s = λmax(A)/λmin(M2) · T/(2 margin)."""
 
-    def _metric(self, M2: FloatArray) -> _Metric:
-        return _ErrataMetric(M2)
-
-    def scales(self, A: FloatArray, M2: FloatArray, guarded: bool
-               ) -> tuple[float, float | None]:
-        s_c = float(np.linalg.eigvalsh(A)[-1]) / float(np.linalg.eigvalsh(M2)[0]) * self.dt / 2.0
-        return s_c, (self.margin * s_c if guarded and self.margin > 0 else None)
+    def _problem(self, M2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        lmin = float(np.linalg.eigvalsh(M2)[0])
+        return lmin * np.eye(self.m), np.zeros(self.m)
 
 
 _GUARDS: dict[str, type[_Guard]] = {"generalized": GeneralizedGuard, "errata": ErrataGuard}
