@@ -197,6 +197,15 @@ def _k_norm_chi(Om: FloatArray, nb: int, c1: float, c2: float, qdot: FloatArray)
 
 
 @jit
+def _k_sum(w: FloatArray) -> float:
+    """Σ_i w_i, in order."""
+    acc = 0.0
+    for i in range(w.size):
+        acc += w[i]
+    return acc
+
+
+@jit
 def _k_norm_subtract(out: FloatArray, chi: float, ut: FloatArray, delta: float) -> None:
     """out −= χ1² ũ/(χ1 ‖ũ‖ + δ)."""
     s = 0.0
@@ -349,7 +358,9 @@ class NormDisturbanceTerm(_DisturbanceTerms):
 
     def trace(self, m: int, w: FloatArray | None = None) -> float:
         """trace(W χ1² I), W = diag(w) (I if None)."""
-        return (m if w is None else float(w.sum())) * self.chi ** 2
+        if not self.chi > 0:
+            return 0.0
+        return (m if w is None else _k_sum(w)) * self.chi ** 2
 
     def gains(self, m: int) -> FloatArray:
         """G = χ1² I (live, m, m)."""

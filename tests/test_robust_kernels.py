@@ -271,3 +271,5 @@ def test_norm_disturbance_kernels_against_the_formulas():
             rt._k_norm_subtract(out, chi, ut, d)
             np.testing.assert_allclose(
                 out, base - chi**2 * ut / (chi * np.linalg.norm(ut) + d), rtol=RTOL)
+            w = rng.uniform(0.1, 10.0, m)
+            assert rt._k_sum(w) == pytest.approx(float(np.sum(w)), rel=RTOL)
