@@ -12,8 +12,9 @@ error ũ (m,) [m/s | rad/s]. Each term offers
 * ``worst_case``: the uncertainty's largest ũᵀ (uncertainty) inside that bound,
   ρ_k ‖Y2kᵀ ũ‖ or χ_k ‖ũ_k‖.
 
-Terms of one shape are evaluated together by one family object, vectorised over the family's
-terms (a few 5 × 10 blocks: one numpy call per family, not one per term):
+Terms of one shape are evaluated together by one family object, one compiled kernel call per
+family and operation, not one per term (``subtract``: rhs −= the family's Σ r_k in place, the
+law's hot path; ``rhs`` is the same kernel on zeros):
 
 * :class:`ParameterTerms`: − ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, one term per group of
   Slotine–Li parameters with ‖a_k − a0_k‖ ≤ ρ_k. The paper's form is one group over all
@@ -32,7 +33,7 @@ The per-step arithmetic (χ from Ω and q̇, the terms' contributions, the weigh
 shapes H_k) is in compiled kernels (:func:`mmrbd._jit.jit`, the ``_k_*`` functions) on Y2's
 columns: a group is its first column and a width (10 per body, or all p), so one kernel covers
 the paper's one group, every body, and any subset of the bodies. The methods check nothing on
-the hot path: ``bind`` takes the controller's arrays (float64, C-contiguous Y2).
+the hot path: ``bind`` keeps the controller's float64 arrays as given (views, not copies).
 """
 
 from __future__ import annotations
