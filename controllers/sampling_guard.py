@@ -182,27 +182,33 @@ def _k_sym_eigvals(C: FloatArray) -> FloatArray:
 
 
 @jit
-def _k_top_congruent(Li: FloatArray, H: FloatArray) -> FloatArray:
-    """λmax(Li H_k Liᵀ) (n,) for a stack H (n, m, m) of symmetric matrices."""
-    n, m = H.shape[0], H.shape[1]
-    out = np.empty(n)
+def _k_top_one(Li: FloatArray, G: FloatArray) -> float:
+    """λmax(Li G Liᵀ) for a symmetric G (m, m) and a lower triangular Li."""
+    m = G.shape[0]
     T = np.empty((m, m))
     C = np.empty((m, m))
-    for k in range(n):
-        for a in range(m):  # T = Li H_k (Li lower triangular)
-            for b in range(m):
-                acc = 0.0
-                for c in range(a + 1):
-                    acc += Li[a, c] * H[k, c, b]
-                T[a, b] = acc
-        for a in range(m):  # C = T Liᵀ, one triangle, mirrored (symmetric exactly)
-            for b in range(a + 1):
-                acc = 0.0
-                for c in range(b + 1):
-                    acc += T[a, c] * Li[b, c]
-                C[a, b] = acc
-                C[b, a] = acc
-        out[k] = _k_sym_eigvals(C).max()
+    for a in range(m):  # T = Li G
+        for b in range(m):
+            acc = 0.0
+            for c in range(a + 1):
+                acc += Li[a, c] * G[c, b]
+            T[a, b] = acc
+    for a in range(m):  # C = T Liᵀ, one triangle, mirrored (symmetric exactly)
+        for b in range(a + 1):
+            acc = 0.0
+            for c in range(b + 1):
+                acc += T[a, c] * Li[b, c]
+            C[a, b] = acc
+            C[b, a] = acc
+    return float(_k_sym_eigvals(C).max())
+
+
+@jit
+def _k_top_congruent(Li: FloatArray, H: FloatArray) -> FloatArray:
+    """λmax(Li H_k Liᵀ) (n,) for a stack H (n, m, m) of symmetric matrices."""
+    out = np.empty(H.shape[0])
+    for k in range(H.shape[0]):
+        out[k] = _k_top_one(Li, H[k])
     return out
 
 
@@ -218,9 +224,7 @@ def _k_gain_scale(A: FloatArray, M2: FloatArray, Kp: FloatArray, limit: float) -
     Li, ok = _k_cholesky_inverse(N)
     if not ok:
         return 0.0
-    H = np.empty((1, m, m))
-    H[0] = A
-    lam = _k_top_congruent(Li, H)[0]
+    lam = _k_top_one(Li, A)
     return math.inf if lam <= 0 else 1.0 / lam
 
 
