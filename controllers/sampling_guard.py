@@ -74,15 +74,14 @@ class SamplingGuard(Protocol):
 
 
 @jit
-def _k_diag_weights(M2: FloatArray) -> tuple[FloatArray, float]:
-    """(1/(M2)_ii (m,), min_i (M2)_ii): the held check's weights and its mass floor."""
-    m = M2.shape[0]
-    w = np.empty(m)
+def _k_diag_weights(M2: FloatArray, w: FloatArray) -> float:
+    """w = 1/(M2)_ii (m,) in place; returns min_i (M2)_ii: the held check's weights and its mass
+    floor."""
     low = M2[0, 0]
-    for i in range(m):
+    for i in range(M2.shape[0]):
         w[i] = 1.0 / M2[i, i]
         low = min(low, M2[i, i])
-    return w, low
+    return low
 
 
 @jit
@@ -307,6 +306,7 @@ class _Guard:
         self._kp = np.array(Kp, dtype=float)  # diag(Kp) (m,), for the kernels
         self._Kp = np.diag(self._kp)
         self.m = self._Kp.shape[0]
+        self._w = np.empty(self.m)
         self.reset()
 
     def reset(self) -> None:
@@ -363,7 +363,8 @@ class _Guard:
         key = None
         if now is not None:
             # the M2-weighted trace Σ_i (ΣG)_ii/(M2)_ii: gain moving onto a light axis shows
-            w, mdiag = _k_diag_weights(M2)
+            w = self._w  # scratch: the weights are used at once, never kept
+            mdiag = _k_diag_weights(M2, w)
             trace, key = terms.trace(w), terms.live_key()
             held = self._held
             if held is not None:

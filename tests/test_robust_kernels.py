@@ -98,7 +98,8 @@ def test_gain_scale_against_scipy():
 def test_diag_weights_and_normalised_sum():
     rng = np.random.default_rng(134)
     M2 = _spd(rng, 5)
-    w, low = sg._k_diag_weights(M2)
+    w = np.full(5, np.nan)
+    low = sg._k_diag_weights(M2, w)
     np.testing.assert_array_equal(w, 1.0 / np.diag(M2))
     assert low == np.diag(M2).min()
     H = np.stack([_psd(rng, 5, 2) for _ in range(4)])
