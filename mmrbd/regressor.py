@@ -81,15 +81,17 @@ class SlotineLiRegressor:
         self.data = (robot.workspace() if ws is None else ws).data
         self.cols = _columns(inertial_bodies(robot) if bodies is None else bodies)
         self._zero = np.zeros(robot.nv)
-        self._args = np.zeros((3, robot.nv))  # K (q̇ + ξ), ½ ξ̇, ½ (q̇ − ξ)
+        # the RNEA arguments K (q̇ + ξ), ½ ξ̇, ½ (q̇ − ξ): three arrays of their own (no views,
+        # which a copy of the regressor would detach)
+        self._args = (np.zeros(robot.nv), np.zeros(robot.nv), np.zeros(robot.nv))
 
     def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
                  ) -> FloatArray:
         """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
-        m, d, args = self.model, self.data, self._args
-        _polarisation_arguments(v, xi, xi_dot, args)
-        Ya = pin.computeJointTorqueRegressor(m, d, q, args[0], args[1])
-        Yb = pin.computeJointTorqueRegressor(m, d, q, args[2], self._zero)
+        m, d, (va, aa, vb) = self.model, self.data, self._args
+        _polarisation_arguments(v, xi, xi_dot, va, aa, vb)
+        Ya = pin.computeJointTorqueRegressor(m, d, q, va, aa)
+        Yb = pin.computeJointTorqueRegressor(m, d, q, vb, self._zero)
         Y = np.empty((Ya.shape[0], self.cols.size))
         _polarise_columns(Ya, Yb, self.cols, Y)
         return Y
@@ -98,10 +100,10 @@ class SlotineLiRegressor:
                ) -> FloatArray:
         """Y a for the robot's own parameters a, (nv,): M ξ̇ + C(q, q̇) ξ + G from two RNEA
         (the same polarisation; no regressor needed when only the nominal torque is)."""
-        m, d, args = self.model, self.data, self._args
-        _polarisation_arguments(v, xi, xi_dot, args)
-        out = pin.rnea(m, d, q, args[0], args[1])
-        _polarise(out, pin.rnea(m, d, q, args[2], self._zero))
+        m, d, (va, aa, vb) = self.model, self.data, self._args
+        _polarisation_arguments(v, xi, xi_dot, va, aa, vb)
+        out = pin.rnea(m, d, q, va, aa)
+        _polarise(out, pin.rnea(m, d, q, vb, self._zero))
         return np.asarray(out)
 
 
@@ -111,13 +113,14 @@ _K = 1.0 / (2.0 * math.sqrt(2.0))
 
 @jit
 def _polarisation_arguments(v: FloatArray, xi: FloatArray, xi_dot: FloatArray,
-                           out: FloatArray) -> None:
-    """The RNEA arguments of the polarisation into out (3, nv): K (q̇ + ξ), ½ ξ̇ (the first
-    call's velocity and acceleration) and ½ (q̇ − ξ) (the second's velocity; acceleration 0)."""
+                            va: FloatArray, aa: FloatArray, vb: FloatArray) -> None:
+    """The RNEA arguments of the polarisation (nv,) each: va = K (q̇ + ξ), aa = ½ ξ̇ (the
+    first call's velocity and acceleration) and vb = ½ (q̇ − ξ) (the second's velocity;
+    acceleration 0)."""
     for i in range(v.shape[0]):
-        out[0, i] = _K * (v[i] + xi[i])
-        out[1, i] = 0.5 * xi_dot[i]
-        out[2, i] = 0.5 * (v[i] - xi[i])
+        va[i] = _K * (v[i] + xi[i])
+        aa[i] = 0.5 * xi_dot[i]
+        vb[i] = 0.5 * (v[i] - xi[i])
 
 
 @jit
