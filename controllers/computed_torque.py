@@ -93,6 +93,7 @@ class ComputedTorque:
         self._ev = ProjectedDynamics(model)
         self._square = Bbar.shape[0] == Bbar.shape[1]
         self._A = np.empty((Bbar.shape[0], Bbar.shape[0]))  # scratch of the solve
+        self._kp, self._kd = self.kp.copy(), self.kd.copy()  # the kernels' (checked) copies
         self._B = model.input_matrix(model.neutral())  # arm block constant; base block refilled
         self._ref_shapes = RefSample.shapes(nq_ref, model.n_reduced)
         f64 = np.dtype(float)
@@ -107,9 +108,9 @@ class ComputedTorque:
         ref = self._sample(t)
         a = np.empty(self.model.n_reduced)
         if self._dd:
-            _desired_dd(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, self.L, a)
+            _desired_dd(q, nu, ref.q, ref.nu, ref.nudot, self._kp, self._kd, self.L, a)
         else:  # holonomic: ν = q̇
-            _desired_joints(q, nu, ref.q, ref.nu, ref.nudot, self.kp, self.kd, a)
+            _desired_joints(q, nu, ref.q, ref.nu, ref.nudot, self._kp, self._kd, a)
         ev, B = self._ev, self._B
         w = ev.inverse(q, nu, a)  # also fills S at q
         self.model.base_model.fill_input_matrix(q, B)

@@ -22,7 +22,8 @@ first three rows of the (nominal) reduced model (17), i.e. (43) without the spur
     θ̈2 from the passive row  M̄[3] ν̇_d + (C̄ν)[3] + Ḡ[3] = 0
 
 (evaluated as one RNEA at θ̈2 = 0 plus joint 2's CRBA column; B̄[:3] is constant for a
-differential drive and factored once).
+differential drive, checked once). The per-step arithmetic runs in compiled kernels
+(:mod:`mmrbd._jit`): the observer bank's step, (60) with Δ⁻¹, and the torque rows.
 
 Departures from the print, all documented: by default (``feedback="state"``) Δ uses the
 measured heading θ and speed v (odometry) rather than (59)'s θ, v rebuilt from the observers'
