@@ -164,6 +164,7 @@ class GPIFlatController:
         # (60) per channel: the tracking gains k_j of ŷ⁽ʲ⁾ − y*⁽ʲ⁾ (the kernel _flat_law)
         kx, ky, kF = (np.ascontiguousarray(tr.k, dtype=float) for tr in self.track)
         self._k = (kx, ky, kF)
+        self._z0 = (0, self.obs[0].N, self.obs[0].N + self.obs[1].N)  # channels in bank.z
         self.clutch = clutch or Clutch(3.0, 8)
         self.v_min = float(v_min)
         self._ev = ProjectedDynamics(model)  # the controller's own evaluator (its pin.Data)
@@ -213,11 +214,10 @@ class GPIFlatController:
         sf = self.clutch(t - (self._t0 or 0.0))
         r = self._sample(t)
         g = self.k2 / self.a4
-        zx, zy, zF = (o.z for o in self.obs)  # views of the bank's state
         law = self._law
         law[0] = self.tau_a
         kx, ky, kF = self._k
-        _flat_law(zx, zy, zF, kx, ky, kF, r.x, r.y, r.F, sf, th, v, g, law, self._bu)
+        _flat_law(self.bank.z, self._z0, kx, ky, kF, r.x, r.y, r.F, sf, th, v, g, law, self._bu)
         tau_b, tau_c, tau_a_dot = law[1:].tolist()
         law[3] = 0.0  # ν̇ = [τa, τb, τc, θ̈2 = 0] for the torque map
         tau = self._torques(t, q, nu, law)
@@ -286,26 +286,28 @@ def _input_rows(model: Robot, B_neutral: FloatArray) -> FloatArray:
 
 
 @jit
-def _tracking(z: FloatArray, k: FloatArray, r: FloatArray, sf: float) -> float:
+def _tracking(z: FloatArray, z0: int, k: FloatArray, r: FloatArray, sf: float) -> float:
     """One channel of (60): ϑ = y*⁽ⁿ⁾ − s_f [Σ_j k_j (ŷ⁽ʲ⁾ − y*⁽ʲ⁾) + φ̂], n = k.size, with
-    z = [ŷ, ŷ', …, ŷ⁽ⁿ⁻¹⁾, φ̂, …] (the observer's state) and r = [y*, …, y*⁽ⁿ⁾]."""
+    the channel's observer state z[z0:] = [ŷ, ŷ', …, ŷ⁽ⁿ⁻¹⁾, φ̂, …] and r = [y*, …, y*⁽ⁿ⁾]."""
     n = k.shape[0]
     e = 0.0
     for j in range(n):
-        e += k[j] * (z[j] - r[j])
-    return float(r[n] - sf * (e + z[n]))
+        e += k[j] * (z[z0 + j] - r[j])
+    return float(r[n] - sf * (e + z[z0 + n]))
 
 
 @jit
-def _flat_law(zx: FloatArray, zy: FloatArray, zF: FloatArray, kx: FloatArray,
-              ky: FloatArray, kF: FloatArray, rx: FloatArray, ry: FloatArray, rF: FloatArray,
-              sf: float, th: float, v: float, g: float, law: FloatArray,
-              bu: FloatArray) -> None:
-    """(60) for the three channels, then Δ⁻¹ (46) written out (g = k2/a4):
+def _flat_law(z: FloatArray, z0: tuple[int, int, int], kx: FloatArray, ky: FloatArray,
+              kF: FloatArray, rx: FloatArray, ry: FloatArray, rF: FloatArray, sf: float,
+              th: float, v: float, g: float, law: FloatArray, bu: FloatArray) -> None:
+    """(60) for the three channels (observer states at z0 = the offsets in the bank's z),
+    then Δ⁻¹ (46) written out (g = k2/a4):
     [τ̇a, τb] = [[cθ, sθ], [−sθ/v, cθ/v]] [ϑx, ϑy], τc = ϑF/g − τb, into law[1:4] =
     [τb, τc, τ̇a] (law[0] = τa is left); the observers' input terms Δ(θ, v) [τ̇a, τb, τc]
     ((62)-(64)) into bu (3,)."""
-    tx, ty, tF = _tracking(zx, kx, rx, sf), _tracking(zy, ky, ry, sf), _tracking(zF, kF, rF, sf)
+    tx = _tracking(z, z0[0], kx, rx, sf)
+    ty = _tracking(z, z0[1], ky, ry, sf)
+    tF = _tracking(z, z0[2], kF, rF, sf)
     c, s = math.cos(th), math.sin(th)
     tau_a_dot, tau_b = c * tx + s * ty, (c * ty - s * tx) / v
     tau_c = tF / g - tau_b

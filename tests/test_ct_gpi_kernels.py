@@ -140,7 +140,7 @@ def test_flat_law_matches_delta_inverse():
                       [math.sin(th), v * math.cos(th), 0.0], [0.0, g, g]])  # (46)
     want = np.linalg.solve(Delta, theta)  # [τ̇a, τb, τc]
     law, bu = np.array([tau_a, 0.0, 0.0, 0.0]), np.empty(3)
-    _flat_law(*z, *k, *r, sf, th, v, g, law, bu)
+    _flat_law(np.concatenate(z), (0, 8, 16), *k, *r, sf, th, v, g, law, bu)
     np.testing.assert_allclose(law, [tau_a, want[1], want[2], want[0]], rtol=1e-12)
     np.testing.assert_allclose(bu, theta, rtol=1e-12)  # Δ Δ⁻¹ ϑ
 
@@ -216,3 +216,20 @@ def test_computed_torque_step_solves_the_reduced_model(name):
         h = pin.rnea(model, data, q, S @ nu, S @ a + Sd @ nu)
         want = np.linalg.solve(S.T @ robot.input_matrix(q), S.T @ h)
         np.testing.assert_allclose(tau, want, rtol=1e-10, atol=1e-10 * np.abs(want).max())
+
+
+def test_gpi_controller_copies_step_like_the_original():
+    """A deep copy (a sweep copies its setup) steps exactly like the controller it came from:
+    the law reads the bank's own state, not views a copy would detach."""
+    import copy
+
+    from mmrbd.scenarios import scenario
+
+    setup = scenario("gpi").build(duration=0.01)
+    ctrl = setup.controller
+    q, nu = setup.q0.copy(), setup.nu0.copy()
+    ctrl(0.0, q, nu)
+    twin = copy.deepcopy(ctrl)
+    for k in range(1, 4):  # after the clutch's fade-in (3 s): the observers count
+        t = 3.0 + k * 1e-3
+        np.testing.assert_array_equal(twin(t, q, nu), ctrl(t, q, nu))
