@@ -11,7 +11,11 @@ and compiled with :func:`jit`:
 - no ``fastmath``: IEEE arithmetic in the order the loop is written (a kernel may still differ
   from the numpy code it replaced in the last digits, where numpy sums in another order);
 - a kernel takes float64 arrays and floats only, and checks nothing: the Python method that
-  calls it validates at the boundary.
+  calls it validates at the boundary;
+- a kernel that calls another kernel must live in the same file: numba's cache is invalidated
+  by edits to the caller's own file only, so a cached caller would keep a stale copy of a
+  callee edited in another file (numba issues #6845, #8396, unresolved in 0.6x). Kernels in
+  different files may call each other only through Python.
 
 ``NUMBA_DISABLE_JIT=1`` in the environment runs every kernel as plain Python (for a debugger
 or coverage; slow).
