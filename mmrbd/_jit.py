@@ -14,8 +14,10 @@ and compiled with :func:`jit`:
   calls it validates at the boundary;
 - a kernel that calls another kernel must live in the same file: numba's cache is invalidated
   by edits to the caller's own file only, so a cached caller would keep a stale copy of a
-  callee edited in another file (numba issues #6845, #8396, unresolved in 0.6x). Kernels in
-  different files may call each other only through Python.
+  callee edited in another file (a documented limitation of ``cache=True``, numba issue
+  #1833). Kernels in different files may call each other only through Python;
+- module globals a kernel reads are compile-time constants (also cached): pass anything that
+  can change as an argument.
 
 ``NUMBA_DISABLE_JIT=1`` in the environment runs every kernel as plain Python (for a debugger
 or coverage; slow).
