@@ -115,8 +115,9 @@ class ComputedTorque:
         w = ev.inverse(q, nu, a)  # also fills S at q
         self.model.base_model.fill_input_matrix(q, B)
         if self._square:
-            tau = np.empty(w.size)
-            if _input_solve(ev.S, B, w, self._A, tau) != 0:
+            tau, A = np.empty(w.size), self._A
+            _input_matrix(ev.S, B, A)
+            if lu_solve(A, w, tau) != 0:  # (a kernel of its own file: numba's cache rule)
                 raise ControllerError(f"the reduced input matrix SᵀB is singular at t = {t:g} s")
         else:
             tau = np.linalg.lstsq(ev.S.T.dot(B), w, rcond=None)[0]
@@ -178,10 +179,8 @@ def _desired_joints(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArr
 
 
 @jit
-def _input_solve(S: FloatArray, B: FloatArray, w: FloatArray, A: FloatArray,
-                 tau: FloatArray) -> int:
-    """τ (m,) with (Sᵀ B) τ = w, Sᵀ B square (m, m); ``A`` (m, m) and ``w`` are scratch
-    (overwritten). Returns :func:`lu_solve`'s info (0, or the singular column + 1)."""
+def _input_matrix(S: FloatArray, B: FloatArray, A: FloatArray) -> None:
+    """A = Sᵀ B (m, m) into ``A``, S (nv, m) and B (nv, m)."""
     m = A.shape[0]
     for i in range(m):
         for j in range(m):
@@ -189,4 +188,3 @@ def _input_solve(S: FloatArray, B: FloatArray, w: FloatArray, A: FloatArray,
             for r in range(S.shape[0]):
                 s += S[r, i] * B[r, j]
             A[i, j] = s
-    return lu_solve(A, w, tau)

@@ -245,12 +245,14 @@ class GPIFlatController:
             f(ν̇) = M̄ ν̇ + C̄ ν + Ḡ (+ Sᵀ D q̇) = B̄ τ,   ν̇ = [τa, τb, τc, θ̈2],  f₃ = 0.
 
         f is affine in θ̈2 with slope M̄[:, 3] = Sᵀ M[:, 4] (joint 2's column), so one RNEA
-        (f at θ̈2 = 0, ``nudot0``) and one CRBA column give θ̈2 (:func:`_input_rows_solve`)."""
+        (f at θ̈2 = 0, ``nudot0``) and one CRBA column give θ̈2 (:func:`_torque_rows`)."""
         ev = self._ev  # q, ν: the simulator's checked arrays
         f0 = ev.inverse(q, nu, nudot0)
         tau = np.empty(3)
         M = pin.crba(ev.model, ev.data, q)  # its column 4, with S at q (inverse filled it)
-        if _input_rows_solve(f0, M, ev.S, self._B3, self._A3, tau) != 0:  # pragma: no cover
+        A = self._A3
+        _torque_rows(f0, M, ev.S, self._B3, A)
+        if lu_solve(A, f0, tau) != 0:  # pragma: no cover (B̄[:3] checked for rank)
             raise ControllerError(f"the input rows B̄[:3] are singular at t = {t:g} s")
         return tau
 
@@ -317,11 +319,11 @@ def _flat_law(z: FloatArray, z0: tuple[int, int, int], kx: FloatArray, ky: Float
 
 
 @jit
-def _input_rows_solve(f0: FloatArray, M: FloatArray, S: FloatArray, B3: FloatArray,
-                      A: FloatArray, tau: FloatArray) -> int:
-    """τ (3,) of (43): with m = Sᵀ M[:, 4] (M̄'s column of θ̈2) and f0 = f at θ̈2 = 0,
-    θ̈2 = −f0₃ / m₃ and B̄[:3] τ = f0[:3] + θ̈2 m[:3]. ``A`` (3, 3) scratch; f0 is
-    overwritten. Returns :func:`lu_solve`'s info."""
+def _torque_rows(f0: FloatArray, M: FloatArray, S: FloatArray, B3: FloatArray,
+                A: FloatArray) -> None:
+    """The system B̄[:3] τ = f0[:3] + θ̈2 m[:3] of (43), with m = Sᵀ M[:, 4] (M̄'s column of
+    θ̈2), f0 = f at θ̈2 = 0 and θ̈2 = −f0₃ / m₃ from the passive row: the right-hand side
+    into f0[:3], B̄[:3] (``B3``) into ``A`` (3, 3), for :func:`lu_solve`."""
     m = np.empty(S.shape[1])
     for j in range(S.shape[1]):
         s = 0.0
@@ -333,4 +335,3 @@ def _input_rows_solve(f0: FloatArray, M: FloatArray, S: FloatArray, B3: FloatArr
         f0[i] = f0[i] - a * m[i]
         for j in range(3):
             A[i, j] = B3[i, j]
-    return lu_solve(A, f0, tau)

@@ -5,8 +5,8 @@ against independent numpy / Pinocchio evaluations written here (random inputs, t
 Sᵀ(M(Sν̇ + Ṡν) + C Sν + G + K(q − q_rest) + D Sν) from pin.crba / computeCoriolisMatrix /
 computeGeneralizedGravity; ``_linsolve.lu_solve`` vs np.linalg.solve; ComputedTorque's
 ``_desired_dd`` (the look-ahead law written with the matrices T, Ṫ and a solve),
-``_desired_joints``, ``_input_solve``; GPI's ``bank_update`` (block product), ``_flat_law``
-(Δ as a matrix, (60) with the tracker gains) and ``_input_rows_solve`` (the passive row, then
+``_desired_joints``, ``_input_matrix`` (SᵀB); GPI's ``bank_update`` (block product), ``_flat_law``
+(Δ as a matrix, (60) with the tracker gains) and ``_torque_rows`` (the passive row, then
 a solve with B̄[:3]), ``_circle_and_sinusoid`` ((69) as cos/sin with phase shifts).
 """
 
@@ -20,9 +20,9 @@ import pytest
 
 import mmrbd
 from mmrbd.controllers._linsolve import lu_solve
-from mmrbd.controllers.computed_torque import _desired_dd, _desired_joints, _input_solve
+from mmrbd.controllers.computed_torque import _desired_dd, _desired_joints, _input_matrix
 from mmrbd.controllers.gpi_observer import GPIObserver, GPIObserverBank, bank_update
-from mmrbd.controllers.gpi_wmm import _flat_law, _input_rows_solve, circle_and_sinusoid
+from mmrbd.controllers.gpi_wmm import _flat_law, _torque_rows, circle_and_sinusoid
 from mmrbd.reduced import ProjectedDynamics
 
 RNG = np.random.default_rng(13)
@@ -103,16 +103,16 @@ def test_desired_dd_matches_the_lookahead_law_in_matrix_form():
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
 
 
-def test_desired_joints_and_input_solve():
+def test_desired_joints_and_input_matrix():
     m, nv = 5, 7
     q, nu, rq, rnu, rnd, kp, kd = (RNG.standard_normal(m) for _ in range(7))
     got = np.empty(m)
     _desired_joints(q, nu, rq, rnu, rnd, kp, kd, got)
     np.testing.assert_allclose(got, rnd + kd * (rnu - nu) + kp * (rq - q), rtol=1e-14)
-    S, B, w = RNG.standard_normal((nv, m)), RNG.standard_normal((nv, m)), RNG.standard_normal(m)
-    tau = np.empty(m)
-    assert _input_solve(S, B, w.copy(), np.empty((m, m)), tau) == 0
-    np.testing.assert_allclose(tau, np.linalg.solve(S.T @ B, w), rtol=1e-10, atol=1e-12)
+    S, B = RNG.standard_normal((nv, m)), RNG.standard_normal((nv, m))
+    A = np.empty((m, m))
+    _input_matrix(S, B, A)
+    np.testing.assert_allclose(A, S.T @ B, rtol=1e-13, atol=1e-13)
 
 
 def test_bank_update_matches_each_observers_step_matrix():
@@ -145,15 +145,17 @@ def test_flat_law_matches_delta_inverse():
     np.testing.assert_allclose(bu, theta, rtol=1e-12)  # Δ Δ⁻¹ ϑ
 
 
-def test_input_rows_solve_closes_the_passive_row():
+def test_torque_rows_close_the_passive_row():
     M = RNG.standard_normal((5, 5))
     M = M @ M.T + 5 * np.eye(5)
     S, B3, f0 = RNG.standard_normal((5, 4)), RNG.standard_normal((3, 3)), RNG.standard_normal(4)
     m = S.T @ M[:, 4]
     th2 = -f0[3] / m[3]  # the passive row: f0₃ + θ̈2 m₃ = 0
     want = np.linalg.solve(B3, f0[:3] + th2 * m[:3])
-    tau = np.empty(3)
-    assert _input_rows_solve(f0.copy(), M, S, B3, np.empty((3, 3)), tau) == 0
+    tau, A, b = np.empty(3), np.empty((3, 3)), f0.copy()
+    _torque_rows(b, M, S, B3, A)
+    np.testing.assert_array_equal(A, B3)
+    assert lu_solve(A, b, tau) == 0
     np.testing.assert_allclose(tau, want, rtol=1e-10, atol=1e-12)
 
 
