@@ -137,3 +137,20 @@ def test_the_plant_gives_hooks_fresh_velocities():
     for v, copy, expected in kept:
         np.testing.assert_array_equal(v, copy)
         np.testing.assert_allclose(v, expected, atol=1e-15)
+
+
+def test_rigatos_disturbance_constants_are_read_only():
+    """_AMP, _W, _PH are frozen into the compiled _disturbance: an in-place edit would be
+    silently ignored by the kernel, so it must raise instead."""
+    from mmrbd.scenarios import rigatos as rig
+
+    for const in (rig._AMP, rig._W, rig._PH):
+        assert not const.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            const[0] = 1.0
+    t = 0.7
+    np.testing.assert_allclose(rig.disturbance_force(t),
+                               [a * math.sin(w * t + p) for a, w, p in
+                                zip([20.0, 15.0, 2.0, 3.0, 1.5], [0.5, 0.4, 0.3, 0.7, 0.6],
+                                    [0.0, 1.0 + math.pi / 2, 0.0, 0.0, math.pi / 2])],
+                               rtol=1e-15, atol=0)

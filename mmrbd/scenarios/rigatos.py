@@ -49,6 +49,9 @@ PAPER = "Rigatos et al.: flatness-based control of a mobile manipulator (Tests 1
 _AMP = np.array([20.0, 15.0, 2.0, 3.0, 1.5])
 _W = np.array([0.5, 0.4, 0.3, 0.7, 0.6])
 _PH = np.array([0.0, 1.0 + math.pi / 2, 0.0, 0.0, math.pi / 2])
+for _const in (_AMP, _W, _PH):  # frozen into _disturbance at compile: an edit would be ignored
+    _const.setflags(write=False)
+del _const
 NOISE = np.array([5e-4, 5e-4, 5e-4, 5e-4, 5e-4])
 
 
