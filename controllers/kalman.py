@@ -30,7 +30,8 @@ digit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
@@ -90,6 +91,11 @@ class _Channels:
     Pc: FloatArray
     s: FloatArray
     T: FloatArray
+
+    def with_own_scratch(self) -> _Channels:
+        """The same channels with copies of the kernels' work arrays (Kb keeps its gains)."""
+        return replace(self, Kb=self.Kb.copy(), Pc=self.Pc.copy(), s=self.s.copy(),
+                       T=self.T.copy())
 
     @classmethod
     def find(cls, A: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
@@ -240,6 +246,24 @@ class LinearKalmanFilter:
         self._fresh_Kb = False  # the last correct ran on the channels: K is in self._ch.Kb
         self.P = np.eye(n) if P0 is None else P0
         self._I = np.eye(n)
+
+    def __copy__(self) -> LinearKalmanFilter:
+        """A filter that shares nothing mutable with this one: P's channel blocks and the
+        kernels' scratch are updated in place, so they are copied (the read-only model
+        matrices and x̂, replaced on every update, are shared)."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        if self._Pb is not None:
+            new._Pb = self._Pb.copy()
+        if self._ch is not None:
+            new._ch = self._ch.with_own_scratch()
+        return new
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickling and deepcopy: the model matrices and the dense P read-only again."""
+        self.__dict__.update(state)
+        for name in ("_A", "_B", "_C", "_Q", "_R", "_P"):
+            getattr(self, name).setflags(write=False)
 
     @property
     def x(self) -> FloatArray:

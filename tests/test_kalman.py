@@ -315,3 +315,39 @@ def test_gain_survives_a_switch_to_the_dense_recursion():
     f.P = P0 + 1e-3 * np.ones((n, n))
     assert f.channels == 0
     np.testing.assert_array_equal(f.K, K)
+
+
+@pytest.mark.parametrize("how", ["copy", "deepcopy", "pickle"])
+@pytest.mark.parametrize("channels", [True, False])
+def test_copies_share_no_state_and_stay_read_only(how, channels):
+    """The channel path updates P's blocks and the kernels' scratch in place: a copy (copy,
+    deepcopy or pickle) must own them. Stepping the copy leaves the original's x̂, P and K
+    alone, and the copy steps exactly like the original would (the same numbers); the model
+    matrices stay read-only in the copy."""
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(23)
+    A, B, C, Q, R, P0 = _channel_model(rng)
+    k = C.shape[0]
+    f = LinearKalmanFilter(A, B, C, Q, R, P0=P0, channels=channels)
+    assert f.channels == (k if channels else 0)
+    f.correct(rng.normal(size=k))
+    dup = {"copy": copy.copy, "deepcopy": copy.deepcopy,
+           "pickle": lambda g: pickle.loads(pickle.dumps(g))}[how](f)
+    x0, P0f, K0 = f.x.copy(), f.P.copy(), f.K.copy()
+    z, u = rng.normal(size=k), rng.normal(size=k)
+    dup.predict(u)
+    dup.correct(z)
+    np.testing.assert_array_equal(f.x, x0)
+    np.testing.assert_array_equal(f.P, P0f)
+    np.testing.assert_array_equal(f.K, K0)
+    f.predict(u)
+    f.correct(z)  # the original now takes the same steps: the same numbers as the copy
+    np.testing.assert_array_equal(dup.x, f.x)
+    np.testing.assert_array_equal(dup.P, f.P)
+    np.testing.assert_array_equal(dup.K, f.K)
+    assert dup.channels == f.channels
+    for name in "ABCQRP":
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(dup, name)[0, 0] = 0.5
