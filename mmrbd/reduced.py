@@ -32,9 +32,9 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from ._checks import FloatArray, as_array
+from ._checks import FloatArray, as_array, as_matrix
 from ._jit import jit
-from .errors import SimulationError
+from .errors import ShapeError, SimulationError
 
 __all__ = [
     "Basis",
@@ -185,8 +185,8 @@ def _project_solve(M: FloatArray, T: FloatArray, h: FloatArray, gen: FloatArray,
             r = nz[i, c]
             s += T[r, i] * (gen[r] - h[r])
         b[i] = s
-    for i in range(extra.shape[0]):
-        for j in range(i + 1):
+    for i in range(min(extra.shape[0], m)):  # the callers check k ≤ m: never write past A
+        for j in range(min(i + 1, extra.shape[1])):
             A[i, j] += extra[i, j]
     for j in range(m):  # A = L Lᵀ, L lower triangular, in place (rows: contiguous dot products)
         for i in range(j, m):
@@ -327,11 +327,26 @@ class ProjectedDynamics:
                      t: float | None = None, extra_mass: FloatArray | None = None
                      ) -> FloatArray:
         """ẇ (m,), a new array, for the applied force ``gen`` from :meth:`applied` (plus any
-        hooks), at the (q, ν) of the last :meth:`applied` (see :meth:`solve`)."""
+        hooks), at the (q, ν) of the last :meth:`applied` (see :meth:`solve`).
+
+        Raises:
+            ShapeError: ``extra_mass`` is not a square (k, k) matrix with k ≤ m.
+        """
         out = np.empty(self.T.shape[1])
-        extra = _NO_MASS if extra_mass is None else np.ascontiguousarray(extra_mass, float)
+        extra = _NO_MASS if extra_mass is None else self.check_extra_mass(extra_mass)
         self.solve(q, v, np.ascontiguousarray(gen, float), t, extra, out, _EMPTY)
         return out
+
+    def check_extra_mass(self, extra_mass: Any, name: str = "extra_mass") -> FloatArray:
+        """``extra_mass`` as a C-contiguous float64 (k, k) matrix, k ≤ m (the leading block of
+        TᵀMT it is added to), or a ShapeError naming it with the expected and received
+        shapes. :meth:`solve` trusts its argument: check once where it enters."""
+        m = self.T.shape[1]
+        extra = np.ascontiguousarray(as_matrix(name, extra_mass))
+        if extra.shape[0] != extra.shape[1] or extra.shape[0] > m:
+            raise ShapeError(f"{name} (added to the leading (k, k) block of TᵀMT, k ≤ m = {m})",
+                             (m, m), extra.shape)
+        return extra
 
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedDynamics:
         """M̄, C̄, Ḡ, B̄, T, Ṫ at (q, ν) (new arrays)."""

@@ -227,12 +227,20 @@ class PlantRHS:
         self.tau = np.zeros(robot.n_inputs)
         self.forces = [self._checking(k, name, fn) for k, (name, fn) in enumerate(forces)]
         #: the ground's friction on slipping wheels (wheels="contact", mmrbd.contact)
-        self.ground = getattr(robot.base_model, "ground_forces", None)
+        ground = getattr(robot.base_model, "ground_forces", None)
+        self.ground = None if ground is None else self._checking_ground(ground)
 
     def _checking(self, k: int, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def first(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
             out = _first_return(f"the {name} callback", name, fn(t, q, v), (self.nv,), t)
             self.forces[k] = fn  # checked once: later calls go straight to the callback
+            return out
+        return first
+
+    def _checking_ground(self, fn: Callable[..., FloatArray]) -> Callable[..., FloatArray]:
+        def first(q: FloatArray, v: FloatArray, gen: FloatArray) -> FloatArray:
+            out = self.ev.check_extra_mass(fn(q, v, gen), "the ground's extra mass")
+            self.ground = fn  # checked once: its shape is fixed by the robot
             return out
         return first
 

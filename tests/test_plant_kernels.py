@@ -154,3 +154,53 @@ def test_rigatos_disturbance_constants_are_read_only():
                                 zip([20.0, 15.0, 2.0, 3.0, 1.5], [0.5, 0.4, 0.3, 0.7, 0.6],
                                     [0.0, 1.0 + math.pi / 2, 0.0, 0.0, math.pi / 2])],
                                rtol=1e-15, atol=0)
+
+
+def test_extra_mass_of_the_wrong_shape_is_a_shape_error():
+    """extra_mass is added to the leading (k, k) block of TᵀMT, k ≤ m: a larger or non-square
+    matrix is a ShapeError naming it (the kernel would write past its (m, m) scratch); the
+    accepted shapes give the projected solve with the block added (numpy oracle)."""
+    robot = mmrbd.load_paper_robot("gpi", geometry=False)
+    ev = ProjectedDynamics(robot)
+    m = robot.n_reduced
+    q, nu = robot.neutral(), np.array([0.1, 0.2, 0.3, 0.4])
+    v, gen = ev.applied(q, nu, np.array([0.5, -0.2, 0.1]))
+    for bad in (np.eye(m + 8), np.eye(m + 1), np.ones((2, 3)), np.ones(m), np.ones((1, 2, 2))):
+        with pytest.raises(mmrbd.ShapeError, match="extra_mass") as info:
+            ev.acceleration(q, v, gen, extra_mass=bad)
+        assert info.value.received == bad.shape
+        assert info.value.expected == ((m, m) if bad.ndim == 2 else (-1, -1))
+    rd = robot.reduced(q, nu)
+    rhs = rd.B @ np.array([0.5, -0.2, 0.1]) - rd.C @ nu - rd.G
+    for k in (0, 2, m):
+        E = np.zeros((m, m))
+        E[:k, :k] = _spd(k) if k else 0.0
+        want = np.linalg.solve(rd.M + E, rhs)
+        got = ev.acceleration(q, v, gen, extra_mass=[list(r) for r in E[:k, :k]] if k else None)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    # the kernel itself never reads or writes past TᵀMT's (m, m) block
+    out, out_big = np.zeros(m), np.zeros(m)
+    E = _spd(m + 3)
+    T = RNG.standard_normal((m + 2, m))
+    M, h, g = _spd(m + 2), RNG.standard_normal(m + 2), RNG.standard_normal(m + 2)
+    assert _project_solve(M, T, h, g, E[:m, :m].copy(), np.zeros(0), out) == 0
+    assert _project_solve(M, T, h, g, E, np.zeros(0), out_big) == 0
+    np.testing.assert_array_equal(out_big, out)
+
+
+def test_the_grounds_extra_mass_is_checked_on_its_first_call(monkeypatch):
+    """The simulator takes the linearly implicit mass term from the base's ground_forces hook:
+    a wrong shape is a ShapeError on the first call, not a write past TᵀMT."""
+    robot = mmrbd.load_paper_robot("gpi", geometry=False)
+    calls = []
+
+    def ground(self, q, v, gen):
+        calls.append(1)
+        return np.eye(robot.n_reduced + 5)
+
+    monkeypatch.setattr(type(robot.base_model), "ground_forces", ground, raising=False)
+    rhs = PlantRHS(robot)
+    x = np.concatenate([robot.neutral(), np.zeros(robot.n_reduced)])
+    with pytest.raises(mmrbd.ShapeError, match="ground's extra mass"):
+        rhs(0.0, x)
+    assert calls == [1]
