@@ -48,7 +48,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._checks import FloatArray, as_array, as_callable, as_positive
+from ._checks import FloatArray, as_array, as_callable, as_positive, as_scalar
 from ._jit import jit
 from .errors import ConfigurationError, ControllerError, MmrbdError, SimulationError
 from .metrics import saturation_report
@@ -95,11 +95,42 @@ def _combine(x: FloatArray, h: float, k1: FloatArray, k2: FloatArray, k3: FloatA
         out[i] = x[i] + c * ((k1[i] + k4[i]) + 2.0 * (k2[i] + k3[i]))
 
 
-def rk4_step(f: Callable[[float, FloatArray], FloatArray], t: float, x: FloatArray, h: float,
-             k1: FloatArray | None = None) -> FloatArray:
-    """One classical Runge–Kutta step of ẋ = f(t, x) from (t, x) over h (a new array);
-    ``k1`` = f(t, x) if already known. x and the values of f: float64 (n,) arrays (the
-    stages are combined by compiled kernels, each stage state a new array)."""
+def rk4_step(f: Callable[[float, FloatArray], FloatArray], t: float, x: Any, h: float,
+             k1: Any = None) -> FloatArray:
+    """One classical Runge–Kutta step of ẋ = f(t, x) from (t, x) over h [s]: x (n,) → a new
+    float64 (n,) array; ``k1`` = f(t, x) (n,) if already known. x, k1 and the values of f may
+    be any array-likes of n numbers (converted to float64; f is given new float64 arrays).
+
+    Raises:
+        ShapeError: x is not 1-D, or k1 not of x's shape.
+        SimulationError: f returned something that is not n numbers (names the stage time).
+        ConfigurationError: t or h not a finite number, x or k1 not numbers.
+    """
+    t, h = as_scalar("t", t), as_scalar("h", h)
+    try:
+        n = len(x)
+    except TypeError:
+        n = -1  # a scalar: a ShapeError below
+    x = _plain(as_array("x (the state)", x, (n,), finite=False))
+
+    def checked(ts: float, xs: FloatArray) -> FloatArray:
+        return _plain(_first_return("f", "f(t, x)", f(ts, xs), (n,), ts))
+
+    k1 = None if k1 is None else _plain(as_array("k1 (f(t, x))", k1, (n,), finite=False))
+    return _rk4_step(checked, t, x, h, k1)
+
+
+def _plain(a: FloatArray) -> FloatArray:
+    """``a`` (float64) as a C-contiguous writable array: itself when it is one (a flag test),
+    else a copy (so that the kernels see one array type and compile once)."""
+    return a if a.flags.carray else a.copy()
+
+
+def _rk4_step(f: Callable[[float, FloatArray], FloatArray], t: float, x: FloatArray, h: float,
+              k1: FloatArray | None = None) -> FloatArray:
+    """:func:`rk4_step` unchecked (the simulator's hot path): x and the values of f
+    C-contiguous float64 (n,) arrays (the stages are combined by compiled kernels, each stage
+    state a new array)."""
     h2 = 0.5 * h
     k1 = f(t, x) if k1 is None else k1
     n = x.shape[0]
@@ -586,9 +617,9 @@ def _integrate(robot: Robot, law: ControlLaw, x: FloatArray, sched: _Schedule,
             if i % every == 0:
                 record(i // every, t, x, rhs.tau)
             if i + 1 < steps:
-                x, t = rk4_step(rhs, t, x, dt, k1), t0 + (i + 1) * dt  # = sched.time(i + 1)
+                x, t = _rk4_step(rhs, t, x, dt, k1), t0 + (i + 1) * dt  # = sched.time(i + 1)
             else:
-                x, t = rk4_step(rhs, t, x, sched.h_last, k1), sched.time(steps)
+                x, t = _rk4_step(rhs, t, x, sched.h_last, k1), sched.time(steps)
             if not math.isfinite(x.dot(x)):
                 _check_state(x, t, robot)
             if (i + 1) % chunk == 0:

@@ -527,3 +527,40 @@ def test_explicit_differential_drive_disagreeing_with_the_urdf_warns():
 def test_lock_takes_a_single_name_as_one_joint():
     r = mmrbd.load_robot(urdf(arm()), lock="j1", geometry=False)
     assert r.velocity_names == ("x", "y", "theta")
+
+
+def test_rk4_step_checks_its_public_arguments():
+    """mmrbd.simulate.rk4_step is public: array-likes are accepted (the same numbers as float64
+    arrays); a 2-d or scalar x, a k1 of the wrong length, or an f returning the wrong shape
+    (it used to be read past, silently) are mmrbd errors naming what was wrong."""
+    from mmrbd.simulate import rk4_step
+
+    def decay(t, x):
+        return -x
+
+    x = np.array([1.0, 2.0])
+    want = x * (1 - 0.1 + 0.1**2 / 2 - 0.1**3 / 6 + 0.1**4 / 24)  # RK4 on ẋ = −x, exactly
+    np.testing.assert_allclose(rk4_step(decay, 0.0, [1.0, 2.0], 0.1), want, rtol=1e-15)
+    np.testing.assert_array_equal(rk4_step(lambda t, x: list(-x), 0, [1, 2], 0.1),
+                                  rk4_step(decay, 0.0, x, 0.1))
+    strided = np.array([1.0, 9.0, 2.0, 9.0])[::2]
+    np.testing.assert_array_equal(rk4_step(decay, 0.0, strided, 0.1, k1=-strided),
+                                  rk4_step(decay, 0.0, x, 0.1))
+    with pytest.raises(mmrbd.ShapeError, match="x") as info:
+        rk4_step(decay, 0.0, np.ones((2, 2)), 0.1)
+    assert info.value.received == (2, 2)
+    with pytest.raises(mmrbd.ShapeError, match="x"):
+        rk4_step(decay, 0.0, 1.0, 0.1)
+    with pytest.raises(mmrbd.ShapeError, match="k1") as info:
+        rk4_step(decay, 0.0, x, 0.1, k1=np.ones(3))
+    assert (info.value.expected, info.value.received) == ((2,), (3,))
+    for bad in (lambda t, x: -x[:1], lambda t, x: np.ones((2, 1)), lambda t, x: None):
+        with pytest.raises(mmrbd.SimulationError, match=r"f returned a bad f\(t, x\)"):
+            rk4_step(bad, 0.0, x, 0.1)
+    with pytest.raises(mmrbd.SimulationError, match=r"must have shape \(2,\), received shape "
+                                                    r"\(1,\)"):
+        rk4_step(lambda t, x: x[:1] if t > 0 else -x, 0.0, x, 0.1)  # a later stage
+    with pytest.raises(mmrbd.ConfigurationError, match="h"):
+        rk4_step(decay, 0.0, x, "0.1")
+    with pytest.raises(mmrbd.ConfigurationError, match="x"):
+        rk4_step(decay, 0.0, ["a", "b"], 0.1)

@@ -2,8 +2,9 @@
 
 ``reduced._project_solve``: (TᵀMT + E) ẇ = Tᵀ(gen − h) by Cholesky, E added to the leading
 block, [head, ẇ] written out, LAPACK's info for a matrix that is not positive definite.
-``reduced._motion``: S ν, Ṫ w, B τ. ``simulate.rk4_step``: the classical RK4 formulas, bit for
-bit the numpy expression they replaced (the same operations in the same order, no fastmath).
+``reduced._motion``: S ν, Ṫ w, B τ. ``simulate.rk4_step`` (and the simulator's unchecked
+``_rk4_step``): the classical RK4 formulas, bit for bit the numpy expression they replaced (the
+same operations in the same order, no fastmath).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import pytest
 
 import mmrbd
 from mmrbd.reduced import ProjectedDynamics, _motion, _project_solve
-from mmrbd.simulate import PlantRHS, rk4_step
+from mmrbd.simulate import PlantRHS, _rk4_step, rk4_step
 
 RNG = np.random.default_rng(7)
 
@@ -117,6 +118,7 @@ def test_rk4_step_is_the_numpy_formula_bit_for_bit():
             got = rk4_step(f, 0.3, x, h)
             np.testing.assert_array_equal(got, expected)
             np.testing.assert_array_equal(rk4_step(f, 0.3, x, h, f(0.3, x)), expected)
+            np.testing.assert_array_equal(_rk4_step(f, 0.3, x, h), expected)  # the simulator's
     assert rk4_step(f, 0.3, x, 0.1) is not x
 
 
