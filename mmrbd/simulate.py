@@ -159,7 +159,15 @@ def _first_return(who: str, what: str, value: Any, shape: tuple[int, ...], t: fl
 
 
 def _fast(value: Any, shape: tuple[int, ...]) -> bool:
-    return value.__class__ is np.ndarray and value.shape == shape and value.dtype is _F64
+    """``value`` is a C-contiguous writable float64 ndarray of ``shape`` (what the plant's
+    kernels are compiled for: any other array would compile them again for its type)."""
+    return value.__class__ is np.ndarray and value.shape == shape and value.dtype is _F64 \
+        and value.flags.carray
+
+
+def _tau(who: str, raw: Any, shape: tuple[int, ...], t: float) -> FloatArray:
+    """A τ that is not :func:`_fast`: checked, as a C-contiguous writable float64 array."""
+    return _plain(_first_return(who, "tau", raw, shape, t))
 
 
 def _check_arity(who: str, fn: Any, signature: str) -> None:
@@ -182,7 +190,8 @@ class ControlLaw:
 
     ``evaluate(t, q, nu, xc) -> (tau, xc_dot)``; ``initial_state(t, q, nu) -> xc`` (empty for
     a sampled law); ``reset()``; ``log`` (None or ``() -> dict``). Build one with :meth:`wrap`.
-    τ is checked at every evaluation (shape; a fast path for a float64 array), ẋ_c on the first.
+    τ is checked at every evaluation (shape; a fast path for a C-contiguous writable float64
+    array, anything else is converted to one), ẋ_c on the first.
     """
 
     def __init__(self, controller: Any, continuous: bool, input_names: tuple[str, ...]) -> None:
@@ -233,10 +242,10 @@ class ControlLaw:
         if not self.continuous:
             raw = self.controller(t, q.copy(), nu.copy())
             return (raw if _fast(raw, self.shape) else
-                    _first_return("the controller", "tau", raw, self.shape, t)), _EMPTY
+                    _tau("the controller", raw, self.shape, t)), _EMPTY
         raw, xcd = self.controller.evaluate(t, q.copy(), nu.copy(), xc.copy())
-        tau = raw if _fast(raw, self.shape) else _first_return(
-            "the controller's evaluate()", "tau", raw, self.shape, t)
+        tau = raw if _fast(raw, self.shape) else _tau(
+            "the controller's evaluate()", raw, self.shape, t)
         if self._xc_unchecked is not None:
             xcd = _first_return("the controller's evaluate()", "xc_dot", xcd,
                                 self._xc_unchecked, t)

@@ -257,3 +257,75 @@ def test_a_ten_line_controller_and_the_adapter(gpi):
         pytest.approx(np.exp(-0.1), abs=1e-6)
     with pytest.raises(mmrbd.ConfigurationError, match="must be callable"):
         mmrbd.simulate(gpi, 3.0, q, np.zeros(4), 0.1)
+
+
+def _tau_kinds():
+    """τ as a controller might return it: read-only, strided, float32, Fortran column of a
+    2-d array (a non-contiguous float64 view), a list; each with the float64 array it holds."""
+    def read_only(tau):
+        tau = tau.copy()
+        tau.setflags(write=False)
+        return tau
+
+    def strided(tau):
+        out = np.zeros(2 * tau.size)
+        out[::2] = tau
+        return out[::2]
+
+    def f32(tau):
+        return tau.astype(np.float32)
+
+    def column(tau):
+        return np.asfortranarray(np.stack([tau, tau]))[0]
+
+    def plain_f32(tau):
+        return tau.astype(np.float32).astype(np.float64)
+
+    return [(read_only, None), (strided, None), (column, None), (list, None),
+            (f32, plain_f32)]
+
+
+class _Shaped:
+    """A damping law −K B̄ᵀ ν (sampled: __call__; continuous: evaluate, with x_c = ∫ ν₀ dt)
+    whose τ goes through ``shape``."""
+
+    def __init__(self, robot, shape):
+        self.robot, self.shape = robot, shape
+
+    def _tau(self, q, nu):
+        return self.shape(-1.5 * self.robot.reduced(q, nu).B.T @ nu + 0.1)
+
+    def __call__(self, t, q, nu):
+        return self._tau(q, nu)
+
+    def initial_state(self, t, q, nu):
+        return np.zeros(1)
+
+    def evaluate(self, t, q, nu, xc):
+        return self._tau(q, nu), nu[:1].copy()
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_odd_tau_arrays_compile_nothing_new_and_change_nothing(gpi, continuous):
+    """The plant's kernels are compiled for C-contiguous writable float64 τ: a read-only,
+    strided, Fortran-ordered, float32 or list τ is converted at the controller boundary, so
+    _motion keeps the signatures it had (before: one more compile per kind), with the same
+    numbers as a controller returning the plain float64 array."""
+    from mmrbd.reduced import _motion
+    from mmrbd.simulate import _combine, _stage
+
+    q0, nu0 = np.zeros(5), np.array([0.4, 0.2, 0.3, 0.1])
+
+    def run(shape):
+        return mmrbd.simulate(gpi, _Shaped(gpi, shape), q0, nu0, 0.02, 1e-3,
+                              continuous=continuous)
+
+    plain = run(lambda tau: tau)
+    kernels = (_motion, _stage, _combine)
+    before = [list(k.signatures) for k in kernels]
+    for shape, same in _tau_kinds():
+        res = run(shape)
+        ref = plain if same is None else run(same)
+        np.testing.assert_array_equal(res.q, ref.q)
+        np.testing.assert_array_equal(res.tau, ref.tau)
+        assert [list(k.signatures) for k in kernels] == before, shape.__name__
