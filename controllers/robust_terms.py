@@ -32,8 +32,16 @@ the other methods; a family keeps only this step's views.
 The per-step arithmetic (χ from Ω and q̇, the terms' contributions, the weighted trace, the
 shapes H_k) is in compiled kernels (:func:`mmrbd._jit.jit`, the ``_k_*`` functions) on Y2's
 columns: a group is its first column and a width (10 per body, or all p), so one kernel covers
-the paper's one group, every body, and any subset of the bodies. The methods check nothing on
-the hot path: ``bind`` keeps the controller's float64 arrays as given (views, not copies).
+the paper's one group, every body, and any subset of the bodies.
+
+Checks: the controller's hot path is unchecked — ``bind``, ``subtract`` and
+``RobustTerms.subtract_from`` take the controller's own float64 arrays as given (views, not
+copies; :class:`~controllers.dongxu.DongXuRobust` builds them at the right shapes once). Every
+other method taking arrays (``rhs``, ``trace``, ``worst_case``) checks their shapes against the
+bound step (m = rows of Y2, the live terms) and raises :class:`~mmrbd.errors.ShapeError`
+naming the argument, the expected and the received shape; the check is a tuple compare for a
+float64 array of the right shape (``RobustTerms.trace`` is the guard's once per step). The
+kernels loop over their destination's length.
 """
 
 from __future__ import annotations
@@ -41,16 +49,26 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mmrbd._checks import FloatArray, as_gains, as_nonnegative, as_positive_int
+from mmrbd._checks import FloatArray, as_array, as_gains, as_nonnegative, as_positive_int
 from mmrbd._jit import jit
 from mmrbd.errors import ConfigurationError, ModelError
 
 __all__ = ["AxisDisturbanceTerms", "NormDisturbanceTerm", "ParameterGroup", "ParameterTerms",
            "RobustTerms"]
+
+
+def _vector(name: str, value: Any, n: int) -> FloatArray:
+    """``value`` as a float64 (n,) array: a float64 ndarray of that shape as given (a tuple
+    compare), else :func:`~mmrbd._checks.as_array` (lists converted; a wrong shape is a
+    :class:`~mmrbd.errors.ShapeError` naming ``name``, the expected and the received shape)."""
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        return value
+    return as_array(name, value, (n,), finite=False)
 
 
 @jit
@@ -73,8 +91,9 @@ def _k_group_subtract(out: FloatArray, Y2: FloatArray, starts: NDArray[np.intp],
                       rho: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
                       shared: bool) -> None:
     """out −= Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ (Dong–Xu (13), ERRATA), the sum
-    formed first; δ_k = deltas[0] if ``shared`` else deltas[first + k]."""
-    m = Y2.shape[0]
+    formed first; δ_k = deltas[0] if ``shared`` else deltas[first + k]. Loops over out's
+    length (the destination's), m."""
+    m = out.shape[0]
     r = np.zeros(m)
     w = np.empty(width)
     for k in range(starts.size):
@@ -168,9 +187,10 @@ def _k_axis_trace(chi: FloatArray, w: FloatArray) -> float:
 def _k_axis_subtract(out: FloatArray, chi: FloatArray, ut: FloatArray, deltas: FloatArray,
                      first: int, shared: bool) -> None:
     """out_i −= χ_i² ũ_i/(χ_i |ũ_i| + δ) on the live axes (χ_i > 0), the j-th live axis with
-    δ = deltas[0] if ``shared`` else deltas[first + j]."""
+    δ = deltas[0] if ``shared`` else deltas[first + j]. Loops over out's length (the
+    destination's), m."""
     j = 0
-    for i in range(chi.size):
+    for i in range(out.shape[0]):
         c = chi[i]
         if c > 0:
             d = deltas[0] if shared else deltas[first + j]
@@ -208,12 +228,12 @@ def _k_sum(w: FloatArray) -> float:
 
 @jit
 def _k_norm_subtract(out: FloatArray, chi: float, ut: FloatArray, delta: float) -> None:
-    """out −= χ1² ũ/(χ1 ‖ũ‖ + δ)."""
+    """out −= χ1² ũ/(χ1 ‖ũ‖ + δ), written over out's length (the destination's)."""
     s = 0.0
     for i in range(ut.size):
         s += ut[i] * ut[i]
     den = chi * math.sqrt(s) + delta
-    for i in range(ut.size):
+    for i in range(out.shape[0]):
         out[i] -= chi * chi * ut[i] / den
 
 
@@ -262,8 +282,13 @@ class ParameterTerms:
         self._Y2 = np.zeros((0, n_columns))
 
     def bind(self, Y2: FloatArray) -> None:
-        """This step's Y2 (m, p), float64 C-contiguous (kept, not copied)."""
+        """This step's Y2 (m, p), float64 C-contiguous (kept, not copied; unchecked)."""
         self._Y2 = Y2
+
+    @property
+    def m(self) -> int:
+        """Rows of the bound Y2 (the axes of u; 0 before the first ``bind``)."""
+        return int(self._Y2.shape[0])
 
     @property
     def live(self) -> int:
@@ -272,6 +297,10 @@ class ParameterTerms:
     def trace(self, w: FloatArray | None = None) -> float:
         """trace(W Σ_k G_k) = Σ_k ρ_k Σ_i w_i ‖row i of Y2k‖² for W = diag(w) (m,), w = 1 if
         None (the held guard's trigger)."""
+        return self._trace(None if w is None else _vector("w", w, self.m))
+
+    def _trace(self, w: FloatArray | None) -> float:
+        """``trace`` for a w of shape (m,) (unchecked)."""
         Y2 = self._Y2
         return float(_k_group_trace(Y2, self._starts, self._width, self.rho,
                                     np.ones(Y2.shape[0]) if w is None else w))
@@ -287,19 +316,27 @@ class ParameterTerms:
     def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
                  shared: bool) -> None:
         """out −= Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k) in place, w_k = Y2kᵀ ũ, with δ_k =
-        deltas[0] if ``shared`` else deltas[first + k]."""
+        deltas[0] if ``shared`` else deltas[first + k]. Unchecked (the hot path): out, ũ (m,)
+        float64 and enough δ entries are the caller's."""
         if self.n:
             _k_group_subtract(out, self._Y2, self._starts, self._width, self.rho, ut, deltas,
                               first, shared)
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
-        """Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k), w_k = Y2kᵀ ũ, for δ per term ``deltas`` (n,)."""
-        out = np.zeros(self._Y2.shape[0])
-        self.subtract(out, ut, np.asarray(deltas, dtype=float), 0, False)
+        """Σ_k ρ_k Y2k w_k/(‖w_k‖ + δ_k) (m,), w_k = Y2kᵀ ũ, for ũ (m,) and δ per term
+        ``deltas`` (n,)."""
+        m = self.m
+        out = np.zeros(m)
+        self.subtract(out, _vector("ut", ut, m), _vector("deltas", deltas, self.n), 0, False)
         return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
-        """ρ_k ‖Y2kᵀ ũ‖ (n,): the largest ũᵀ Y2k (a_k − a0_k) over ‖a_k − a0_k‖ ≤ ρ_k."""
+        """ρ_k ‖Y2kᵀ ũ‖ (n,) for ũ (m,): the largest ũᵀ Y2k (a_k − a0_k) over
+        ‖a_k − a0_k‖ ≤ ρ_k."""
+        return self._worst_case(_vector("ut", ut, self.m))
+
+    def _worst_case(self, ut: FloatArray) -> FloatArray:
+        """``worst_case`` for a ũ of shape (m,) (unchecked)."""
         return np.asarray(self.rho * _k_group_norms(self._Y2, self._starts, self._width, ut))
 
     def vdot_bound(self, deltas: FloatArray) -> FloatArray:
@@ -358,7 +395,11 @@ class NormDisturbanceTerm(_DisturbanceTerms):
         return float(self.chi)
 
     def trace(self, m: int, w: FloatArray | None = None) -> float:
-        """trace(W χ1² I), W = diag(w) (I if None)."""
+        """trace(W χ1² I), W = diag(w) (m,) (I if None)."""
+        return self._trace(m, None if w is None else _vector("w", w, m))
+
+    def _trace(self, m: int, w: FloatArray | None) -> float:
+        """``trace`` for a w of shape (m,) (unchecked)."""
         if not self.chi > 0:
             return 0.0
         return (m if w is None else _k_sum(w)) * self.chi ** 2
@@ -370,16 +411,21 @@ class NormDisturbanceTerm(_DisturbanceTerms):
     def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
                  shared: bool) -> None:
         """out −= χ1² ũ/(χ1 ‖ũ‖ + δ) in place, δ = deltas[0] if ``shared`` else
-        deltas[first] (nothing if χ1 = 0)."""
+        deltas[first] (nothing if χ1 = 0). Unchecked (the hot path)."""
         if self.chi > 0:
             _k_norm_subtract(out, self.chi, ut, float(deltas[0 if shared else first]))
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
+        """χ1² ũ/(χ1 ‖ũ‖ + δ) (m,) for ũ (m,) (any m) and ``deltas`` (live,)."""
+        ut = _vector("ut", ut, int(np.size(ut)))  # 1-D
         out = np.zeros(ut.size)
-        self.subtract(out, ut, deltas, 0, False)
+        self.subtract(out, ut, _vector("deltas", deltas, self.live), 0, False)
         return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
+        return self._worst_case(_vector("ut", ut, int(np.size(ut))))
+
+    def _worst_case(self, ut: FloatArray) -> FloatArray:
         return np.full(self.live, self.chi * float(np.linalg.norm(ut)))
 
     def vdot_bound(self, deltas: FloatArray) -> FloatArray:
@@ -429,7 +475,12 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
         return self._norm
 
     def trace(self, m: int, w: FloatArray | None = None) -> float:
-        """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None)."""
+        """trace(W Σ_i χ_i² e_i e_iᵀ), W = diag(w) (I if None) with w (m,) for this family's
+        m (the argument m is the families' common signature; ``self.m`` is used)."""
+        return self._trace(self.m, None if w is None else _vector("w", w, self.m))
+
+    def _trace(self, m: int, w: FloatArray | None) -> float:
+        """``trace`` for a w of shape (m,) (unchecked)."""
         if not self._live:
             return 0.0
         return float(_k_axis_trace(self.chi, np.ones(m) if w is None else w))
@@ -444,16 +495,25 @@ class AxisDisturbanceTerms(_DisturbanceTerms):
     def subtract(self, out: FloatArray, ut: FloatArray, deltas: FloatArray, first: int,
                  shared: bool) -> None:
         """out_i −= χ_i² ũ_i/(χ_i |ũ_i| + δ_i) in place on the live axes, δ_i = deltas[0] if
-        ``shared`` else deltas[first + j] for the j-th live axis."""
+        ``shared`` else deltas[first + j] for the j-th live axis. Unchecked (the hot path):
+        out, ũ (m,) float64 and enough δ entries are the caller's."""
         if self._live:
             _k_axis_subtract(out, self.chi, ut, deltas, first, shared)
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
-        out = np.zeros(ut.size)
-        self.subtract(out, ut, np.asarray(deltas, dtype=float), 0, False)
+        """χ_i² ũ_i/(χ_i |ũ_i| + δ_i) e_i summed over the live axes (m,), for ũ (m,) and
+        ``deltas`` (live,)."""
+        out = np.zeros(self.m)
+        self.subtract(out, _vector("ut", ut, self.m), _vector("deltas", deltas, self._live), 0,
+                      False)
         return -out
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
+        """χ_i |ũ_i| per live axis, for ũ (m,)."""
+        return self._worst_case(_vector("ut", ut, self.m))
+
+    def _worst_case(self, ut: FloatArray) -> FloatArray:
+        """``worst_case`` for a ũ of shape (m,) (unchecked)."""
         axes = self.axes
         return np.asarray(self.chi[axes] * np.abs(ut[axes]))
 
@@ -481,7 +541,8 @@ class RobustTerms:
         self.empty = parameters.n == 0 and not disturbance.active
 
     def bind(self, Y2: FloatArray, Om: FloatArray, qdot: FloatArray) -> None:
-        """Read this step's Y2 (m, p), Ω (nv, m), q̇ (nv,)."""
+        """Read this step's Y2 (m, p), Ω (nv, m), q̇ (nv,) (unchecked: the controller's own
+        float64 arrays, shaped once at its construction)."""
         self.parameters.bind(Y2)
         self.disturbance.bind(Om, qdot)
 
@@ -501,8 +562,11 @@ class RobustTerms:
         return min(1, self.live) if self.shared_delta else self.live
 
     def trace(self, w: FloatArray | None = None) -> float:
-        """trace(W Σ G) over all terms, W = diag(w) (m,), I if None."""
-        return self.parameters.trace(w) + self.disturbance.trace(self.m, w)
+        """trace(W Σ G) over all terms, W = diag(w) (m,), I if None (w checked once: the
+        guard's per-step call)."""
+        if w is not None:
+            w = _vector("w", w, self.m)
+        return self.parameters._trace(w) + self.disturbance._trace(self.m, w)
 
     def gains(self) -> FloatArray:
         """G per live term (live, m, m), parameters first."""
@@ -525,20 +589,26 @@ class RobustTerms:
         return np.asarray(G)
 
     def rhs(self, ut: FloatArray, deltas: FloatArray) -> FloatArray:
-        """Σ of all terms' contributions r_k (m,) for ``deltas``."""
+        """Σ of all terms' contributions r_k (m,) for ũ (m,) and ``deltas``
+        (``n_deltas``,)."""
         out = np.zeros(self.m)
-        self.subtract_from(out, ut, np.asarray(deltas, dtype=float))
+        self.subtract_from(out, _vector("ut", ut, self.m),
+                           _vector("deltas", deltas, self.n_deltas))
         return -out
 
     def subtract_from(self, rhs: FloatArray, ut: FloatArray, deltas: FloatArray) -> None:
         """rhs −= each family's contribution, in place (the law's order of operations: the
-        parameter terms' sum, then the disturbance terms')."""
+        parameter terms' sum, then the disturbance terms'). Unchecked (the hot path): rhs, ũ
+        (m,) float64 are the controller's own, ``deltas`` (``n_deltas``,) the guard's."""
         self.parameters.subtract(rhs, ut, deltas, 0, self.shared_delta)
         self.disturbance.subtract(rhs, ut, deltas, self.parameters.n, self.shared_delta)
 
     def worst_case(self, ut: FloatArray) -> FloatArray:
-        """The uncertainty's largest ũᵀ (uncertainty) per live term, inside its bound."""
-        return np.concatenate((self.parameters.worst_case(ut), self.disturbance.worst_case(ut)))
+        """The uncertainty's largest ũᵀ (uncertainty) per live term, inside its bound, for
+        ũ (m,)."""
+        ut = _vector("ut", ut, self.m)
+        return np.concatenate((self.parameters._worst_case(ut),
+                               self.disturbance._worst_case(ut)))
 
     def vdot_bound(self, deltas: FloatArray) -> FloatArray:
         """Each live term's share of V̇'s δ budget: ρ_k δ_k, δ_i (the paper: ρ δ and δ)."""

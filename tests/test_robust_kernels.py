@@ -16,6 +16,7 @@ from scipy.linalg import eigh
 
 from mmrbd.controllers import robust_terms as rt
 from mmrbd.controllers import sampling_guard as sg
+from mmrbd.errors import ShapeError
 
 RTOL = 1e-12
 
@@ -274,3 +275,90 @@ def test_norm_disturbance_kernels_against_the_formulas():
                 out, base - chi**2 * ut / (chi * np.linalg.norm(ut) + d), rtol=RTOL)
             w = rng.uniform(0.1, 10.0, m)
             assert rt._k_sum(w) == pytest.approx(float(np.sum(w)), rel=RTOL)
+
+
+# --- the kernels write only their destination's length (review 1b, 1d) -------------------
+
+def test_term_kernels_write_only_over_their_destination():
+    """A destination shorter than the other arrays (a view into a larger buffer): the terms'
+    kernels loop over its length, so the buffer past it is untouched (no write past an
+    array)."""
+    rng = np.random.default_rng(140)
+    m, short = 5, 3
+    chi, ut, deltas = rng.uniform(0.5, 1.0, m), rng.standard_normal(m), np.full(m, 0.1)
+    Y2 = rng.standard_normal((m, 10))
+    starts, rho = np.array([0], dtype=np.intp), np.array([1.0])
+    for write in (lambda out: rt._k_axis_subtract(out, chi, ut, deltas, 0, False),
+                  lambda out: rt._k_norm_subtract(out, 2.0, ut, 0.1),
+                  lambda out: rt._k_group_subtract(out, Y2, starts, 10, rho, ut, deltas, 0,
+                                                   False)):
+        buf = np.zeros(2 * m)
+        write(buf[:short])
+        assert np.all(buf[:short] != 0.0)
+        np.testing.assert_array_equal(buf[short:], 0.0)
+
+
+# --- the public methods' shape checks (review 1b, 1d, 2) ----------------------------------
+
+def _bound_terms(shared, norm=False):
+    """RobustTerms on m = 5 axes, p = 20 columns (two bodies), nv = 6, bound at a random
+    step: (terms, a right-shaped ũ, a right-shaped deltas)."""
+    rng = np.random.default_rng(141)
+    m, p, nv = 5, 20, 6
+    P = rt.ParameterTerms([rt.ParameterGroup("b0", 0, 10, 0.7),
+                           rt.ParameterGroup("b1", 10, 20, 0.3)], p)
+    D = (rt.NormDisturbanceTerm(0.8, 0.5) if norm
+         else rt.AxisDisturbanceTerms(np.full(nv, 0.8), np.full(nv, 0.5), m))
+    T = rt.RobustTerms(P, D, m, shared)
+    T.bind(rng.standard_normal((m, p)), rng.standard_normal((nv, m)), rng.standard_normal(nv))
+    return T, rng.standard_normal(m), 10.0 ** rng.uniform(-3, 0, T.n_deltas)
+
+
+def _shape_error(fn, name, expected, received):
+    with pytest.raises(ShapeError) as err:
+        fn()
+    assert (err.value.name, err.value.expected, err.value.received) == (name, expected,
+                                                                        received)
+    assert f"{expected}" in str(err.value) and f"{received}" in str(err.value)
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_robust_terms_refuse_wrong_shapes(shared):
+    """RobustTerms.rhs / trace / worst_case: a ũ, δ array or weight w of the wrong length is a
+    ShapeError naming it with the expected and received shapes (no read past an array, no
+    wrong number); the right shapes as lists give the arrays' results."""
+    T, ut, d = _bound_terms(shared)
+    m, nd = T.m, T.n_deltas
+    assert nd == (1 if shared else 2 + 5)
+    for bad in (ut[:2], np.zeros(0), np.ones(m + 1), np.ones((m, 1))):
+        _shape_error(lambda bad=bad: T.rhs(bad, d), "ut", (m,), bad.shape)
+        _shape_error(lambda bad=bad: T.worst_case(bad), "ut", (m,), bad.shape)
+        _shape_error(lambda bad=bad: T.trace(bad), "w", (m,), bad.shape)
+    for bad in (d[:nd - 1], np.ones(nd + 1)):
+        _shape_error(lambda bad=bad: T.rhs(ut, bad), "deltas", (nd,), bad.shape)
+    np.testing.assert_array_equal(T.rhs(list(ut), list(d)), T.rhs(ut, d))
+    np.testing.assert_array_equal(T.worst_case(list(ut)), T.worst_case(ut))
+    w = np.linspace(1.0, 2.0, m)
+    assert T.trace(list(w)) == T.trace(w)
+
+
+def test_term_families_refuse_wrong_shapes():
+    """ParameterTerms.rhs / worst_case / trace and the disturbance families' rhs / worst_case /
+    trace: wrong-length ũ, δ (one per term of the family) or w is a ShapeError naming it."""
+    T, ut, _ = _bound_terms(False)
+    P, D, m = T.parameters, T.disturbance, T.m
+    assert P.m == m and D.live == m
+    _shape_error(lambda: P.rhs(ut, np.ones(1)), "deltas", (2,), (1,))
+    _shape_error(lambda: P.rhs(ut[:2], np.ones(2)), "ut", (m,), (2,))
+    _shape_error(lambda: P.worst_case(ut[:2]), "ut", (m,), (2,))
+    _shape_error(lambda: P.trace(np.ones(2)), "w", (m,), (2,))
+    _shape_error(lambda: D.rhs(ut[:1], np.ones(m)), "ut", (m,), (1,))
+    _shape_error(lambda: D.rhs(ut, np.ones(2)), "deltas", (m,), (2,))
+    _shape_error(lambda: D.worst_case(ut[:2]), "ut", (m,), (2,))
+    _shape_error(lambda: D.trace(m, np.ones(2)), "w", (m,), (2,))
+    N = _bound_terms(True, norm=True)[0].disturbance
+    assert N.live == 1
+    _shape_error(lambda: N.rhs(ut, np.zeros(0)), "deltas", (1,), (0,))
+    _shape_error(lambda: N.trace(m, np.ones(2)), "w", (m,), (2,))
+
+
