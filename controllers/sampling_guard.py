@@ -45,7 +45,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mmrbd._checks import FloatArray
+from mmrbd._checks import FloatArray, as_array
 from mmrbd._jit import jit
 from mmrbd.errors import ControllerError, ModelError
 
@@ -76,9 +76,9 @@ class SamplingGuard(Protocol):
 @jit
 def _k_diag_weights(M2: FloatArray, w: FloatArray) -> float:
     """w = 1/(M2)_ii (m,) in place; returns min_i (M2)_ii: the held check's weights and its mass
-    floor."""
+    floor. Loops over w's length (the destination's)."""
     low = M2[0, 0]
-    for i in range(M2.shape[0]):
+    for i in range(w.shape[0]):
         w[i] = 1.0 / M2[i, i]
         low = min(low, M2[i, i])
     return low
@@ -306,6 +306,7 @@ class _Guard:
         self._kp = np.array(Kp, dtype=float)  # diag(Kp) (m,), for the kernels
         self._Kp = np.diag(self._kp)
         self.m = self._Kp.shape[0]
+        self._shape = (self.m, self.m)  # M2's
         self._w = np.empty(self.m)
         self.reset()
 
@@ -355,6 +356,11 @@ class _Guard:
 
     def deltas(self, terms: RobustTerms, M2: FloatArray, delta: float, guarded: bool,
                t: float | None) -> tuple[FloatArray, float]:
+        """See :class:`SamplingGuard`; M2 (m, m) is checked (a tuple compare per step: a
+        wrong shape is a :class:`~mmrbd.errors.ShapeError` naming M2, the expected (m, m) and
+        the received shape)."""
+        if getattr(M2, "shape", None) != self._shape:
+            M2 = as_array(f"M2 (m × m, m = {self.m})", M2, self._shape, finite=False)
         n = terms.n_deltas
         if not n:
             return np.zeros(0), 0.0

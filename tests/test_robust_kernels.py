@@ -362,3 +362,33 @@ def test_term_families_refuse_wrong_shapes():
     _shape_error(lambda: N.trace(m, np.ones(2)), "w", (m,), (2,))
 
 
+# --- the guard's M2 (review 1b, 8) --------------------------------------------------------
+
+def test_guard_weights_write_only_over_their_destination():
+    """The held check's weights w = 1/(M2)_ii into a w shorter than M2 (a view into a larger
+    buffer): the kernel loops over w's length, the buffer past it is untouched."""
+    m, short = 5, 3
+    buf = np.full(2 * m, 7.0)
+    assert sg._k_diag_weights(2.0 * np.eye(m), buf[:short]) == 2.0
+    np.testing.assert_array_equal(buf[:short], 0.5)
+    np.testing.assert_array_equal(buf[short:], 7.0)
+
+
+def _guard(kind="generalized", kp=1.0, margin=3.0):
+    return sg.make_guard(kind, 1e-3, margin, 0.0, np.full(5, kp))
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_guard_refuses_an_m2_of_the_wrong_shape(shared):
+    """deltas(terms, M2, …) with M2 not (m, m): a ShapeError naming M2 and m (expected (m, m),
+    the received shape), guarded or not, held or not; a right-shaped list is accepted."""
+    T, _, _ = _bound_terms(shared)
+    M2 = _spd(np.random.default_rng(142), 5)
+    want = _guard().deltas(T, M2, 0.01, True, None)
+    for bad in (np.eye(40), np.eye(4), np.ones(5), np.ones((5, 6))):
+        for guarded, t in ((True, 0.5), (False, None), (True, None)):
+            _shape_error(lambda bad=bad, g=guarded, t=t: _guard().deltas(T, bad, 0.01, g, t),
+                         "M2 (m × m, m = 5)", (5, 5), bad.shape)
+    got = _guard().deltas(T, M2.tolist(), 0.01, True, None)
+    np.testing.assert_array_equal(got[0], want[0])
+    assert got[1] == want[1]
