@@ -295,6 +295,19 @@ def _k_per_term(H: FloatArray, rho: FloatArray, chi: FloatArray, norm_term: bool
     return lam, s_c, _k_inv(x_g), 3 if x_g == 0.0 else 0
 
 
+def _check_definite(M2: FloatArray) -> None:
+    """Raise :class:`ControllerError` naming the first leading k × k block of M2 that is not
+    positive definite (the guard's Cholesky test, :func:`_k_cholesky_inverse`, on M2[:k, :k];
+    its determinant given), if there is one. Only on the guard's error path."""
+    for k in range(1, M2.shape[0] + 1):
+        lead = np.ascontiguousarray(M2[:k, :k], dtype=float)
+        if not _k_cholesky_inverse(lead)[1]:
+            raise ControllerError(
+                f"M2 = Ωᵀ M Ω is not positive definite: its leading {k} × {k} minor "
+                f"(determinant {float(np.linalg.det(lead)):.6g}) fails the Cholesky test "
+                f"at this configuration (M2 diagonal {np.round(np.diag(M2), 4).tolist()})")
+
+
 class _Guard:
     """The shared part: the hold, and the two ways of combining the terms (one δ or one per
     term). Subclasses give ``scales`` (the held-loop limit for a gain A) and ``_metric``."""
@@ -337,16 +350,20 @@ class _Guard:
         limit, x = 0; for the guard that is a ``ControllerError``."""
         B, kp = self._problem(M2)
         L_c, L_g = self._limits(guarded)
-        s_c = _k_inv(_k_gain_scale(A, B, kp, L_c))
+        x_c = _k_gain_scale(A, B, kp, L_c)
+        if x_c == 0.0:  # Kp alone at the stability limit, or M2 not positive definite
+            _check_definite(M2)
         if not L_g > 0:
-            return s_c, None
+            return _k_inv(x_c), None
         x_g = _k_gain_scale(A, B, kp, L_g)
         if x_g == 0.0:
             raise self._too_stiff(M2)
-        return s_c, _k_inv(x_g)
+        return _k_inv(x_c), _k_inv(x_g)
 
     def _too_stiff(self, M2: FloatArray) -> ControllerError:
-        """Kp alone past the margin at this M2: T λmax(Kp, M2)/2 ≥ 1/margin."""
+        """Kp alone past the margin at this M2: T λmax(Kp, M2)/2 ≥ 1/margin (for an M2 that
+        is positive definite; else that error is raised)."""
+        _check_definite(M2)
         lam = _k_inv(_k_gain_scale(self._Kp, M2, np.zeros(self.m), 1.0))  # λmax(Kp, M2)
         return ControllerError(
             f"Kp is too stiff for the period T = {self.dt:g} s: T λmax(Kp, M2)/2 = "
@@ -404,7 +421,8 @@ class _Guard:
         L_c, L_g = self._limits(guarded)
         lam_k, s_c, s_g, status = _k_per_term(terms.parameters.shapes(), terms.parameters.rho,
                                               chi, norm_term, B, kp, L_c, L_g)
-        if status == 2:
+        if status == 2:  # B = M2, or λmin(M2) I (ERRATA): M2 is not positive definite
+            _check_definite(M2)
             raise ControllerError("M2 = Ωᵀ M Ω is not positive definite (its Cholesky "
                                   "factorisation failed)")
         if status == 3:

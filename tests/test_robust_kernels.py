@@ -16,7 +16,7 @@ from scipy.linalg import eigh
 
 from mmrbd.controllers import robust_terms as rt
 from mmrbd.controllers import sampling_guard as sg
-from mmrbd.errors import ShapeError
+from mmrbd.errors import ControllerError, ShapeError
 
 RTOL = 1e-12
 
@@ -392,3 +392,26 @@ def test_guard_refuses_an_m2_of_the_wrong_shape(shared):
     got = _guard().deltas(T, M2.tolist(), 0.01, True, None)
     np.testing.assert_array_equal(got[0], want[0])
     assert got[1] == want[1]
+
+
+@pytest.mark.parametrize("kind", ["generalized", "errata"])
+@pytest.mark.parametrize("shared", [False, True])
+def test_guard_says_m2_is_not_definite_and_kp_too_stiff_only_when_it_is(kind, shared):
+    """An M2 (positive diagonal) whose leading 2 × 2 minor is −3: the error says M2 is not
+    positive definite and where (that minor, its determinant), on the shared-δ path as on the
+    per-term one, guarded or not; not "Kp is too stiff … = inf". A Kp with T λmax(Kp, M2)/2 ≥
+    1/margin at a positive definite M2 still says Kp is too stiff (generalized guard: ERRATA's
+    leaves Kp out)."""
+    T, _, _ = _bound_terms(shared)
+    M2 = np.eye(5)
+    M2[:2, :2] = [[1.0, 2.0], [2.0, 1.0]]
+    for guarded in (True, False):
+        with pytest.raises(ControllerError, match=r"M2 = Ωᵀ M Ω is not positive definite: its "
+                           r"leading 2 × 2 minor \(determinant -3\) fails") as err:
+            _guard(kind).deltas(T, M2, 0.01, guarded, None)
+        assert "too stiff" not in str(err.value)
+    if kind == "generalized":
+        kp = 0.9 * 2 / 1e-3  # T Kp/2 = 0.9 ≥ 1/margin = 1/3 at M2 = I
+        with pytest.raises(ControllerError, match=r"Kp is too stiff for the period T = 0.001 s: "
+                           r"T λmax\(Kp, M2\)/2 = 0.9 ≥ 1/sampling_margin = 0.333"):
+            _guard(kind, kp).deltas(T, np.eye(5), 0.01, True, None)
