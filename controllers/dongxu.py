@@ -589,7 +589,7 @@ class DongXuRobust:
         M = model.mass_matrix(q, self._ws)
         delta = self.delta(t)
         if terms.empty:  # certainty equivalence: Y a0 = M2 η̇ + C2 η + G2 from two RNEA
-            tn = self._regressor.torque(q, self._qd, self._xi, self._xid)
+            tn = self._regressor.torque_unchecked(q, self._qd, self._xi, self._xid)
             status = finish_certainty(self._dims, self._par, self._w, tn, M, self._B, out)
             deltas, delta_c = self._no_deltas, 0.0
         else:
@@ -610,14 +610,12 @@ class DongXuRobust:
         self._M2 = M2 = np.empty((m, m))  # this step's own (the terms and guard may keep it)
         if terms.needs_regressor:  # Dong–Xu: Y2 = Ωᵀ Y(q, q̇, Ωη, Ω̇η + Ωη̇)
             Y2 = np.empty((m, self.a0.size))
-            project_regressor(self._dims, self._par, self._w,
-                              self._regressor(q, self._qd, self._xi, self._xid), M, self._B,
-                              Y2, M2, out)
+            Y = self._regressor.regressor_unchecked(q, self._qd, self._xi, self._xid)
+            project_regressor(self._dims, self._par, self._w, Y, M, self._B, Y2, M2, out)
         else:  # no ρ-term: only Y2 a0 = M2 η̇ + C2 η + G2 is needed (two RNEA, no regressor)
             Y2 = self._no_columns
-            project_torque(self._dims, self._par, self._w,
-                           self._regressor.torque(q, self._qd, self._xi, self._xid), M,
-                           self._B, M2, out)
+            tn = self._regressor.torque_unchecked(q, self._qd, self._xi, self._xid)
+            project_torque(self._dims, self._par, self._w, tn, M, self._B, M2, out)
         terms.bind(Y2, self._Om, out[self._cuts[4]])
         deltas, delta_c = self.guard.deltas(terms, M2, delta, sampled or self.step_guard,
                                             t if self.guard.period > 0 else None)

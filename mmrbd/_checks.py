@@ -33,6 +33,7 @@ __all__ = [
     "as_positive_int",
     "as_sample",
     "as_scalar",
+    "as_vector",
     "call_checked",
 ]
 
@@ -64,6 +65,21 @@ def as_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool = Tr
             f"{name} contains non-finite values (NaN or inf) at flat indices {bad.tolist()}"
         )
     return arr
+
+
+def as_vector(name: str, value: Any, n: int) -> FloatArray:
+    """``value`` as a C-contiguous float64 (n,) array: itself when it already is one (a
+    type and shape-tuple compare, for public methods in front of compiled kernels), else
+    :func:`as_array` (values not checked for finiteness) made contiguous.
+
+    Raises:
+        ShapeError: not (n,).
+        ConfigurationError: not numbers.
+    """
+    if (type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64
+            and value.flags.c_contiguous):
+        return value
+    return np.ascontiguousarray(as_array(name, value, (n,), finite=False))
 
 
 def as_matrix(name: str, value: Any, rows: int | None = None, cols: int | None = None,

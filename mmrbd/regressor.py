@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ._checks import FloatArray, as_array
+from ._checks import FloatArray, as_array, as_vector
 from ._jit import jit
 
 if TYPE_CHECKING:
@@ -70,10 +70,15 @@ def _columns(bodies: tuple[int, ...]) -> NDArray[np.intp]:
 class SlotineLiRegressor:
     """Y(q, q̇, ξ, ξ̇) of one robot and body set, with its own ``pin.Data``: the hot path of a
     controller that evaluates the regressor every step (two RNEA regressors, the columns of
-    ``bodies`` only, no argument checks: pass finite (nv,) float arrays). The arithmetic
-    around the two Pinocchio calls is compiled (:func:`_polarisation_arguments`,
-    :func:`_polarise`, :func:`_polarise_columns`). Not shared across threads (one per
-    controller: the RNEA arguments are its scratch)."""
+    ``bodies`` only). ``__call__`` and :meth:`torque` check the shapes of their arguments
+    (q (nq,), v, ξ, ξ̇ (nv,): a ShapeError, or a ConfigurationError for non-numbers; values
+    are not checked for finiteness); :meth:`regressor_unchecked` and
+    :meth:`torque_unchecked` are the same arithmetic without the checks, for a controller
+    that already passes C-contiguous float64 arrays of those shapes (a wrong size there would
+    write past the compiled kernel's scratch). The arithmetic around the two Pinocchio calls
+    is compiled (:func:`_polarisation_arguments`, :func:`_polarise`,
+    :func:`_polarise_columns`). Not shared across threads (one per controller: the RNEA
+    arguments are its scratch)."""
 
     def __init__(self, robot: Robot, bodies: tuple[int, ...] | None = None,
                  ws: Workspace | None = None) -> None:
@@ -85,9 +90,28 @@ class SlotineLiRegressor:
         # which a copy of the regressor would detach)
         self._args = (np.zeros(robot.nv), np.zeros(robot.nv), np.zeros(robot.nv))
 
-    def __call__(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
-                 ) -> FloatArray:
-        """Y (nv, 10·n_bodies); see the module docstring (polarisation)."""
+    def __call__(self, q: Any, v: Any, xi: Any, xi_dot: Any) -> FloatArray:
+        """Y (nv, 10·n_bodies); see the module docstring (polarisation). Shapes checked."""
+        return self.regressor_unchecked(*self._checked(q, v, xi, xi_dot))
+
+    def torque(self, q: Any, v: Any, xi: Any, xi_dot: Any) -> FloatArray:
+        """Y a for the robot's own parameters a, (nv,): M ξ̇ + C(q, q̇) ξ + G from two RNEA
+        (the same polarisation; no regressor needed when only the nominal torque is).
+        Shapes checked."""
+        return self.torque_unchecked(*self._checked(q, v, xi, xi_dot))
+
+    def _checked(self, q: Any, v: Any, xi: Any, xi_dot: Any
+                 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The four arguments as C-contiguous float64 arrays of shapes (nq,), (nv,) ×3, or a
+        ShapeError / ConfigurationError naming the argument (a tuple compare for arrays that
+        already are)."""
+        nq, nv = self.model.nq, self.model.nv
+        return (as_vector("q", q, nq), as_vector("v", v, nv), as_vector("xi", xi, nv),
+                as_vector("xi_dot", xi_dot, nv))
+
+    def regressor_unchecked(self, q: FloatArray, v: FloatArray, xi: FloatArray,
+                            xi_dot: FloatArray) -> FloatArray:
+        """``__call__`` without the checks: q (nq,), v, ξ, ξ̇ (nv,) C-contiguous float64."""
         m, d, (va, aa, vb) = self.model, self.data, self._args
         _polarisation_arguments(v, xi, xi_dot, va, aa, vb)
         Ya = pin.computeJointTorqueRegressor(m, d, q, va, aa)
@@ -96,10 +120,9 @@ class SlotineLiRegressor:
         _polarise_columns(Ya, Yb, self.cols, Y)
         return Y
 
-    def torque(self, q: FloatArray, v: FloatArray, xi: FloatArray, xi_dot: FloatArray
-               ) -> FloatArray:
-        """Y a for the robot's own parameters a, (nv,): M ξ̇ + C(q, q̇) ξ + G from two RNEA
-        (the same polarisation; no regressor needed when only the nominal torque is)."""
+    def torque_unchecked(self, q: FloatArray, v: FloatArray, xi: FloatArray,
+                         xi_dot: FloatArray) -> FloatArray:
+        """:meth:`torque` without the checks: q (nq,), v, ξ, ξ̇ (nv,) C-contiguous float64."""
         m, d, (va, aa, vb) = self.model, self.data, self._args
         _polarisation_arguments(v, xi, xi_dot, va, aa, vb)
         out = pin.rnea(m, d, q, va, aa)
