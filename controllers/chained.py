@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmrbd._checks import FloatArray, as_array, as_nonnegative
+from mmrbd._checks import FloatArray, as_array, as_nonnegative, as_vector
 from mmrbd.bases import CarLike, unicycle_null_space, unicycle_null_space_dot
 from mmrbd.errors import ControllerError, ModelError
 
@@ -48,9 +48,9 @@ def solve2(A: FloatArray, b: FloatArray) -> FloatArray:
     return np.array([(b1 - a12 * x2) / a11, x2])
 
 
-def _floats(x: FloatArray) -> FloatArray:
-    """x as a float64 array (what the compiled maps take)."""
-    return np.asarray(x, dtype=float)
+def _nu(name: str, nuI: FloatArray) -> FloatArray:
+    """ν_I (or ν̇_I) as a float64 (2,) array, or a ShapeError / ConfigurationError."""
+    return as_vector(name, nuI, 2)
 
 
 class ChainedForm(ABC):
@@ -80,6 +80,11 @@ class ChainedForm(ABC):
 
     def check(self, qI: FloatArray, t: float | None = None) -> None:  # noqa: B027
         """Raise ControllerError near the chain's singularity (none by default)."""
+
+    def _q(self, qI: FloatArray) -> FloatArray:
+        """q_I as a float64 (n_base,) array, or a ShapeError / ConfigurationError (what the
+        public maps take: the compiled ones read n_base entries unchecked)."""
+        return as_vector("q_I", qI, self.n_base)
 
     def f(self, qI: FloatArray) -> FloatArray:
         """f(q_I) = S_b, (n_base, 2): q̇_I = f ν_I (differential drive: ν_I = [v, ω])."""
@@ -113,7 +118,9 @@ class ChainedForm(ABC):
     def maps(self, qI: FloatArray, nuI: FloatArray
              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """z, u, Ω_I, Ω̇_I at (q_I, ν_I) in one pass (φ2 and f evaluated once; a controller's
-        step): the same numbers as :meth:`z`, :meth:`u`, :meth:`omega`, :meth:`omega_dot`."""
+        step): the same numbers as :meth:`z`, :meth:`u`, :meth:`omega`, :meth:`omega_dot`.
+        q_I (n_base,), ν_I (2,): a ShapeError otherwise."""
+        qI, nuI = self._q(qI), _nu("nu_I", nuI)
         P, f = self.phi2(qI), self.f(qI)
         return (self.z(qI), solve2(P, nuI), np.asarray(f @ P),
                 self._omega_dot(qI, nuI, P, f))
@@ -122,8 +129,10 @@ class ChainedForm(ABC):
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """z*, u*, u̇* of a feasible base reference (q_I*, ν_I*, ν̇_I*).
 
-        u = φ2⁻¹ ν  ⇒  u̇ = φ2⁻¹ (ν̇ − φ̇2 u).
+        u = φ2⁻¹ ν  ⇒  u̇ = φ2⁻¹ (ν̇ − φ̇2 u). q_I (n_base,), ν_I, ν̇_I (2,): a ShapeError
+        otherwise.
         """
+        qI, nuI, nuI_dot = self._q(qI), _nu("nu_I", nuI), _nu("nu_I_dot", nuI_dot)
         P = self.phi2(qI)
         u = solve2(P, nuI)
         ud = solve2(P, nuI_dot - self.phi2_dot(qI, nuI) @ u)
@@ -154,7 +163,7 @@ class ThetaChain(ChainedForm):
 
     def z(self, qI: FloatArray) -> FloatArray:
         z = np.empty(3)
-        theta_z(*self.origin, _floats(qI), z)
+        theta_z(*self.origin, self._q(qI), z)
         return z
 
     def pose(self, z: FloatArray) -> FloatArray:
@@ -180,15 +189,15 @@ class ThetaChain(ChainedForm):
         """u = [ω, v − z2 ω], Ω_I = [[c z2, c], [s z2, s], [1, 0]],
         Ω̇_I = ω [[z3 c − z2 s, −s], [z3 s + z2 c, c], [0, 0]]  (c, s = cos θ, sin θ)."""
         z, u, Om, Omd = np.empty(3), np.empty(2), np.empty((3, 2)), np.empty((3, 2))
-        theta_maps(*self.origin, _floats(qI), _floats(nuI), z, u, Om, Omd)
+        theta_maps(*self.origin, self._q(qI), _nu("nu_I", nuI), z, u, Om, Omd)
         return z, u, Om, Omd
 
     def reference(self, qI: FloatArray, nuI: FloatArray, nuI_dot: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """u* = [ω*, v* − z2* ω*], u̇* = φ2⁻¹ (ν̇* − φ̇2 u*) = [ω̇*, v̇* − z3* ω*² − z2* ω̇*]."""
         z, u, ud = np.empty(3), np.empty(2), np.empty(2)
-        theta_reference(*self.origin, _floats(qI), _floats(nuI), _floats(nuI_dot), z, u, ud,
-                        np.empty((3, 2)))
+        theta_reference(*self.origin, self._q(qI), _nu("nu_I", nuI), _nu("nu_I_dot", nuI_dot),
+                        z, u, ud, np.empty((3, 2)))
         return z, u, ud
 
 
@@ -208,6 +217,7 @@ class XChain(ChainedForm):
             )
 
     def z(self, qI: FloatArray) -> FloatArray:
+        qI = self._q(qI)
         return np.array([qI[0], qI[1], math.tan(qI[2])])
 
     def pose(self, z: FloatArray) -> FloatArray:
@@ -262,6 +272,7 @@ class CarLikeChain(ChainedForm):
                     f" < {self.min_cos} ({what} = {ang:.4g} rad, near ±π/2)")
 
     def z(self, qI: FloatArray) -> FloatArray:
+        qI = self._q(qI)
         c = math.cos(qI[2])
         return np.array([qI[0], qI[1], math.tan(qI[2]),
                          math.tan(qI[3]) / (self.wheelbase * c**3)])

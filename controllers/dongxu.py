@@ -71,6 +71,7 @@ from mmrbd._checks import (
     as_instance,
     as_nonnegative,
     as_positive,
+    as_vector,
     call_checked,
 )
 from mmrbd.bases import (
@@ -572,11 +573,13 @@ class DongXuRobust:
 
         ``sampled``: the result will be held over the control period (digital mode). δ is
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
-        The hot path: q, ν, xc must be float arrays of shapes (nq,), (m,), (1,) (not checked
-        here beyond finiteness; ``__call__`` checks q and ν). Two compiled kernels
-        (:mod:`.dongxu_kernels`) around the Pinocchio calls (two RNEA or two RNEA regressors,
-        the mass matrix) and, with robust terms, the terms and the guard.
+        The hot path: q, ν must be float arrays of shapes (nq,), (m,) (not checked here
+        beyond finiteness; ``__call__`` checks q and ν); xc (1,) is checked (a ShapeError; a
+        list is converted). Two compiled kernels (:mod:`.dongxu_kernels`) around the
+        Pinocchio calls (two RNEA or two RNEA regressors, the mass matrix) and, with robust
+        terms, the terms and the guard.
         """
+        xc = as_vector("xc", xc, 1)  # [p]: a tuple compare for a float (1,) array
         rq, rnu, rnud = self.reference(t)
         if self._given is not None:  # a chain without compiled maps: its maps in Python
             self._given_chain(q, nu, xc, rq, rnu, rnud)

@@ -81,3 +81,55 @@ def test_regressor_lists_and_non_numbers(dongxu):
     np.testing.assert_array_equal(reg.torque(q, v, strided, xid), want_t)
     with pytest.raises(mmrbd.ConfigurationError, match="xi_dot"):
         reg.torque(q, v, xi, ["a"] * dongxu.nv)
+
+
+# ----------------------------------------------------------------------------- chains (2)
+def _chains(carlike):
+    return [(ThetaChain(origin=(0.3, -0.2)), 3), (XChain(), 3),
+            (CarLikeChain(carlike.base_model), 4)]
+
+
+def test_chains_refuse_wrong_lengths(carlike):
+    """z / maps / reference of every chain: a q_I or ν_I of the wrong length is a ShapeError
+    naming it (ThetaChain's compiled maps read past a short array; the others raised
+    IndexError or used the first entries of a long one)."""
+    for chain, nb in _chains(carlike):
+        qI, nuI = np.array([0.4, -0.3, 0.2, 0.1][:nb]), np.array([0.7, 0.2])
+        for bad in (qI[:nb - 1], np.append(qI, 1.0), qI.reshape(nb, 1)):
+            for method, args in (("z", (bad,)), ("maps", (bad, nuI)),
+                                 ("reference", (bad, nuI, nuI))):
+                with pytest.raises(mmrbd.ShapeError, match=rf"q_I must have shape \({nb},\)"):
+                    getattr(chain, method)(*args)
+        for bad in (nuI[:1], np.append(nuI, 1.0)):
+            with pytest.raises(mmrbd.ShapeError, match=r"nu_I must have shape \(2,\)"):
+                chain.maps(qI, bad)
+            with pytest.raises(mmrbd.ShapeError, match=r"nu_I must have shape \(2,\)"):
+                chain.reference(qI, bad, nuI)
+            with pytest.raises(mmrbd.ShapeError, match=r"nu_I_dot must have shape \(2,\)"):
+                chain.reference(qI, nuI, bad)
+        # lists: the numbers of arrays
+        for a, b in zip(chain.maps(list(qI), list(nuI)), chain.maps(qI, nuI)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(chain.z(list(qI)), chain.z(qI))
+
+
+def test_evaluate_checks_xc(dongxu):
+    """DongXuRobust.evaluate: xc of a wrong size is a ShapeError (the kernel read xc[0] out of
+    range); a list [p] gives the numbers of np.array([p])."""
+    ctrl = _controller(dongxu)
+    ref = ctrl.reference(0.4)
+    q, nu = ref.q + 0.05, ref.nu + 0.02
+    for bad in (np.zeros(0), np.zeros(2), np.zeros((1, 1))):
+        with pytest.raises(mmrbd.ShapeError, match=r"xc must have shape \(1,\)"):
+            ctrl.evaluate(0.4, q, nu, bad)
+    want = ctrl.evaluate(0.4, q, nu, np.array([0.3]))[0].copy()
+    np.testing.assert_array_equal(ctrl.evaluate(0.4, q, nu, [0.3])[0], want)
+
+
+def _controller(robot, **kw):
+    ref = UnicycleReference(CirclePath(1.5, 0.3, start=(0.2, -0.4)),
+                            SinusoidJoints([0.0, -0.5, 0.8], [0.4, 0.3, 0.3], [0.5, 0.4, 0.6]))
+    gains = DongXuGains(mu1=4.0, mu2=3.0, mu3=2.0, k1=10.0, K_II=[5.0, 4.0, 3.0],
+                        Kp=[25.0, 20.0, 15.0, 10.0, 5.0])
+    return DongXuRobust(robot, ref, 1e-3, gains=gains, chain=ThetaChain(origin=(0.2, 1.1)),
+                        **kw)
