@@ -334,7 +334,9 @@ class DongXuRobust:
         config: a :class:`DongXuConfig`; keywords (its field names) override its fields.
 
     Attributes: ``terms`` (the robust terms), ``guard`` (the sampling guard), ``rho`` (Σ ρ_k),
-    ``c1``, ``c2`` (as configured), ``a0`` (the nominal parameters), ``Kp``, ``K_II``.
+    ``c1``, ``c2`` (as configured), ``a0`` (the nominal parameters), ``Kp``, ``K_II``. a0,
+    Kp and K_II are read-only arrays (also after a copy or unpickling); assigning them raises
+    ConfigurationError: build a new controller (``DongXuConfig(gains=...)``) to change them.
     """
 
     def __init__(self, model: Robot, reference: Callable[[float], RefSample], dt: float,
@@ -357,10 +359,11 @@ class DongXuRobust:
         self.delta = cfg.delta or RobustnessBound()
         self.step_guard = bool(cfg.step_guard)
         self.n2, self.m = model.nv - nb, model.n_reduced
-        self.K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
-        self.Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
+        self._K_II = np.broadcast_to(np.asarray(self.g.K_II, float), (self.n2,)).copy()
+        self._Kp = np.broadcast_to(np.asarray(self.g.Kp, float), (self.m,)).copy()
         self.bodies = inertial_bodies(model)
-        self.a0 = parameter_vector(model, self.bodies)
+        self._a0 = parameter_vector(model, self.bodies)
+        self._freeze()
         self.terms = (self._check_terms(cfg.terms) if cfg.terms is not None
                       else self._build_terms(cfg))
         self.rho = self.terms.rho
@@ -380,8 +383,8 @@ class DongXuRobust:
 
     def _step_arrays(self) -> None:
         """The compiled step's packed arrays (:mod:`.dongxu_kernels`): dims, the constants
-        par (a snapshot of the chain's origin and min_rate, the gains, Ψ, K_II, Kp, a0: K_II
-        and Kp are made read-only), the scratch w with its views (Ω, Ω̇, the chain's buffers,
+        par (a snapshot of the chain's origin and min_rate, the gains, Ψ, K_II, Kp, a0, which
+        are read-only attributes), the scratch w with its views (Ω, Ω̇, the chain's buffers,
         q̇, ξ, ξ̇, ũ, rhs) and the offsets of a step's results."""
         model, chain, tr = self.model, self.chain, self._tracking
         s, nb, nv, m, p = tr.s, self.n_base, model.nv, self.m, self.a0.size
@@ -398,7 +401,6 @@ class DongXuRobust:
         par[P.K_II:P.K_II + nv - nb] = self.K_II
         par[P.Kp:P.Kp + m] = self.Kp
         par[P.a0:P.a0 + p] = self.a0
-        self.K_II.flags.writeable = self.Kp.flags.writeable = False  # par holds them
         self._par = par
         self._w = np.zeros(work_layout(s, nb, nv, m).size)
         self._views()
@@ -431,7 +433,42 @@ class DongXuRobust:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._freeze()  # a copied or unpickled array is writable again
         self._views()
+
+    def _freeze(self) -> None:
+        """K_II, Kp, a0 read-only: the step reads its snapshot in par (and the guard its
+        copy of Kp), so an in-place edit would be silently ignored."""
+        for a in (self._K_II, self._Kp, self._a0):
+            a.flags.writeable = False
+
+    @property
+    def K_II(self) -> FloatArray:
+        """(nv − n_base,) the arm's gains, read-only (build a new controller to change)."""
+        return self._K_II
+
+    @K_II.setter
+    def K_II(self, value: Any) -> None:
+        _frozen("K_II")
+
+    @property
+    def Kp(self) -> FloatArray:
+        """(m,) the gains on ũ, read-only (build a new controller to change)."""
+        return self._Kp
+
+    @Kp.setter
+    def Kp(self, value: Any) -> None:
+        _frozen("Kp")
+
+    @property
+    def a0(self) -> FloatArray:
+        """(10·n_bodies,) the nominal parameters, read-only (build a new controller with
+        another model to change)."""
+        return self._a0
+
+    @a0.setter
+    def a0(self, value: Any) -> None:
+        _frozen("a0")
 
     @property
     def dt(self) -> float:
@@ -674,6 +711,14 @@ class DongXuRobust:
         return {"V": float(out[iv]), "p": float(out[ip]), "e_chain": out[e], "u_tilde": out[ut],
                 "eta": out[eta], "eta_dot": out[etad], "delta": delta, "delta_c": delta_c,
                 "chi1": chi, "q_ref": q_ref, "qdot": out[qd], "qdot_ref": out[qdr]}
+
+
+def _frozen(name: str) -> None:
+    """The ConfigurationError of assigning one of DongXuRobust's snapshotted attributes."""
+    raise ConfigurationError(
+        f"DongXuRobust.{name} is read-only: the compiled step and the sampling guard hold "
+        f"snapshots of it; build a new controller (DongXuConfig(gains=DongXuGains(...)), or "
+        f"another model for a0) to change it")
 
 
 def certainty_equivalence_law(inner: Any, who: str) -> DongXuRobust:

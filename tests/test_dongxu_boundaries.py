@@ -126,6 +126,7 @@ def test_evaluate_checks_xc(dongxu):
     np.testing.assert_array_equal(ctrl.evaluate(0.4, q, nu, [0.3])[0], want)
 
 
+# ---------------------------------------------------------------- read-only attributes (3)
 def _controller(robot, **kw):
     ref = UnicycleReference(CirclePath(1.5, 0.3, start=(0.2, -0.4)),
                             SinusoidJoints([0.0, -0.5, 0.8], [0.4, 0.3, 0.3], [0.5, 0.4, 0.6]))
@@ -133,3 +134,27 @@ def _controller(robot, **kw):
                         Kp=[25.0, 20.0, 15.0, 10.0, 5.0])
     return DongXuRobust(robot, ref, 1e-3, gains=gains, chain=ThetaChain(origin=(0.2, 1.1)),
                         **kw)
+
+
+@pytest.mark.parametrize("how", ["original", "deepcopy", "pickle"])
+def test_snapshotted_attributes_are_read_only(dongxu, how):
+    """Kp, K_II, a0 are snapshots in the compiled step (and the guard's Kp): assigning one is
+    a ConfigurationError saying to build a new controller, an in-place edit is refused by
+    numpy, and both hold for a deep copy or an unpickled controller (a sweep copies setups:
+    a writable copy would take edits the step silently ignores)."""
+    ctrl = _controller(dongxu, rho=2.0, c1=0.3, c2=0.1)
+    if how == "deepcopy":
+        ctrl = copy.deepcopy(ctrl)
+    elif how == "pickle":
+        ctrl = pickle.loads(pickle.dumps(ctrl))
+    np.testing.assert_array_equal(ctrl.Kp, [25.0, 20.0, 15.0, 10.0, 5.0])
+    np.testing.assert_array_equal(ctrl.K_II, [5.0, 4.0, 3.0])
+    np.testing.assert_array_equal(ctrl.a0, mmrbd.parameter_vector(dongxu))
+    for name in ("Kp", "K_II", "a0"):
+        arr = getattr(ctrl, name)
+        assert arr.flags.writeable is False, name
+        with pytest.raises(mmrbd.ConfigurationError, match=rf"{name} is read-only.*new "
+                                                           r"controller"):
+            setattr(ctrl, name, arr * 10.0)
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 1.0
