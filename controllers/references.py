@@ -44,6 +44,17 @@ class RefSample(NamedTuple):
         :func:`mmrbd._checks.call_checked`)."""
         return {"q": (nq,), "nu": (m,), "nudot": (m,)}
 
+    @classmethod
+    def frozen(cls, q: FloatArray, nu: FloatArray, nudot: FloatArray) -> RefSample:
+        """A sample of read-only float64 C-contiguous arrays, the one kind every reference
+        returns (a compiled step then has one signature, and a sample a reference shares
+        with its next caller cannot be edited). Fresh arrays are frozen in place (pass
+        arrays the reference owns, e.g. from ``np.concatenate``)."""
+        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (q, nu, nudot)]
+        for a in arrays:
+            a.flags.writeable = False
+        return cls(*arrays)
+
 
 #: p(t) -> (p, ṗ, p̈, p⃛), each (2,)
 PlanarPath = Callable[[float], tuple[FloatArray, FloatArray, FloatArray, FloatArray]]
@@ -406,14 +417,8 @@ class UnicycleReference:
         self._check_speed(v)
         th = self._heading(t, x1, y1)
         qa, qad, qadd = arm(t)
-        sample = RefSample(
-            q=np.concatenate(((float(p[0]), float(p[1]), th), qa)),
-            nu=np.concatenate(((v, w), qad)),
-            nudot=np.concatenate(((vd, wd), qadd)),
-        )
-        for a in sample:
-            a.flags.writeable = False
-        return sample
+        return RefSample.frozen(np.concatenate(((float(p[0]), float(p[1]), th), qa)),
+                                np.concatenate(((v, w), qad)), np.concatenate(((vd, wd), qadd)))
 
     def _check_speed(self, v: float) -> None:
         if v < self.min_speed:
@@ -454,4 +459,5 @@ class HolonomicReference:
             self._uni = UnicycleReference(self.path, self.arm, self.min_speed)
         r = self._uni(t)
         _, pd, pdd, _ = self.path(t)
-        return RefSample(r.q, np.concatenate((pd, r.nu[1:])), np.concatenate((pdd, r.nudot[1:])))
+        return RefSample.frozen(r.q, np.concatenate((pd, r.nu[1:])),
+                                np.concatenate((pdd, r.nudot[1:])))

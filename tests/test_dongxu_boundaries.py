@@ -158,3 +158,37 @@ def test_snapshotted_attributes_are_read_only(dongxu, how):
             setattr(ctrl, name, arr * 10.0)
         with pytest.raises(ValueError, match="read-only"):
             arr[0] = 1.0
+
+
+# ------------------------------------------------------------- one kind of reference (5)
+def _kinds(sample):
+    return [(a.dtype, a.flags.c_contiguous, a.flags.writeable) for a in sample]
+
+
+def test_every_reference_returns_read_only_float64_arrays(carlike):
+    """UnicycleReference (compiled circle and generic path), HolonomicReference and the
+    car-like scenario's ChainedReference: read-only float64 C-contiguous arrays, so a compiled
+    step sees one array type (a writable one would compile a second signature)."""
+    arm = SinusoidJoints([0.0, -0.5, 0.8], [0.4, 0.3, 0.3], [0.5, 0.4, 0.6])
+    refs = [UnicycleReference(CirclePath(1.5, 0.3), arm),
+            UnicycleReference(LinePath(0.5, heading=0.3), arm),
+            HolonomicReference(CirclePath(1.5, 0.3), arm),
+            scenario("dongxu-carlike").build(duration=0.01).controller.reference]
+    want = [(np.dtype(np.float64), True, False)] * 3
+    for ref in refs:
+        assert _kinds(ref(0.3)) == want, ref
+
+
+def test_prepare_step_compiles_once_across_the_dongxu_scenarios():
+    """A fresh process running dongxu and dongxu-carlike: prepare_step has one signature (the
+    references' arrays are one kind; main compiled it twice)."""
+    code = ("import warnings; warnings.simplefilter('ignore')\n"
+            "from mmrbd.scenarios import scenario\n"
+            "from mmrbd.faults import simulate_with_faults\n"
+            "from mmrbd.controllers import dongxu_kernels as K\n"
+            "for n in ('dongxu', 'dongxu-carlike'):\n"
+            "    simulate_with_faults(scenario(n).build(duration=0.005), progress=False)\n"
+            "print(len(K.prepare_step.signatures))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, check=True)
+    assert out.stdout.split()[-1] == "1", out.stdout + out.stderr

@@ -89,8 +89,8 @@ class ChainedReference:
         nuI = P @ u
         nudI = P @ ud + self.chain.phi2_dot(qI, nuI) @ u
         qa, qad, qadd = self.arm(t)
-        return RefSample(np.concatenate((qI, qa)), np.concatenate((nuI, qad)),
-                         np.concatenate((nudI, qadd)))
+        return RefSample.frozen(np.concatenate((qI, qa)), np.concatenate((nuI, qad)),
+                                np.concatenate((nudI, qadd)))
 
 
 @register("dongxu-carlike",
