@@ -616,7 +616,8 @@ class DongXuRobust:
         Pinocchio calls (two RNEA or two RNEA regressors, the mass matrix) and, with robust
         terms, the terms and the guard.
         """
-        xc = as_vector("xc", xc, 1)  # [p]: a tuple compare for a float (1,) array
+        if type(xc) is not np.ndarray or xc.shape != (1,):  # [p]: one compare on the hot path
+            xc = as_vector("xc", xc, 1)  # a ShapeError, or a list made an array
         rq, rnu, rnud = self.reference(t)
         if self._given is not None:  # a chain without compiled maps: its maps in Python
             self._given_chain(q, nu, xc, rq, rnu, rnud)
