@@ -42,8 +42,8 @@ from mmrbd._jit import jit
 
 __all__ = ["KIND_GIVEN", "KIND_THETA", "NON_FINITE", "SINGULAR_B2", "SMALL_RATE", "OutLayout",
            "ParLayout", "WorkLayout", "all_finite", "chain_errors", "finish_certainty",
-           "out_layout", "par_layout", "prepare_step", "project_regressor", "project_torque",
-           "solve_step",
+           "lu_solve", "out_layout", "par_layout", "prepare_step", "project_regressor",
+           "project_torque", "solve_step",
            "theta_maps", "theta_reference", "theta_z", "work_layout"]
 
 IntArray = NDArray[np.int64]
@@ -413,6 +413,35 @@ def project_regressor(dims: IntArray, par: FloatArray, w: FloatArray, Y: FloatAr
 
 
 @jit
+def lu_solve(A: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    """Solve A x = b for x into ``out`` (n,), A (n, n) and b (n,) overwritten (scratch).
+    Returns 0, or j + 1 when the pivot of column j is exactly zero (A singular)."""
+    n = A.shape[0]
+    for j in range(n):
+        p, best = j, abs(A[j, j])
+        for i in range(j + 1, n):
+            if abs(A[i, j]) > best:
+                p, best = i, abs(A[i, j])
+        if best == 0.0:
+            return j + 1
+        if p != j:
+            for k in range(j, n):
+                A[j, k], A[p, k] = A[p, k], A[j, k]
+            b[j], b[p] = b[p], b[j]
+        for i in range(j + 1, n):
+            f = A[i, j] / A[j, j]
+            for k in range(j + 1, n):
+                A[i, k] -= f * A[j, k]
+            b[i] -= f * b[j]
+    for j in range(n - 1, -1, -1):
+        s = b[j]
+        for k in range(j + 1, n):
+            s -= A[j, k] * out[k]
+        out[j] = s / A[j, j]
+    return 0
+
+
+@jit
 def solve_step(dims: IntArray, par: FloatArray, w: FloatArray, M2: FloatArray,
                out: FloatArray) -> int:
     """rhs ← rhs − Kp ũ − Λ, τ = B2⁻¹ rhs (into out; B2 and rhs are overwritten) and
@@ -424,27 +453,8 @@ def solve_step(dims: IntArray, par: FloatArray, w: FloatArray, M2: FloatArray,
     for a in range(m):
         r = w[W.rhs + a] - par[P.Kp + a] * ut[a]
         x[a] = r - w[W.lam + a]
-    for k in range(m):  # elimination with partial pivoting (row swaps), then back substitution
-        piv, big = k, abs(A[k, k])
-        for i in range(k + 1, m):
-            if abs(A[i, k]) > big:
-                piv, big = i, abs(A[i, k])
-        if A[piv, k] == 0.0:
-            return SINGULAR_B2
-        if piv != k:
-            for j in range(m):
-                A[k, j], A[piv, j] = A[piv, j], A[k, j]
-            x[k], x[piv] = x[piv], x[k]
-        for i in range(k + 1, m):
-            f = A[i, k] / A[k, k]
-            for j in range(k + 1, m):
-                A[i, j] -= f * A[k, j]
-            x[i] -= f * x[k]
-    for i in range(m - 1, -1, -1):
-        r = x[i]
-        for j in range(i + 1, m):
-            r -= A[i, j] * x[j]
-        x[i] = r / A[i, i]
+    if lu_solve(A, x, x) != 0:  # B2 τ = rhs, in place (b and out may be one array)
+        return SINGULAR_B2
     quad = 0.0  # ũᵀ M2 ũ as (ũᵀ M2) ũ
     for b in range(m):
         acc = 0.0
