@@ -118,6 +118,8 @@ from .robust_terms import (
 )
 from .sampling_guard import make_guard
 
+_F64 = np.dtype(np.float64)  # the one dtype the compiled step is compiled for
+
 __all__ = ["DongXuConfig", "DongXuGains", "DongXuRobust", "RobustnessBound",
            "certainty_equivalence_law", "chained_dynamics"]
 
@@ -612,12 +614,12 @@ class DongXuRobust:
         kept above ``sampling_margin`` × δ_c when sampled, or always with ``step_guard``.
         The hot path: q, ν must be float arrays of shapes (nq,), (m,) (not checked here
         beyond finiteness; ``__call__`` checks q and ν); xc (1,) is checked (a ShapeError; a
-        list is converted). Two compiled kernels (:mod:`.dongxu_kernels`) around the
-        Pinocchio calls (two RNEA or two RNEA regressors, the mass matrix) and, with robust
-        terms, the terms and the guard.
+        list or another dtype is made float64, so the kernel keeps one signature). Two
+        compiled kernels (:mod:`.dongxu_kernels`) around the Pinocchio calls (two RNEA or two
+        RNEA regressors, the mass matrix) and, with robust terms, the terms and the guard.
         """
-        if type(xc) is not np.ndarray or xc.shape != (1,):  # [p]: one compare on the hot path
-            xc = as_vector("xc", xc, 1)  # a ShapeError, or a list made an array
+        if type(xc) is not np.ndarray or xc.shape != (1,) or xc.dtype is not _F64:
+            xc = as_vector("xc", xc, 1)  # a ShapeError, or a list / float32 made float64
         rq, rnu, rnud = self.reference(t)
         if self._given is not None:  # a chain without compiled maps: its maps in Python
             self._given_chain(q, nu, xc, rq, rnu, rnud)

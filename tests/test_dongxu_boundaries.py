@@ -124,6 +124,14 @@ def test_evaluate_checks_xc(dongxu):
             ctrl.evaluate(0.4, q, nu, bad)
     want = ctrl.evaluate(0.4, q, nu, np.array([0.3]))[0].copy()
     np.testing.assert_array_equal(ctrl.evaluate(0.4, q, nu, [0.3])[0], want)
+    # float32 / int [p]: converted at the boundary, so the compiled step keeps one signature
+    from mmrbd.controllers import dongxu_kernels as K
+    n = len(K.prepare_step.signatures)
+    for other in (np.array([0.3], np.float32), np.array([0], np.int64)):
+        tau = ctrl.evaluate(0.4, q, nu, other)[0]
+        np.testing.assert_array_equal(
+            tau, ctrl.evaluate(0.4, q, nu, np.array([float(other[0])]))[0])
+    assert len(K.prepare_step.signatures) == n
 
 
 # ---------------------------------------------------------------- read-only attributes (3)
