@@ -313,14 +313,16 @@ def _first_bad(name: str, x: FloatArray, names: tuple[str, ...]) -> str:
 
 
 def _check_tau(tau: FloatArray, t: float, law: ControlLaw) -> None:
-    if not math.isfinite(tau.dot(tau)) and not np.all(np.isfinite(tau)):
+    """The exact test behind the loop's cheap one (τ·τ not finite): a SimulationError naming
+    the first non-finite input, or nothing when τ is finite (only τ·τ overflowed)."""
+    if not np.all(np.isfinite(tau)):
         raise SimulationError("controller returned " + _first_bad("tau", tau, law.input_names),
                               t, "tau")
 
 
 def _check_state(x: FloatArray, t: float, robot: Robot) -> None:
-    if math.isfinite(x.dot(x)):  # cheap test; exact one below
-        return
+    """The report behind the loop's cheap test (x·x not finite): the state diverged (finite
+    but x·x overflowed) or its first non-finite entry, as a SimulationError."""
     nq = robot.nq
     q, nu = x[:nq], x[nq : nq + robot.n_reduced]
     if np.all(np.isfinite(x)):
@@ -434,9 +436,7 @@ class _LogColumns:
         self.arrays: list[tuple[Any, FloatArray, tuple[int, ...]]] = []  # the others
 
     def first(self, row: Any, t: float) -> None:
-        if not isinstance(row, Mapping):
-            raise SimulationError(f"{self.WHO} must return a dict of arrays, got "
-                                  f"{type(row).__name__}", t, "log")
+        self._mapping(row, t)
         for key, val in row.items():
             arr = self._numbers(key, val, t)
             buf = np.empty((self.rows, *arr.shape))
@@ -488,9 +488,7 @@ class _LogColumns:
     def _keys_differ(self, row: Any, t: float) -> None:
         """A SimulationError if ``row`` is no mapping of the first row's keys (else return:
         a dict subclass or another mapping with the same keys is recorded as a dict)."""
-        if not isinstance(row, Mapping):
-            raise SimulationError(f"{self.WHO} must return a dict of arrays, got "
-                                  f"{type(row).__name__}", t, "log")
+        self._mapping(row, t)
         keys = self.keys
         if len(row) == len(keys) and all(key in row for key in keys):
             return
@@ -502,6 +500,11 @@ class _LogColumns:
         gone = next(key for key in keys if key not in row)
         raise SimulationError(f"{self.WHO} did not return {gone!r}, which its first row had "
                               f"(every row has the first row's keys: {keys})", t, str(gone))
+
+    def _mapping(self, row: Any, t: float) -> None:
+        if not isinstance(row, Mapping):
+            raise SimulationError(f"{self.WHO} must return a dict of arrays, got "
+                                  f"{type(row).__name__}", t, "log")
 
     def result(self) -> dict[Any, FloatArray]:
         return dict(zip(self.keys, self.bufs))
