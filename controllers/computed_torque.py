@@ -163,10 +163,8 @@ def _desired_dd(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
     pddy = wr * (cr * vr - L * sr * wr) + sr * rnudot[0] + L * cr * rnudot[1]
     r0 = pddx + kd[0] * (pdsx - pdx) + kp[0] * (psx - px) - tnx  # p̈_L,d − Ṫ ν_I
     r1 = pddy + kd[1] * (pdsy - pdy) + kp[1] * (psy - py) - tny
-    m = a.shape[0]
-    dq, dr = q.shape[0] - m, rq.shape[0] - m  # arm joint i at q[dq + i], q*[dr + i]
-    for i in range(2, m):
-        a[i] = rnudot[i] + kd[i] * (rnu[i] - nu[i]) + kp[i] * (rq[dr + i] - q[dq + i])
+    m = a.shape[0]  # arm joint i at q[dq + i], q*[dr + i]
+    _joint_rows(q, nu, rq, rnu, rnudot, kp, kd, a, 2, q.shape[0] - m, rq.shape[0] - m)
     a[0], a[1] = c * r0 + s * r1, (c * r1 - s * r0) / L
 
 
@@ -174,8 +172,17 @@ def _desired_dd(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
 def _desired_joints(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
                     rnudot: FloatArray, kp: FloatArray, kd: FloatArray, a: FloatArray) -> None:
     """ν̇_d = ν̇* + K_d (ν* − ν) + K_p (q* − q) into ``a`` (a holonomic base: ν = q̇)."""
-    for i in range(a.shape[0]):
-        a[i] = rnudot[i] + kd[i] * (rnu[i] - nu[i]) + kp[i] * (rq[i] - q[i])
+    _joint_rows(q, nu, rq, rnu, rnudot, kp, kd, a, 0, 0, 0)
+
+
+@jit
+def _joint_rows(q: FloatArray, nu: FloatArray, rq: FloatArray, rnu: FloatArray,
+                rnudot: FloatArray, kp: FloatArray, kd: FloatArray, a: FloatArray,
+                start: int, dq: int, dr: int) -> None:
+    """a[i] = ν̇*_i + K_d,i (ν*_i − ν_i) + K_p,i (q*[dr + i] − q[dq + i]) for i ≥ ``start``:
+    the joint-space PD law, row by row (joint i of ν at q[dq + i] and q*[dr + i])."""
+    for i in range(start, a.shape[0]):
+        a[i] = rnudot[i] + kd[i] * (rnu[i] - nu[i]) + kp[i] * (rq[dr + i] - q[dq + i])
 
 
 @jit
